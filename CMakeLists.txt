@@ -1,0 +1,75 @@
+cmake_minimum_required(VERSION 3.20)
+project(libblend VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the numerics are unusable in Debug on large meshes.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(BLEND_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(BLEND_BUILD_BENCH "Build the Google Benchmark suites" ON)
+option(BLEND_BUILD_EXPERIMENTS "Build the blend program" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMesh REQUIRED)
+find_package(CHOLMOD REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(solvers)
+add_subdirectory(libblend)
+add_subdirectory(io)
+
+# Umbrella target: what find_package(libblend) consumers link.
+add_library(libblend INTERFACE)
+add_library(libblend::libblend ALIAS libblend)
+target_link_libraries(libblend INTERFACE blend_core blend_solvers blend_io)
+
+if(BLEND_BUILD_EXPERIMENTS)
+  add_subdirectory(experiments)
+endif()
+if(BLEND_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BLEND_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# ---- install + package config ------------------------------------------------
+include(CMakePackageConfigHelpers)
+install(TARGETS blend_solvers blend_core blend_io libblend
+        EXPORT libblendTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+foreach(dir libblend solvers io)
+  install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/libblend/${dir}
+          FILES_MATCHING PATTERN "*.h")
+endforeach()
+install(EXPORT libblendTargets NAMESPACE libblend::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/libblend)
+configure_package_config_file(cmake/libblendConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/libblendConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/libblend)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/libblendConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/libblendConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/libblendConfigVersion.cmake
+              cmake/FindCHOLMOD.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/libblend)
