@@ -1,0 +1,18 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per *_test.cpp: one algorithm, one test file.
+file(GLOB BLEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_library(blend_test_support STATIC test_support.cpp)
+target_link_libraries(blend_test_support PUBLIC libblend GTest::gtest)
+target_compile_definitions(blend_test_support PUBLIC
+  BLEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BLEND_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+foreach(src ${BLEND_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE blend_test_support GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "BLEND_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()

@@ -1,0 +1,101 @@
+#include "tests/test_support.h"
+
+#include <array>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <utility>
+#include <vector>
+
+namespace blend::test {
+
+std::optional<std::string> data_dir() {
+  namespace fs = std::filesystem;
+  if (const char* env = std::getenv("BLEND_DATA"); env && fs::is_directory(env)) {
+    return std::string(env);
+  }
+  const fs::path p = fs::path(BLEND_SOURCE_DIR) / ".." / "shared" / "data";
+  if (fs::is_directory(p)) return fs::canonical(p).string();
+  return std::nullopt;
+}
+
+std::optional<std::string> data_file(const std::string& name) {
+  auto dir = data_dir();
+  if (!dir) return std::nullopt;
+  const auto p = std::filesystem::path(*dir) / name;
+  if (!std::filesystem::exists(p)) return std::nullopt;
+  return p.string();
+}
+
+Mesh grid(int nx, int ny, double sx, double sy) {
+  MatX3 V((nx + 1) * (ny + 1), 3);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i)
+      V.row(j * (nx + 1) + i) << sx * i / nx, sy * j / ny, 0.0;
+  MatX3i F(2 * nx * ny, 3);
+  int f = 0;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
+      F.row(f++) << a, b, d;
+      F.row(f++) << a, d, c;
+    }
+  return make_mesh(V, F);
+}
+
+Mesh triangle() {
+  MatX3 V(3, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  MatX3i F(1, 3);
+  F << 0, 1, 2;
+  return make_mesh(V, F);
+}
+
+Mesh tetrahedron() {
+  MatX3 V(4, 3);
+  V << 1, 1, 1, 1, -1, -1, -1, 1, -1, -1, -1, 1;
+  MatX3i F(4, 3);
+  F << 0, 1, 2, 0, 3, 1, 0, 2, 3, 1, 3, 2;
+  return make_mesh(V, F);
+}
+
+Mesh icosphere(int subdivisions) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<Eigen::Vector3d> V = {{-1, t, 0}, {1, t, 0},   {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t},   {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1},   {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<std::array<int, 3>> F = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (auto& v : V) v.normalize();
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      V.push_back((V[a] + V[b]).normalized());
+      mid[key] = static_cast<int>(V.size()) - 1;
+      return static_cast<int>(V.size()) - 1;
+    };
+    std::vector<std::array<int, 3>> G;
+    for (auto [a, b, c] : F) {
+      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+      G.push_back({a, ab, ca});
+      G.push_back({b, bc, ab});
+      G.push_back({c, ca, bc});
+      G.push_back({ab, bc, ca});
+    }
+    F.swap(G);
+  }
+  MatX3 VM(static_cast<Eigen::Index>(V.size()), 3);
+  for (size_t i = 0; i < V.size(); ++i) VM.row(static_cast<Eigen::Index>(i)) = V[i].transpose();
+  MatX3i FM(static_cast<Eigen::Index>(F.size()), 3);
+  for (size_t i = 0; i < F.size(); ++i)
+    FM.row(static_cast<Eigen::Index>(i)) << F[i][0], F[i][1], F[i][2];
+  return make_mesh(VM, FM);
+}
+
+}  // namespace blend::test
