@@ -5,3 +5,18 @@ add_executable(blend ${BLEND_EXPERIMENT_SOURCES})
 target_link_libraries(blend PRIVATE libblend CLI11::CLI11)
 target_compile_options(blend PRIVATE -Wall -Wextra)
 install(TARGETS blend RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Version string with the git commit, when built from a checkout.
+set(BLEND_VERSION_STRING "${PROJECT_VERSION}")
+find_package(Git QUIET)
+if(GIT_FOUND AND EXISTS "${PROJECT_SOURCE_DIR}/.git")
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD
+                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE BLEND_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
+                  ERROR_QUIET RESULT_VARIABLE git_rc)
+  if(git_rc EQUAL 0 AND BLEND_GIT_COMMIT)
+    set(BLEND_VERSION_STRING "${PROJECT_VERSION}+${BLEND_GIT_COMMIT}")
+  endif()
+endif()
+target_compile_definitions(blend PRIVATE BLEND_VERSION="${BLEND_VERSION_STRING}")
+target_include_directories(blend PRIVATE ${PROJECT_SOURCE_DIR})

@@ -1,1 +1,43 @@
-int main() { return 0; }
+// The blend program: libblend's command-line front end.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "experiments/cli.h"
+#include "libblend/errors.h"
+
+int main(int argc, char** argv) {
+  using namespace blend::cli;
+  CLI::App app{"blend: transfer localized surface detail from a patch onto a base mesh"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", version());
+  app.add_flag("-q,--quiet", globals().quiet, "silence progress messages on stderr");
+  app.fallthrough();
+  Run run;
+  add_info(app, run);
+  add_generate(app, run);
+  add_demo(app, run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kOk : kUsage;
+  }
+  try {
+    return run ? run() : kUsage;
+  } catch (const blend::InvalidInput& e) {
+    std::cerr << "blend: invalid input: " << e.what() << "\n";
+    return kInvalidInput;
+  } catch (const blend::TopologyError& e) {
+    std::cerr << "blend: topology error: " << e.what() << "\n";
+    return kTopology;
+  } catch (const blend::IoError& e) {
+    std::cerr << "blend: " << e.what() << "\n";
+    return kIo;
+  } catch (const blend::SolverError& e) {
+    std::cerr << "blend: solver error: " << e.what() << "\n";
+    return kSolver;
+  } catch (const std::exception& e) {
+    std::cerr << "blend: error: " << e.what() << "\n";
+    return kFailure;
+  }
+}

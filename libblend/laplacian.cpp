@@ -34,33 +34,51 @@ void for_each_triangle(const Mesh& mesh, Fn&& fn) {
 }  // namespace
 
 SparseMatrix cotan_laplacian(const Mesh& mesh, const LaplacianOptions& options) {
-  const auto n = static_cast<Eigen::Index>(mesh.n_vertices());
-  std::vector<Triplet> trip;
-  trip.reserve(mesh.n_faces() * 6 + mesh.n_vertices());
-  Eigen::VectorXd diag = Eigen::VectorXd::Zero(n);
-  for_each_triangle(mesh, [&](int, const Corner& c) {
+  // Pass 1: per-halfedge cotangent of the angle opposite the halfedge in its
+  // face (0 for boundary halfedges and degenerate faces).
+  const auto X = points(mesh);
+  std::vector<double> cot(mesh.n_halfedges(), 0.0);
+  for (auto f : mesh.faces()) {
+    HH h[3];
+    h[0] = mesh.halfedge_handle(f);
+    h[1] = mesh.next_halfedge_handle(h[0]);
+    h[2] = mesh.next_halfedge_handle(h[1]);
+    Eigen::Vector3d p[3];  // p[k] = the vertex opposite halfedge h[k]
+    for (int k = 0; k < 3; ++k)
+      p[k] = X.row(mesh.to_vertex_handle(h[(k + 1) % 3]).idx()).transpose();
     double longest = 0.0;
     for (int k = 0; k < 3; ++k)
-      longest = std::max(longest, (c.p[(k + 1) % 3] - c.p[k]).squaredNorm());
-    const double dbl_area = (c.p[1] - c.p[0]).cross(c.p[2] - c.p[0]).norm();
-    if (!(0.5 * dbl_area > options.degenerate_area_ratio * longest)) return;
+      longest = std::max(longest, (p[(k + 1) % 3] - p[k]).squaredNorm());
+    const double dbl_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    if (!(0.5 * dbl_area > options.degenerate_area_ratio * longest)) continue;
     for (int k = 0; k < 3; ++k) {
-      // Angle at corner k is opposite the edge (k+1, k+2).
-      const int i = c.v[(k + 1) % 3], j = c.v[(k + 2) % 3];
-      const Eigen::Vector3d e1 = c.p[(k + 1) % 3] - c.p[k];
-      const Eigen::Vector3d e2 = c.p[(k + 2) % 3] - c.p[k];
-      double cot = e1.dot(e2) / dbl_area;
-      cot = std::clamp(cot, -options.max_cot, options.max_cot);
-      const double w = 0.5 * cot;
-      trip.emplace_back(i, j, w);
-      trip.emplace_back(j, i, w);
-      diag[i] -= w;
-      diag[j] -= w;
+      const Eigen::Vector3d e1 = p[(k + 1) % 3] - p[k];
+      const Eigen::Vector3d e2 = p[(k + 2) % 3] - p[k];
+      cot[h[k].idx()] = std::clamp(e1.dot(e2) / dbl_area, -options.max_cot, options.max_cot);
     }
-  });
-  for (Eigen::Index i = 0; i < n; ++i) trip.emplace_back(i, i, diag[i]);
+  }
+  // Pass 2: assemble column by column (L is symmetric) straight into
+  // compressed storage; each column's entries are its vertex's one-ring,
+  // sorted by row.
+  const auto n = static_cast<Eigen::Index>(mesh.n_vertices());
   SparseMatrix L(n, n);
-  L.setFromTriplets(trip.begin(), trip.end());
+  Eigen::VectorXi column_sizes(n);
+  for (auto v : mesh.vertices()) column_sizes[v.idx()] = 1 + static_cast<int>(mesh.valence(v));
+  L.reserve(column_sizes);
+  std::vector<std::pair<int, double>> col;
+  for (auto v : mesh.vertices()) {
+    col.clear();
+    double diag = 0.0;
+    for (auto h : mesh.voh_range(v)) {
+      const double w = 0.5 * (cot[h.idx()] + cot[mesh.opposite_halfedge_handle(h).idx()]);
+      col.emplace_back(mesh.to_vertex_handle(h).idx(), w);
+      diag -= w;
+    }
+    col.emplace_back(v.idx(), diag);
+    std::sort(col.begin(), col.end());
+    for (const auto& [row, w] : col) L.insert(row, v.idx()) = w;
+  }
+  L.makeCompressed();
   return L;
 }
 

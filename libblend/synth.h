@@ -65,15 +65,20 @@ struct BladeOptions {
 /// vertex, N+1 … 2N−1 the lower surface back towards the trailing edge (the
 /// section polygon is counter-clockwise seen from +z). Stations along the
 /// chord use full cosine spacing x_i = (1 − cos(π i/N))/2, so vertices cluster
-/// at the round leading edge (radius 1.1019·t²·c) and at the trailing edge.
+/// at the round leading edge (radius 1.1019·t²·c, times cos(atan(2m/p)) when
+/// cambered) and at the trailing edge.
 /// The thickness law uses the closed-trailing-edge coefficient −0.1036, so the
 /// upper and lower surfaces meet at a single sharp trailing-edge vertex per
 /// section (wedge angle ≈ 2·atan(1.211·t), 16° for t = 0.12).
 ///
 /// The end caps (z = 0 and z = span) are triangulated without extra vertices
-/// by a strip joining upper and lower stations of equal chord parameter.
+/// by a strip joining upper and lower stations of equal chord parameter (ear
+/// clipping where a strongly cambered thick nose defeats the strip).
 ///
-/// Throws InvalidInput on out-of-range options.
+/// Throws InvalidInput on out-of-range options, and when the twist step per
+/// section, twist_deg·π/180/(n_span−1), exceeds 2·thickness radians: the sides
+/// of consecutive sections would fold through each other at the thin trailing
+/// edge (the message names the n_span needed).
 Mesh blade(const BladeOptions& options = {});
 
 /// Circular cylinder around the z axis, z ∈ [0, height].
@@ -102,7 +107,7 @@ struct SphereOptions {
 
 /// Closed genus-0 icosphere with 10·4^s + 2 vertices, all exactly at `radius`
 /// from the origin (to rounding), outward normals. Area deficit relative to
-/// 4πR² is ≈ 1.2% at s = 3 and shrinks ~4× per subdivision.
+/// 4πR² is ≈ 0.48% at s = 3 (7% at s = 1) and shrinks ~4× per subdivision.
 /// Throws InvalidInput on out-of-range options.
 Mesh sphere(const SphereOptions& options = {});
 

@@ -16,3 +16,9 @@ foreach(src ${BLEND_TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "BLEND_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# find_package(libblend) from an installed tree (cmake --install).
+add_test(NAME install_consumer
+         COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)

@@ -1,0 +1,51 @@
+#include "experiments/cli.h"
+
+#include <iostream>
+
+#include "io/sha256.h"
+
+#ifndef BLEND_VERSION
+#define BLEND_VERSION "0.0.0"
+#endif
+
+namespace blend::cli {
+
+Globals& globals() {
+  static Globals g;
+  return g;
+}
+
+void log(const std::string& message) {
+  if (!globals().quiet) std::cerr << message << "\n";
+}
+
+void StageTimer::time(const std::string& stage, const std::function<void()>& fn) {
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stages_.push_back({{"stage", stage}, {"seconds", s}});
+  log("  " + stage + ": " + std::to_string(s) + " s");
+}
+
+double StageTimer::total() const {
+  double t = 0.0;
+  for (const auto& s : stages_) t += s["seconds"].get<double>();
+  return t;
+}
+
+std::string version() { return BLEND_VERSION; }
+
+nlohmann::json manifest_header(const std::string& command) {
+  return {{"program", "blend"}, {"version", version()}, {"command", command}};
+}
+
+nlohmann::json file_entry(const std::filesystem::path& path) {
+  nlohmann::json j{{"path", path.string()}};
+  if (std::filesystem::is_regular_file(path)) {
+    j["bytes"] = std::filesystem::file_size(path);
+    j["sha256"] = io::file_sha256(path);
+  }
+  return j;
+}
+
+}  // namespace blend::cli

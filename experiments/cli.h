@@ -1,0 +1,63 @@
+#pragma once
+// Shared pieces of the blend program: subcommand registration, logging,
+// timing, provenance manifests, and the mapping of errors to exit codes.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "libblend/mesh.h"
+
+namespace blend::cli {
+
+/// Exit codes of the blend program (documented in docs/cli.md).
+enum ExitCode : int {
+  kOk = 0,
+  kFailure = 1,       ///< unexpected internal error
+  kUsage = 2,         ///< bad command line (CLI11)
+  kInvalidInput = 3,  ///< blend::InvalidInput
+  kTopology = 4,      ///< blend::TopologyError
+  kIo = 5,            ///< blend::IoError
+  kSolver = 6,        ///< blend::SolverError
+};
+
+/// Global flags shared by every subcommand.
+struct Globals {
+  bool quiet = false;
+};
+Globals& globals();
+
+/// Progress/info line on stderr unless --quiet.
+void log(const std::string& message);
+
+/// Each subcommand registers itself and sets its callback; the callback's
+/// return value is the exit code.
+using Run = std::function<int()>;
+void add_info(CLI::App& app, Run& run);
+void add_generate(CLI::App& app, Run& run);
+void add_demo(CLI::App& app, Run& run);
+
+/// Wall-clock seconds of named stages, in order.
+class StageTimer {
+ public:
+  /// Runs fn, records its duration under `stage`, logs it.
+  void time(const std::string& stage, const std::function<void()>& fn);
+  nlohmann::json to_json() const { return stages_; }
+  double total() const;
+
+ private:
+  nlohmann::json stages_ = nlohmann::json::array();
+};
+
+/// Provenance manifest: program version, command line, inputs with content
+/// hashes, options, outputs, per-stage timings and diagnostics.
+nlohmann::json manifest_header(const std::string& command);
+nlohmann::json file_entry(const std::filesystem::path& path);
+
+/// Program version ("0.1.0+<git commit>" when built from a git checkout).
+std::string version();
+
+}  // namespace blend::cli

@@ -1,0 +1,124 @@
+#include "solvers/cholmod_solver.h"
+
+#include <cholmod.h>
+
+#include <string>
+
+namespace blend::solvers {
+
+namespace {
+
+std::string status_text(int status) {
+  switch (status) {
+    case CHOLMOD_OK: return "CHOLMOD_OK";
+    case CHOLMOD_NOT_INSTALLED: return "CHOLMOD_NOT_INSTALLED";
+    case CHOLMOD_OUT_OF_MEMORY: return "CHOLMOD_OUT_OF_MEMORY";
+    case CHOLMOD_TOO_LARGE: return "CHOLMOD_TOO_LARGE";
+    case CHOLMOD_INVALID: return "CHOLMOD_INVALID";
+    case CHOLMOD_GPU_PROBLEM: return "CHOLMOD_GPU_PROBLEM";
+    case CHOLMOD_NOT_POSDEF: return "CHOLMOD_NOT_POSDEF";
+    case CHOLMOD_DSMALL: return "CHOLMOD_DSMALL";
+    default: return "unknown";
+  }
+}
+
+std::string status_note(int status) {
+  return "CHOLMOD status " + std::to_string(status) + ", " + status_text(status);
+}
+
+/// Non-owning CHOLMOD view of a lower-triangle Eigen matrix (stype = -1).
+cholmod_sparse view_lower(const SpMat& L) {
+  cholmod_sparse A{};
+  A.nrow = static_cast<size_t>(L.rows());
+  A.ncol = static_cast<size_t>(L.cols());
+  A.nzmax = static_cast<size_t>(L.nonZeros());
+  A.p = const_cast<int*>(L.outerIndexPtr());
+  A.i = const_cast<int*>(L.innerIndexPtr());
+  A.nz = nullptr;
+  A.x = const_cast<double*>(L.valuePtr());
+  A.z = nullptr;
+  A.stype = -1;
+  A.itype = CHOLMOD_INT;
+  A.xtype = CHOLMOD_REAL;
+  A.dtype = CHOLMOD_DOUBLE;
+  A.sorted = 1;
+  A.packed = 1;
+  return A;
+}
+
+}  // namespace
+
+struct CholmodSolver::Impl {
+  cholmod_common common{};
+  cholmod_factor* factor = nullptr;
+
+  Impl() {
+    cholmod_start(&common);
+    common.print = 0;                // errors come back as SolverError
+    common.error_handler = nullptr;
+    common.supernodal = CHOLMOD_SUPERNODAL;
+    common.final_ll = 1;
+    common.quick_return_if_not_posdef = 1;
+  }
+  ~Impl() {
+    free_factor();
+    cholmod_finish(&common);
+  }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  void free_factor() {
+    if (factor != nullptr) cholmod_free_factor(&factor, &common);
+    factor = nullptr;
+  }
+};
+
+CholmodSolver::CholmodSolver(const LinearSolverOptions& options)
+    : SpdSolverBase(options), impl_(std::make_unique<Impl>()) {}
+CholmodSolver::~CholmodSolver() = default;
+
+void CholmodSolver::analyze_lower(const SpMat& lower) {
+  impl_->free_factor();
+  cholmod_sparse A = view_lower(lower);
+  impl_->factor = cholmod_analyze(&A, &impl_->common);
+  if (impl_->factor == nullptr || impl_->common.status < CHOLMOD_OK) {
+    const int status = impl_->common.status;
+    impl_->free_factor();
+    fail("symbolic analysis failed (" + status_note(status) + ")");
+  }
+}
+
+void CholmodSolver::factor_lower(const SpMat& lower) {
+  cholmod_sparse A = view_lower(lower);
+  const int ok = cholmod_factorize(&A, impl_->factor, &impl_->common);
+  const int status = impl_->common.status;
+  const auto n = static_cast<size_t>(lower.rows());
+  if (status == CHOLMOD_NOT_POSDEF || (ok && impl_->factor->minor < n)) {
+    fail("matrix is not positive definite (" + status_note(status) +
+         ": non-positive pivot at column " + std::to_string(impl_->factor->minor) + " of " +
+         std::to_string(n) + " in the fill-reducing order)");
+  }
+  if (!ok || status < CHOLMOD_OK) {
+    fail("numeric factorization failed (" + status_note(status) + ")");
+  }
+}
+
+Eigen::MatrixXd CholmodSolver::solve_factored(const Eigen::MatrixXd& B) {
+  cholmod_dense b{};
+  b.nrow = static_cast<size_t>(B.rows());
+  b.ncol = static_cast<size_t>(B.cols());
+  b.nzmax = b.nrow * b.ncol;
+  b.d = b.nrow;
+  b.x = const_cast<double*>(B.data());  // read only
+  b.z = nullptr;
+  b.xtype = CHOLMOD_REAL;
+  b.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense* x = cholmod_solve(CHOLMOD_A, impl_->factor, &b, &impl_->common);
+  if (x == nullptr) fail("solve failed (" + status_note(impl_->common.status) + ")");
+  Eigen::MatrixXd X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(x->x), B.rows(),
+                                                        B.cols());
+  cholmod_free_dense(&x, &impl_->common);
+  return X;
+}
+
+}  // namespace blend::solvers
