@@ -39,6 +39,8 @@ using Run = std::function<int()>;
 void add_info(CLI::App& app, Run& run);
 void add_generate(CLI::App& app, Run& run);
 void add_demo(CLI::App& app, Run& run);
+void add_segment(CLI::App& app, Run& run);    // experiments/cmd_segment.cpp
+void add_thinplate(CLI::App& app, Run& run);  // experiments/cmd_segment.cpp
 
 /// Wall-clock seconds of named stages, in order.
 class StageTimer {

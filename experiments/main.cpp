@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   add_info(app, run);
   add_generate(app, run);
   add_demo(app, run);
+  add_segment(app, run);
+  add_thinplate(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

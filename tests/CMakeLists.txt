@@ -22,3 +22,8 @@ add_test(NAME install_consumer
          COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
+
+# The CLI tests run the blend program.
+if(TARGET blend AND TARGET cli_test)
+  add_dependencies(cli_test blend)
+endif()

@@ -1,0 +1,128 @@
+// The blend program end to end: exit codes, messages, outputs.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+Result blend_run(const std::string& args) {
+  const std::string exe = std::string(BLEND_BINARY_DIR) + "/experiments/blend";
+  const std::string cmd = exe + " " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("blend-cli-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(Cli, UnknownSubcommandIsAUsageError) {
+  const auto r = blend_run("frobnicate");
+  EXPECT_EQ(r.code, 2) << r.output;
+}
+
+TEST_F(Cli, HelpListsTheSubcommands) {
+  const auto r = blend_run("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* sub : {"info", "generate", "demo"})
+    EXPECT_NE(r.output.find(sub), std::string::npos) << sub;
+}
+
+TEST_F(Cli, InfoOnAMissingFileNamesItAndExitsWithIoCode) {
+  const auto r = blend_run("info " + path("nope.off"));
+  EXPECT_EQ(r.code, 5) << r.output;
+  EXPECT_NE(r.output.find("nope.off"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, GenerateThenInfoReportsTheTopology) {
+  ASSERT_EQ(blend_run("-q generate sphere --subdivisions 2 --out " + path("s.off")).code, 0);
+  const auto r = blend_run("info --json " + path("s.off"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["vertices"], 162);
+  EXPECT_EQ(j["boundary_loops"], 0);
+  EXPECT_EQ(j["genus"], 0);
+  EXPECT_EQ(j["valid"], true);
+}
+
+TEST_F(Cli, InfoReportsNonManifoldFacesTheReaderSkipped) {
+  {
+    std::ofstream f(path("fin.obj"));
+    f << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n";
+  }
+  const auto r = blend_run("info --strict " + path("fin.obj"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("skipped"), std::string::npos) << r.output;
+  // Without --strict the report is printed and the exit code is 0.
+  EXPECT_EQ(blend_run("info " + path("fin.obj")).code, 0);
+}
+
+TEST_F(Cli, GeneratePatchWritesGroundTruth) {
+  const auto r = blend_run("-q generate bump --resolution 21 --count 2 --out " + path("b.ply") +
+                           " --truth " + path("b.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(path("b.json"));
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["feature_id"].size(), 21u * 21u);
+  EXPECT_EQ(j["features"].size(), 2u);
+  int on_feature = 0;
+  for (const auto& id : j["feature_id"]) on_feature += id.get<int>() >= 0;
+  EXPECT_GT(on_feature, 0);
+  EXPECT_LT(on_feature, 21 * 21);
+}
+
+TEST_F(Cli, BadGeneratorOptionIsInvalidInputAndWritesNothing) {
+  const auto r = blend_run("generate bump --resolution 1 --out " + path("b.ply"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("resolution"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("b.ply")));
+  EXPECT_EQ(blend_run("generate bump --shape hexagon --out " + path("b.ply")).code, 3);
+}
+
+TEST_F(Cli, DemoWritesOutputsAndAManifest) {
+  const auto r = blend_run("-q demo --patch-resolution 33 --out " + path("demo"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(path("demo/manifest.json"));
+  ASSERT_TRUE(in.good());
+  const auto m = nlohmann::json::parse(in);
+  EXPECT_EQ(m["program"], "blend");
+  EXPECT_FALSE(m["version"].get<std::string>().empty());
+  ASSERT_GE(m["timings"].size(), 3u);
+  for (const auto& s : m["timings"]) EXPECT_GE(s["seconds"].get<double>(), 0.0);
+  for (const auto& o : m["outputs"]) {
+    EXPECT_TRUE(fs::exists(o["path"].get<std::string>()));
+    EXPECT_EQ(o["sha256"].get<std::string>().size(), 64u);
+  }
+  EXPECT_EQ(m["diagnostics"]["base"]["genus"], 0);
+  EXPECT_EQ(m["diagnostics"]["patch"]["vertices"], 33 * 33);
+}
