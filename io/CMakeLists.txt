@@ -5,5 +5,6 @@ add_library(libblend::blend_io ALIAS blend_io)
 target_include_directories(blend_io PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/libblend>)
-target_link_libraries(blend_io PUBLIC blend_core nlohmann_json::nlohmann_json)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+target_link_libraries(blend_io PUBLIC blend_core nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 target_compile_options(blend_io PRIVATE -Wall -Wextra)

@@ -1,11 +1,9 @@
 #pragma once
-// SHA-256 (FIPS 180-4) for provenance manifests: content hashes of input
-// meshes and configuration files. Self-contained implementation (no OpenSSL
-// dependency for the library's consumers); checked against the NIST test
-// vectors in tests/io_test.cpp.
+// SHA-256 content hashes for provenance manifests (input meshes, configs),
+// computed with OpenSSL's libcrypto (EVP interface).
 #include <cstddef>
-#include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -15,6 +13,9 @@ namespace blend::io {
 class Sha256 {
  public:
   Sha256();
+  ~Sha256();
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
   void update(const void* data, std::size_t size);
   void update(std::string_view s) { update(s.data(), s.size()); }
   /// Lower-case hex digest (64 characters). Finalizes: the object must not be
@@ -22,13 +23,8 @@ class Sha256 {
   std::string hex_digest();
 
  private:
-  void block(const unsigned char* p);
-  std::uint32_t h_[8];
-  unsigned char buf_[64];
-  std::size_t buf_len_ = 0;
-  std::uint64_t total_ = 0;
-  bool finished_ = false;
-  std::string digest_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 /// SHA-256 of a byte string, lower-case hex.

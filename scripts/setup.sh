@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake ccache pkg-config
   libopenmesh-dev libeigen3-dev libsuitesparse-dev libceres-dev libopenexr-dev
   libgtest-dev libgmock-dev libbenchmark-dev libbenchmark-tools
-  libnanoflann-dev nlohmann-json3-dev libcli11-dev
+  libnanoflann-dev nlohmann-json3-dev libcli11-dev libssl-dev
 )
 
 missing=()
