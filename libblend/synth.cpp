@@ -39,8 +39,8 @@ void require_positive(const std::string& where, const char* name, double x) {
 
 void require_in(const std::string& where, const char* name, double x, double lo, double hi) {
   if (!std::isfinite(x) || x < lo || x > hi) {
-    fail(where, std::string(name) + " must be in [" + fmt(lo) + ", " + fmt(hi) + "], got " +
-                    fmt(x));
+    fail(where,
+         std::string(name) + " must be in [" + fmt(lo) + ", " + fmt(hi) + "], got " + fmt(x));
   }
 }
 
@@ -132,7 +132,8 @@ double perlin(double x, double y, std::uint64_t seed) {
 double fbm(const Feature& f, const Eigen::Vector2d& uv) {
   double sum = 0.0, wsum = 0.0, w = 1.0, freq = 1.0 / f.wavelength;
   for (int k = 0; k < f.octaves; ++k) {
-    const std::uint64_t sk = mix64(f.seed + 0x632BE59BD9B4E019ull * static_cast<std::uint64_t>(k + 1));
+    const std::uint64_t sk =
+        mix64(f.seed + 0x632BE59BD9B4E019ull * static_cast<std::uint64_t>(k + 1));
     // A per-octave lattice offset, so lattice zeros of the octaves do not line up.
     const double ox = static_cast<double>(mix64(sk ^ 1) >> 11) * 0x1.0p-53 * 64.0;
     const double oy = static_cast<double>(mix64(sk ^ 2) >> 11) * 0x1.0p-53 * 64.0;
@@ -272,8 +273,7 @@ Domain disk_domain(const PatchOptions& o) {
     while (a < n_in || b < n_out) {
       // Advance on the ring whose next vertex has the smaller angle; angles
       // 2π(a+1)/n_in vs 2π(b+1)/n_out compared exactly in integers.
-      const bool advance_out =
-          a == n_in || (b < n_out && (b + 1) * n_in <= (a + 1) * n_out);
+      const bool advance_out = a == n_in || (b < n_out && (b + 1) * n_in <= (a + 1) * n_out);
       if (advance_out) {
         d.tris.push_back({in(a), out(b), out(b + 1)});
         ++b;
@@ -293,8 +293,8 @@ Domain make_domain(const PatchOptions& o) {
 /// Builds the patch mesh and ground truth from the domain and per-vertex
 /// heights / mask / ids (all already sized to the domain's vertex count).
 Patch finish_patch(const std::string& where, const PatchOptions& o, const Domain& d,
-                   std::vector<double> height, std::vector<std::uint8_t> mask,
-                   std::vector<int> id, std::vector<Feature> features) {
+                   std::vector<double> height, std::vector<std::uint8_t> mask, std::vector<int> id,
+                   std::vector<Feature> features) {
   const auto n = static_cast<Eigen::Index>(d.uv.size());
   Patch p;
   p.uv.resize(n, 2);
@@ -450,8 +450,9 @@ Mesh blade(const BladeOptions& o) {
     // sides would cross for Δ ≳ 2.4·t. Require Δ ≤ 2·t.
     const double step = std::abs(o.twist_deg) * kPi / 180.0 / (o.n_span - 1);
     if (step > 2.0 * o.thickness) {
-      const auto need =
-          static_cast<long long>(std::ceil(std::abs(o.twist_deg) * kPi / 180.0 / (2.0 * o.thickness))) + 1;
+      const auto need = static_cast<long long>(
+                            std::ceil(std::abs(o.twist_deg) * kPi / 180.0 / (2.0 * o.thickness))) +
+                        1;
       fail(where, "twist of " + fmt(o.twist_deg) + " deg over n_span " + std::to_string(o.n_span) +
                       " sections is too coarse for thickness " + fmt(o.thickness) +
                       " (the sides would self-intersect at the trailing edge); use n_span >= " +
@@ -466,8 +467,8 @@ Mesh blade(const BladeOptions& o) {
   for (int i = 0; i <= N; ++i) {
     const double x = i == N ? 1.0 : 0.5 * (1.0 - std::cos(kPi * i / N));
     const double yt = 5.0 * t *
-                      (0.2969 * std::sqrt(x) - 0.1260 * x - 0.3516 * x * x +
-                       0.2843 * x * x * x - 0.1036 * x * x * x * x);
+                      (0.2969 * std::sqrt(x) - 0.1260 * x - 0.3516 * x * x + 0.2843 * x * x * x -
+                       0.1036 * x * x * x * x);
     double yc = 0.0, slope = 0.0;
     if (m > 0.0) {
       if (x < p) {
@@ -517,10 +518,9 @@ Mesh blade(const BladeOptions& o) {
       cap.clear();
       break;
     }
-    const bool use02 =
-        ok02 && (!ok13 || q[0] == q[1] || q[2] == q[3] ||
-                 (section[q[0]] - section[q[2]]).squaredNorm() <=
-                     (section[q[1]] - section[q[3]]).squaredNorm());
+    const bool use02 = ok02 && (!ok13 || q[0] == q[1] || q[2] == q[3] ||
+                                (section[q[0]] - section[q[2]]).squaredNorm() <=
+                                    (section[q[1]] - section[q[3]]).squaredNorm());
     for (const auto& tr : use02 ? d02 : d13) {
       if (tr[0] == tr[1] || tr[1] == tr[2] || tr[0] == tr[2]) continue;
       cap.push_back(tr);
@@ -578,8 +578,8 @@ Mesh cylinder(const CylinderOptions& o) {
     const double z = j == L - 1 ? o.height : o.height * j / (L - 1);
     for (int i = 0; i < A; ++i) {
       const double a = 2.0 * kPi * i / A;
-      V.row(static_cast<Eigen::Index>(j) * A + i) << o.radius * std::cos(a),
-          o.radius * std::sin(a), z;
+      V.row(static_cast<Eigen::Index>(j) * A + i) << o.radius * std::cos(a), o.radius * std::sin(a),
+          z;
     }
   }
   const Eigen::Index nf = 2 * static_cast<Eigen::Index>(A) * (L - 1) + (o.capped ? 2 * A : 0);
@@ -644,7 +644,8 @@ Mesh sphere(const SphereOptions& o) {
     P.row(static_cast<Eigen::Index>(i)) = (o.radius * V[i].normalized()).transpose();
   }
   MatX3i F(static_cast<Eigen::Index>(T.size()), 3);
-  for (size_t i = 0; i < T.size(); ++i) F.row(static_cast<Eigen::Index>(i)) << T[i][0], T[i][1], T[i][2];
+  for (size_t i = 0; i < T.size(); ++i)
+    F.row(static_cast<Eigen::Index>(i)) << T[i][0], T[i][1], T[i][2];
   return make_mesh(P, F);
 }
 
@@ -659,7 +660,8 @@ Mesh plane(const PlaneOptions& o) {
   MatX3 V(static_cast<Eigen::Index>(nx) * ny, 3);
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i)
-      V.row(static_cast<Eigen::Index>(j) * nx + i) << o.size_x * (static_cast<double>(i) / (nx - 1) - 0.5),
+      V.row(static_cast<Eigen::Index>(j) * nx + i)
+          << o.size_x * (static_cast<double>(i) / (nx - 1) - 0.5),
           o.size_y * (static_cast<double>(j) / (ny - 1) - 0.5), 0.0;
   MatX3i F(2 * static_cast<Eigen::Index>(nx - 1) * (ny - 1), 3);
   Eigen::Index f = 0;
@@ -743,8 +745,8 @@ Patch bump_patch(const BumpOptions& o) {
   require_positive(where, "sigma", o.sigma);
   const double margin = 3.0 * o.sigma;
   if (o.count > 0 && !(margin < half_extent(o.patch))) {
-    fail(where, "sigma " + fmt(o.sigma) + " too large: a bump needs 3·sigma < size/2 = " +
-                    fmt(half_extent(o.patch)));
+    fail(where, "sigma " + fmt(o.sigma) +
+                    " too large: a bump needs 3·sigma < size/2 = " + fmt(half_extent(o.patch)));
   }
   Rng rng(o.patch.seed);
   std::vector<Feature> features;
@@ -808,7 +810,8 @@ Patch scratch_patch(const ScratchOptions& o) {
     std::vector<Eigen::Vector2d> pts;
     bool ok = true;
     for (int k = 0; k <= kSamples && ok; ++k) {
-      const Eigen::Vector2d q = scratch_point(f, o.length * (static_cast<double>(k) / kSamples - 0.5));
+      const Eigen::Vector2d q =
+          scratch_point(f, o.length * (static_cast<double>(k) / kSamples - 0.5));
       ok = boundary_distance(o.patch, q) >= margin;
       for (const auto& other : samples)
         for (const auto& r : other) ok = ok && (q - r).squaredNorm() >= sep2;
@@ -823,8 +826,7 @@ Patch scratch_patch(const ScratchOptions& o) {
                       "reduce count, length or width, or enlarge the patch");
   }
   const Domain d = make_domain(o.patch);
-  return analytic_patch(where, o.patch, d, std::move(features),
-                        o.patch.mask_fraction * o.depth);
+  return analytic_patch(where, o.patch, d, std::move(features), o.patch.mask_fraction * o.depth);
 }
 
 Patch cage_patch(const CageOptions& o) {
@@ -868,8 +870,8 @@ Patch cage_patch(const CageOptions& o) {
       const long long i0 = rng.integer(lo, hi), j0 = rng.integer(lo, hi);
       bool ok = true;
       for (const auto& c : corner) {
-        const bool apart = i0 >= c[0] + m + 2 || c[0] >= i0 + m + 2 || j0 >= c[1] + m + 2 ||
-                           c[1] >= j0 + m + 2;
+        const bool apart =
+            i0 >= c[0] + m + 2 || c[0] >= i0 + m + 2 || j0 >= c[1] + m + 2 || c[1] >= j0 + m + 2;
         ok = ok && apart;
       }
       if (ok) corner.push_back({i0, j0});
@@ -890,13 +892,14 @@ Patch cage_patch(const CageOptions& o) {
     auto gid = [&](long long i, long long j) { return static_cast<int>(j * n + i); };
     for (size_t k = 0; k < corner.size(); ++k) {
       const long long i0 = corner[k][0], j0 = corner[k][1], i1 = i0 + m, j1 = j0 + m;
-      const Eigen::Vector2d c = 0.5 * (d.uv[static_cast<size_t>(gid(i0, j0))] +
-                                       d.uv[static_cast<size_t>(gid(i1, j1))]);
-      const double side = d.uv[static_cast<size_t>(gid(i1, j0))].x() -
-                          d.uv[static_cast<size_t>(gid(i0, j0))].x();
+      const Eigen::Vector2d c =
+          0.5 * (d.uv[static_cast<size_t>(gid(i0, j0))] + d.uv[static_cast<size_t>(gid(i1, j1))]);
+      const double side =
+          d.uv[static_cast<size_t>(gid(i1, j0))].x() - d.uv[static_cast<size_t>(gid(i0, j0))].x();
       features.push_back(make_feature(c, side));
       for (long long j = j0; j < j1; ++j)
-        for (long long i = i0; i < i1; ++i) cell_cage[static_cast<size_t>(j * (n - 1) + i)] = static_cast<int>(k);
+        for (long long i = i0; i < i1; ++i)
+          cell_cage[static_cast<size_t>(j * (n - 1) + i)] = static_cast<int>(k);
       for (long long j = j0; j <= j1; ++j)
         for (long long i = i0; i <= i1; ++i) {
           const auto v = static_cast<size_t>(gid(i, j));
@@ -912,13 +915,15 @@ Patch cage_patch(const CageOptions& o) {
       for (long long i = i1; i > i0; --i) loop.push_back(gid(i, j1));
       for (long long j = j1; j > j0; --j) loop.push_back(gid(i0, j));
       // layer[q][l]: vertex of loop position q at wall layer l (0 = ground).
-      std::vector<std::vector<int>> layer(loop.size(), std::vector<int>(static_cast<size_t>(L) + 1));
+      std::vector<std::vector<int>> layer(loop.size(),
+                                          std::vector<int>(static_cast<size_t>(L) + 1));
       for (size_t q = 0; q < loop.size(); ++q) {
         layer[q][0] = loop[q];
         for (long long l = 1; l <= L; ++l) {
           layer[q][static_cast<size_t>(l)] = static_cast<int>(d.uv.size());
           d.uv.push_back(d.uv[static_cast<size_t>(loop[q])]);
-          height.push_back(l == L ? o.height : o.height * static_cast<double>(l) / static_cast<double>(L));
+          height.push_back(l == L ? o.height
+                                  : o.height * static_cast<double>(l) / static_cast<double>(L));
           mask.push_back(1);
           id.push_back(static_cast<int>(k));
         }
@@ -948,9 +953,11 @@ Patch cage_patch(const CageOptions& o) {
 
   // Lifted footprints (disk shape or vertical_walls = false).
   const double half = 0.5 * o.side;
-  const double margin = (o.patch.shape == PatchShape::square ? half : half * std::sqrt(2.0)) + 2.0 * h;
+  const double margin =
+      (o.patch.shape == PatchShape::square ? half : half * std::sqrt(2.0)) + 2.0 * h;
   if (o.count > 0 && !(margin < half_extent(o.patch))) {
-    fail(where, "a cage of side " + fmt(o.side) + " does not fit the patch with a 2-spacing margin");
+    fail(where,
+         "a cage of side " + fmt(o.side) + " does not fit the patch with a 2-spacing margin");
   }
   for (long long t = 0; t < tries && static_cast<int>(features.size()) < o.count; ++t) {
     const Eigen::Vector2d c = random_point(rng, o.patch, margin);

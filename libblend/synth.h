@@ -22,10 +22,9 @@
 // blend::InvalidInput with a message naming the offending option (resolution
 // below its minimum or above its maximum, non-positive or non-finite length,
 // a patch too large for its curved support, features that cannot be placed).
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "libblend/mesh.h"
 
@@ -38,16 +37,17 @@ namespace blend::synth {
 /// Turbine-blade-like closed body: a NACA 4-digit airfoil section extruded
 /// along +z, linearly tapered and twisted. Defaults give a NACA 4412 section.
 struct BladeOptions {
-  double max_camber = 0.04;       ///< NACA m, fraction of chord, in [0, 0.095]
-  double camber_position = 0.4;   ///< NACA p, fraction of chord, in (0, 1) (ignored if m = 0)
-  double thickness = 0.12;        ///< NACA t, fraction of chord, in (0, 0.4]
-  double chord = 1.0;             ///< root chord length (absolute, > 0)
-  double span = 3.0;              ///< blade length along +z (absolute, > 0)
-  double twist_deg = 15.0;        ///< section rotation at the tip about +z (CCW), linear in z
-  double taper = 0.7;             ///< tip chord / root chord, in (0, 10]
-  double twist_axis = 0.25;       ///< chord fraction of the point on the z axis (twist centre)
-  int n_around = 96;              ///< vertices around each section: even, in [8, 100000]
-  int n_span = 48;                ///< sections along the span, in [2, 100000]
+  double max_camber = 0.04;      ///< NACA m, fraction of chord, in [0, 0.095]
+  double camber_position = 0.4;  ///< NACA p, fraction of chord, in [0.05, 0.95] (ignored if m = 0)
+  double thickness = 0.12;       ///< NACA t, fraction of chord, in (0, 0.4]
+  double chord = 1.0;            ///< root chord length (absolute, > 0)
+  double span = 3.0;             ///< blade length along +z (absolute, > 0)
+  double twist_deg = 15.0;       ///< tip rotation about +z (CCW), linear in z, in [−360, 360]
+  double taper = 0.7;            ///< tip chord / root chord, in (0, 10]
+  /// Chord fraction of the point kept on the z axis (twist centre), in [−10, 10].
+  double twist_axis = 0.25;
+  int n_around = 96;  ///< vertices around each section: even, in [8, 100000]
+  int n_span = 48;    ///< sections along the span, in [2, 100000]
 };
 
 /// Closed, manifold, genus-0 blade mesh (Euler characteristic 2, positive
@@ -83,11 +83,11 @@ Mesh blade(const BladeOptions& options = {});
 
 /// Circular cylinder around the z axis, z ∈ [0, height].
 struct CylinderOptions {
-  double radius = 1.0;   ///< absolute, > 0
-  double height = 2.0;   ///< absolute, > 0
-  int n_around = 64;     ///< vertices per ring, in [3, 1000000]
-  int n_along = 32;      ///< rings along the axis (including both ends), in [2, 1000000]
-  bool capped = false;   ///< false: open tube; true: closed by two fans to axis vertices
+  double radius = 1.0;  ///< absolute, > 0
+  double height = 2.0;  ///< absolute, > 0
+  int n_around = 64;    ///< vertices per ring, in [3, 1000000]
+  int n_along = 32;     ///< rings along the axis (including both ends), in [2, 1000000]
+  bool capped = false;  ///< false: open tube; true: closed by two fans to axis vertices
 };
 
 /// Open tube (two boundary loops, Euler characteristic 0, n_around·n_along
@@ -162,11 +162,11 @@ enum class FeatureKind { bump, scratch, cage, noise };
 /// degenerate triangles.
 struct PatchOptions {
   PatchShape shape = PatchShape::square;
-  double size = 1.0;           ///< side (square) or diameter (disk), absolute, > 0
-  int resolution = 65;         ///< vertices along a side / across the diameter, in [3, 10000]
+  double size = 1.0;    ///< side (square) or diameter (disk), absolute, > 0
+  int resolution = 65;  ///< vertices along a side / across the diameter, in [3, 10000]
   SupportKind support = SupportKind::flat;
-  double support_radius = 2.0; ///< R of the cylinder or sphere support (> 0; unused when flat)
-  std::uint64_t seed = 1;      ///< feature placement / noise seed
+  double support_radius = 2.0;  ///< R of the cylinder or sphere support (> 0; unused when flat)
+  std::uint64_t seed = 1;       ///< feature placement / noise seed
   /// Ground-truth threshold: a bump/scratch vertex is a feature vertex when
   /// |height| > mask_fraction·|amplitude| (default 2%, in (0, 1)).
   double mask_fraction = 0.02;
@@ -176,20 +176,22 @@ struct PatchOptions {
 /// Fields that do not apply to a kind are 0.
 struct Feature {
   FeatureKind kind = FeatureKind::bump;
-  Eigen::Vector2d center = Eigen::Vector2d::Zero();  ///< bump/cage centre, scratch midpoint, (0,0) for noise
+  /// Bump / cage centre, scratch midpoint, (0, 0) for noise.
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
   /// Signed peak height along the normal: bump amplitude, −depth for a
   /// scratch, +height for a cage, noise amplitude (bound on |height|).
   double amplitude = 0.0;
-  double sigma = 0.0;   ///< Gaussian σ: bump radial profile, scratch cross-section (= width/4)
+  double sigma = 0.0;  ///< Gaussian σ: bump radial profile, scratch cross-section (= width/4)
   /// Radius in (u, v) beyond which the feature contributes less than
   /// mask_fraction·|amplitude|: bump σ·sqrt(2 ln(1/mask_fraction)); scratch
   /// half-width of that band around its curve; cage half-diagonal; noise 0.
   double radius = 0.0;
   double width = 0.0;   ///< scratch width (4σ); cage footprint side along u
   double length = 0.0;  ///< scratch arc length; cage footprint side along v
-  Eigen::Vector2d direction = Eigen::Vector2d::Zero();  ///< scratch unit tangent at the midpoint; cage (1, 0)
-  double bend = 0.0;    ///< scratch total turning angle in radians (CCW > 0); 0 = straight
-  double fade = 0.0;    ///< scratch: fraction of the length over which depth fades in at each end
+  /// Scratch unit tangent at the midpoint; cage (1, 0).
+  Eigen::Vector2d direction = Eigen::Vector2d::Zero();
+  double bend = 0.0;  ///< scratch total turning angle in radians (CCW > 0); 0 = straight
+  double fade = 0.0;  ///< scratch: fraction of the length over which depth fades in at each end
   // Noise only (fractal gradient noise, see noise_patch):
   double wavelength = 0.0;  ///< base-octave wavelength (absolute)
   int octaves = 0;
@@ -201,7 +203,8 @@ struct Feature {
 /// Analytic height of one feature at parameter point uv (no boundary fade,
 /// cage walls not included: a cage is `amplitude` on its closed footprint and
 /// 0 elsewhere). Summing over a patch's features gives Patch::height at every
-/// vertex except noise-fade band vertices and cage wall vertices.
+/// vertex except those in the noise fade band and, for snapped cages (vertical
+/// walls), the footprint-border and wall vertices.
 double feature_height(const Feature& feature, const Eigen::Vector2d& uv);
 
 /// Support surface point S(u, v) and unit normal n(u, v) of a patch's
@@ -212,13 +215,13 @@ Eigen::Vector3d support_normal(const PatchOptions& options, const Eigen::Vector2
 /// A generated patch and its ground truth. All per-vertex arrays have one
 /// entry (row) per mesh vertex, in vertex-index order.
 struct Patch {
-  Mesh mesh;                          ///< p_i = support.row(i) + height[i]·normal.row(i)
+  Mesh mesh;                               ///< p_i = support.row(i) + height[i]·normal.row(i)
   std::vector<std::uint8_t> feature_mask;  ///< 1 on a feature (rule per generator), else 0
-  std::vector<int> feature_id;        ///< index into `features` where mask = 1, else −1
+  std::vector<int> feature_id;             ///< index into `features` where mask = 1, else −1
   std::vector<Feature> features;
-  MatX3 support;                      ///< smooth support S(u_i, v_i): the ideal thin plate
-  MatX3 normal;                       ///< unit support normal n(u_i, v_i)
-  std::vector<double> height;         ///< signed detail height above the support
+  MatX3 support;               ///< smooth support S(u_i, v_i): the ideal thin plate
+  MatX3 normal;                ///< unit support normal n(u_i, v_i)
+  std::vector<double> height;  ///< signed detail height above the support
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> uv;  ///< parameter coords
 };
 

@@ -168,8 +168,8 @@ TEST(SynthBlade, ExtremeSectionsStayClosedAndCapsTile) {
         for (int a : {8, 64}) {
           SCOPED_TRACE("m " + std::to_string(m) + " p " + std::to_string(p) + " t " +
                        std::to_string(t) + " n_around " + std::to_string(a));
-          const BladeOptions o{.max_camber = m, .camber_position = p, .thickness = t,
-                               .n_around = a, .n_span = 16};
+          const BladeOptions o{
+              .max_camber = m, .camber_position = p, .thickness = t, .n_around = a, .n_span = 16};
           const Mesh mesh = blade(o);
           EXPECT_FALSE(has_boundary(mesh));
           EXPECT_EQ(euler(mesh), 2);
@@ -183,8 +183,14 @@ TEST(SynthBlade, VolumeMatchesNacaSectionArea) {
   // NACA section area (closed TE) = 0.68088·t·c²; with linear taper the
   // volume is 0.68088·t·c0²·span·(τ² + τ + 1)/3.
   for (double twist : {0.0, 15.0}) {
-    BladeOptions o{.max_camber = 0.0, .thickness = 0.15, .chord = 1.5, .span = 4.0,
-                   .twist_deg = twist, .taper = 0.5, .n_around = 400, .n_span = 60};
+    BladeOptions o{.max_camber = 0.0,
+                   .thickness = 0.15,
+                   .chord = 1.5,
+                   .span = 4.0,
+                   .twist_deg = twist,
+                   .taper = 0.5,
+                   .n_around = 400,
+                   .n_span = 60};
     const double tau = o.taper;
     const double expected =
         0.68088 * o.thickness * o.chord * o.chord * o.span * (tau * tau + tau + 1.0) / 3.0;
@@ -206,7 +212,8 @@ TEST(SynthBlade, TrailingEdgeIsASharpWedge) {
   const auto he = m.find_halfedge(VH(0), VH(A));
   ASSERT_TRUE(he.is_valid());
   const Eigen::Vector3d n0 = area_vector(m, m.face_handle(he)).normalized();
-  const Eigen::Vector3d n1 = area_vector(m, m.face_handle(m.opposite_halfedge_handle(he))).normalized();
+  const Eigen::Vector3d n1 =
+      area_vector(m, m.face_handle(m.opposite_halfedge_handle(he))).normalized();
   EXPECT_GT(std::acos(std::clamp(n0.dot(n1), -1.0, 1.0)) * 180.0 / kPi, 150.0);
 }
 
@@ -221,8 +228,12 @@ TEST(SynthBlade, LeadingEdgeIsRoundWithNacaRadius) {
   // Fine resolution: circle through the LE vertex and its neighbours has the
   // NACA leading-edge radius 1.1019·t²·c (c = 2 here: the radius scales with chord).
   for (double camber : {0.0, 0.04}) {
-    BladeOptions o{.max_camber = camber, .thickness = 0.12, .chord = 2.0, .twist_deg = 0.0,
-                   .n_around = 1024, .n_span = 2};
+    BladeOptions o{.max_camber = camber,
+                   .thickness = 0.12,
+                   .chord = 2.0,
+                   .twist_deg = 0.0,
+                   .n_around = 1024,
+                   .n_span = 2};
     const Mesh m = blade(o);
     const int N = o.n_around / 2;
     const double r = circumradius(pos(m, N - 1), pos(m, N), pos(m, N + 1));
@@ -243,8 +254,9 @@ TEST(SynthBlade, TwistRotatesAndTaperScalesTheTipChord) {
   const int A = o.n_around, N = A / 2, tip = (o.n_span - 1) * A;
   const Eigen::Vector3d root_chord = pos(m, 0) - pos(m, N);
   const Eigen::Vector3d tip_chord = pos(m, tip) - pos(m, tip + N);
-  const double rotation = std::atan2(root_chord.x() * tip_chord.y() - root_chord.y() * tip_chord.x(),
-                                     root_chord.x() * tip_chord.x() + root_chord.y() * tip_chord.y());
+  const double rotation =
+      std::atan2(root_chord.x() * tip_chord.y() - root_chord.y() * tip_chord.x(),
+                 root_chord.x() * tip_chord.x() + root_chord.y() * tip_chord.y());
   EXPECT_NEAR(rotation * 180.0 / kPi, o.twist_deg, 1e-9);
   EXPECT_NEAR(root_chord.norm(), o.chord, 1e-12);
   EXPECT_NEAR(tip_chord.norm(), o.chord * o.taper, 1e-12);
@@ -303,13 +315,14 @@ TEST(SynthCylinder, OpenTubeHasTwoBoundaryLoopsAndExactRadius) {
 }
 
 TEST(SynthCylinder, CappedIsClosedWithPrismVolume) {
-  const CylinderOptions o{.radius = 0.8, .height = 2.5, .n_around = 24, .n_along = 5,
-                          .capped = true};
+  const CylinderOptions o{
+      .radius = 0.8, .height = 2.5, .n_around = 24, .n_along = 5, .capped = true};
   const Mesh m = cylinder(o);
   EXPECT_FALSE(has_boundary(m));
   EXPECT_TRUE(all_vertices_manifold(m));
   EXPECT_EQ(euler(m), 2);
-  const double prism = 0.5 * o.n_around * o.radius * o.radius * std::sin(2 * kPi / o.n_around) * o.height;
+  const double prism =
+      0.5 * o.n_around * o.radius * o.radius * std::sin(2 * kPi / o.n_around) * o.height;
   EXPECT_NEAR(signed_volume(m), prism, 1e-12 * prism);
 }
 
@@ -375,20 +388,28 @@ enum class Gen { bump, scratch, cage, noise };
 const Gen kGens[] = {Gen::bump, Gen::scratch, Gen::cage, Gen::noise};
 const char* name(Gen g) {
   switch (g) {
-    case Gen::bump: return "bump";
-    case Gen::scratch: return "scratch";
-    case Gen::cage: return "cage";
-    case Gen::noise: return "noise";
+    case Gen::bump:
+      return "bump";
+    case Gen::scratch:
+      return "scratch";
+    case Gen::cage:
+      return "cage";
+    case Gen::noise:
+      return "noise";
   }
   return "?";
 }
 
 Patch generate(Gen g, const PatchOptions& p) {
   switch (g) {
-    case Gen::bump: return bump_patch({.patch = p});
-    case Gen::scratch: return scratch_patch({.patch = p});
-    case Gen::cage: return cage_patch({.patch = p});
-    case Gen::noise: return noise_patch({.patch = p});
+    case Gen::bump:
+      return bump_patch({.patch = p});
+    case Gen::scratch:
+      return scratch_patch({.patch = p});
+    case Gen::cage:
+      return cage_patch({.patch = p});
+    case Gen::noise:
+      return noise_patch({.patch = p});
   }
   return {};
 }
@@ -397,8 +418,11 @@ std::vector<PatchOptions> all_layouts(int resolution) {
   std::vector<PatchOptions> out;
   for (auto shape : {PatchShape::square, PatchShape::disk})
     for (auto support : {SupportKind::flat, SupportKind::cylinder, SupportKind::sphere})
-      out.push_back({.shape = shape, .resolution = resolution, .support = support,
-                     .support_radius = 1.5, .seed = 7});
+      out.push_back({.shape = shape,
+                     .resolution = resolution,
+                     .support = support,
+                     .support_radius = 1.5,
+                     .seed = 7});
   return out;
 }
 
@@ -525,10 +549,15 @@ TEST(SynthPatch, RejectsBadOptions) {
   expect_invalid([] { noise_patch({.patch = {.size = std::nan("")}}); }, "size");
   expect_invalid([] { bump_patch({.patch = {.mask_fraction = 0.0}}); }, "mask_fraction");
   expect_invalid(
-      [] { bump_patch({.patch = {.size = 7.0, .support = SupportKind::cylinder, .support_radius = 1.0}}); },
+      [] {
+        bump_patch(
+            {.patch = {.size = 7.0, .support = SupportKind::cylinder, .support_radius = 1.0}});
+      },
       "cylinder");
   expect_invalid(
-      [] { bump_patch({.patch = {.size = 2.5, .support = SupportKind::sphere, .support_radius = 1.0}}); },
+      [] {
+        bump_patch({.patch = {.size = 2.5, .support = SupportKind::sphere, .support_radius = 1.0}});
+      },
       "hemisphere");
   expect_invalid(
       [] { bump_patch({.patch = {.support = SupportKind::sphere, .support_radius = -1.0}}); },
@@ -550,8 +579,8 @@ TEST(SynthPatch, RejectsBadOptions) {
   // A dent deeper than the curved support's radius would turn it inside out.
   expect_invalid(
       [] {
-        bump_patch({.patch = {.support = SupportKind::sphere, .support_radius = 0.8},
-                    .amplitude = -1.0});
+        bump_patch(
+            {.patch = {.support = SupportKind::sphere, .support_radius = 0.8}, .amplitude = -1.0});
       },
       "radius");
 }
@@ -559,8 +588,8 @@ TEST(SynthPatch, RejectsBadOptions) {
 // ---- bumps -------------------------------------------------------------------
 
 TEST(SynthBump, PeaksReachTheAmplitudeAndMaskFollowsHeight) {
-  const BumpOptions o{.patch = {.resolution = 129, .seed = 3}, .count = 4, .amplitude = 0.04,
-                      .sigma = 0.05};
+  const BumpOptions o{
+      .patch = {.resolution = 129, .seed = 3}, .count = 4, .amplitude = 0.04, .sigma = 0.05};
   const Patch p = bump_patch(o);
   ASSERT_EQ(p.features.size(), 4u);
   std::vector<double> peak(4, 0.0);
@@ -574,7 +603,8 @@ TEST(SynthBump, PeaksReachTheAmplitudeAndMaskFollowsHeight) {
     EXPECT_LE(p.height[i], o.amplitude * (1.0 + 1e-6));
     EXPECT_GE(p.height[i], 0.0);
     if (p.feature_id[i] >= 0) {
-      peak[static_cast<size_t>(p.feature_id[i])] = std::max(peak[static_cast<size_t>(p.feature_id[i])], p.height[i]);
+      peak[static_cast<size_t>(p.feature_id[i])] =
+          std::max(peak[static_cast<size_t>(p.feature_id[i])], p.height[i]);
     }
     masked += p.feature_mask[i];
   }
@@ -599,10 +629,10 @@ TEST(SynthBump, BumpsDoNotOverlapAndStayInside) {
       ASSERT_EQ(p.features.size(), 6u);
       for (size_t a = 0; a < p.features.size(); ++a) {
         const Eigen::Vector2d c = p.features[a].center;
-        const double d = shape == PatchShape::square ? 0.5 - c.cwiseAbs().maxCoeff() : 0.5 - c.norm();
+        const double d =
+            shape == PatchShape::square ? 0.5 - c.cwiseAbs().maxCoeff() : 0.5 - c.norm();
         EXPECT_GE(d, 3.0 * o.sigma - 1e-15);
-        for (size_t b = 0; b < a; ++b)
-          EXPECT_GE((c - p.features[b].center).norm(), 6.0 * o.sigma);
+        for (size_t b = 0; b < a; ++b) EXPECT_GE((c - p.features[b].center).norm(), 6.0 * o.sigma);
       }
     }
 }
@@ -616,8 +646,11 @@ TEST(SynthBump, NegativeAmplitudeMakesDents) {
 // ---- scratches -------------------------------------------------------------------
 
 TEST(SynthScratch, GroovesAreNegativeAndReachTheDepth) {
-  const ScratchOptions o{.patch = {.resolution = 257, .seed = 5}, .count = 3, .length = 0.4,
-                         .width = 0.03, .depth = 0.008};
+  const ScratchOptions o{.patch = {.resolution = 257, .seed = 5},
+                         .count = 3,
+                         .length = 0.4,
+                         .width = 0.03,
+                         .depth = 0.008};
   const Patch p = scratch_patch(o);
   ASSERT_EQ(p.features.size(), 3u);
   std::vector<double> deepest(3, 0.0);
@@ -642,7 +675,8 @@ TEST(SynthScratch, GroovesAreNegativeAndReachTheDepth) {
     EXPECT_GT(feature_height(f, f.center + 2.0 * o.width * side), -1e-6 * o.depth);
   }
   // The grooves are narrow: only a small fraction of the patch is marked.
-  const auto marked = static_cast<double>(std::count(p.feature_mask.begin(), p.feature_mask.end(), 1));
+  const auto marked =
+      static_cast<double>(std::count(p.feature_mask.begin(), p.feature_mask.end(), 1));
   EXPECT_LT(marked / static_cast<double>(p.height.size()), 0.1);
   EXPECT_GT(marked, 0.0);
 }
@@ -657,7 +691,8 @@ TEST(SynthScratch, StraightGroovesFadeAtTheirEnds) {
     EXPECT_EQ(feature_height(f, f.center - (half + 0.01) * f.direction), 0.0);
     // Fully deep over the middle, partly faded inside the fade zone.
     EXPECT_NEAR(feature_height(f, f.center + 0.25 * half * f.direction), -o.depth, 1e-15);
-    const double mid_fade = feature_height(f, f.center + (half - 0.5 * o.fade * f.length) * f.direction);
+    const double mid_fade =
+        feature_height(f, f.center + (half - 0.5 * o.fade * f.length) * f.direction);
     EXPECT_NEAR(mid_fade, -0.5 * o.depth, 1e-12);  // smoothstep(½) = ½
   }
 }
@@ -665,8 +700,8 @@ TEST(SynthScratch, StraightGroovesFadeAtTheirEnds) {
 // ---- cages -------------------------------------------------------------------------
 
 TEST(SynthCage, FootprintIsLiftedByExactlyTheHeightWithVerticalWalls) {
-  const CageOptions o{.patch = {.resolution = 81, .seed = 4}, .count = 3, .side = 0.15,
-                      .height = 0.05};
+  const CageOptions o{
+      .patch = {.resolution = 81, .seed = 4}, .count = 3, .side = 0.15, .height = 0.05};
   const Patch p = cage_patch(o);
   ASSERT_EQ(p.features.size(), 3u);
   const int n = o.patch.resolution;
@@ -710,33 +745,40 @@ TEST(SynthCage, FootprintIsLiftedByExactlyTheHeightWithVerticalWalls) {
 }
 
 TEST(SynthCage, LiftedFootprintsOnDiskAndCurvedSupport) {
-  for (auto support : {SupportKind::flat, SupportKind::cylinder}) {
-    const CageOptions o{.patch = {.shape = PatchShape::disk, .resolution = 61, .support = support},
-                        .count = 2, .side = 0.15, .height = 0.04};
-    const Patch p = cage_patch(o);
-    ASSERT_EQ(p.features.size(), 2u);
-    int lifted = 0;
-    for (size_t i = 0; i < p.height.size(); ++i) {
-      EXPECT_TRUE(p.height[i] == 0.0 || p.height[i] == o.height);
-      EXPECT_EQ(p.feature_mask[i] != 0, p.height[i] == o.height);
-      lifted += p.height[i] == o.height;
+  for (auto shape : {PatchShape::disk, PatchShape::square})
+    for (auto support : {SupportKind::flat, SupportKind::cylinder}) {
+      const CageOptions o{.patch = {.shape = shape, .resolution = 61, .support = support},
+                          .count = 2,
+                          .side = 0.15,
+                          .height = 0.04,
+                          .vertical_walls = false};
+      const Patch p = cage_patch(o);
+      ASSERT_EQ(p.mesh.n_vertices(), shape == PatchShape::square ? 61u * 61u : 1u + 3u * 30u * 31u);
+      EXPECT_EQ(euler(p.mesh), 1);
+      ASSERT_EQ(p.features.size(), 2u);
+      int lifted = 0;
+      for (size_t i = 0; i < p.height.size(); ++i) {
+        EXPECT_TRUE(p.height[i] == 0.0 || p.height[i] == o.height);
+        EXPECT_EQ(p.feature_mask[i] != 0, p.height[i] == o.height);
+        lifted += p.height[i] == o.height;
+      }
+      EXPECT_GT(lifted, 20);
     }
-    EXPECT_GT(lifted, 20);
-  }
 }
 
 // ---- noise ---------------------------------------------------------------------
 
 TEST(SynthNoise, BoundedNonTrivialAndFadedToZeroInTheBand) {
   for (auto shape : {PatchShape::square, PatchShape::disk}) {
-    const NoiseOptions o{.patch = {.shape = shape, .resolution = 101, .seed = 2}, .amplitude = 0.02,
-                         .band = 0.06};
+    const NoiseOptions o{
+        .patch = {.shape = shape, .resolution = 101, .seed = 2}, .amplitude = 0.02, .band = 0.06};
     const Patch p = noise_patch(o);
     ASSERT_EQ(p.features.size(), 1u);
     double sum = 0.0, sum2 = 0.0;
     for (size_t i = 0; i < p.height.size(); ++i) {
       const Eigen::Vector2d uv = p.uv.row(static_cast<Eigen::Index>(i)).transpose();
-      const double d = shape == PatchShape::square ? 0.5 - uv.cwiseAbs().maxCoeff() : 0.5 - uv.norm();
+      const double d =
+          shape == PatchShape::square ? 0.5 - uv.cwiseAbs().maxCoeff() : 0.5 - uv.norm();
       EXPECT_LE(std::abs(p.height[i]), o.amplitude);
       EXPECT_EQ(p.feature_mask[i] != 0, d > o.band);
       if (d <= o.band) {
