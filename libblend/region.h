@@ -1,0 +1,57 @@
+#pragma once
+// The base region (paper §3.2, figure 10; DESIGN.md stage 4): the part of the
+// base the thin-plate will be fitted onto, made a topological disk.
+#include <string>
+#include <vector>
+
+#include "libblend/mesh.h"
+
+namespace blend {
+
+enum class RegionMethod {
+  Rings,     ///< seed-and-grow: the seeds' k-ring (the paper's default)
+  Geodesic,  ///< base vertices within a geodesic radius of the seeds (paper's alternative)
+};
+
+struct RegionOptions {
+  RegionMethod method = RegionMethod::Geodesic;
+  /// Rings: ring count around the seeds.
+  int rings = 10;
+  /// Geodesic: radius (absolute, in base units). The fit stage sets it to
+  /// (1 + margin) × the thin-plate's geodesic extent from its references.
+  double radius = 0.0;
+};
+
+struct Region {
+  Mesh mesh;                     ///< the disk, with its own vertex/face numbering
+  std::vector<int> base_vertex;  ///< region vertex → base vertex
+  std::vector<int> base_face;    ///< region face → base face
+  int holes_filled = 0;          ///< enclosed holes added to make it a disk
+  int bowties_fixed = 0;         ///< non-manifold vertices resolved by adding their faces
+  /// Distance of each region vertex from the seeds: rings (Rings) or
+  /// geodesic edge-path length (Geodesic).
+  std::vector<double> seed_distance;
+  /// True when the region contains base boundary edges (open base).
+  bool touches_base_boundary = false;
+};
+
+/// Extracts the region around `seeds` (base vertex indices). Steps: select
+/// vertices (rings or geodesic radius), take the faces whose three vertices
+/// are selected, keep the edge-connected part holding the most seeds, fill
+/// enclosed holes (complement parts that touch neither the base boundary nor
+/// are the outer part, i.e. the largest remaining one on a closed base),
+/// resolve bow-tie vertices by adding their faces, and check the result is
+/// a disk (one boundary loop, Euler characteristic 1).
+/// Throws InvalidInput for empty/out-of-range seeds or a non-positive
+/// radius, TopologyError when no face is selected, the region would cover a
+/// whole closed base, has a handle (genus > 0: "the region has a handle"),
+/// or several boundary loops remain.
+Region extract_region(const Mesh& base, const std::vector<int>& seeds,
+                      const RegionOptions& options = {});
+
+/// Multi-source Dijkstra over mesh edges (Euclidean edge lengths). Vertices
+/// farther than max_distance (if > 0) are left at +∞.
+std::vector<double> edge_geodesic_distance(const Mesh& mesh, const std::vector<int>& sources,
+                                           double max_distance = 0.0);
+
+}  // namespace blend
