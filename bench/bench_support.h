@@ -11,6 +11,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "libblend/mesh.h"
 
@@ -25,6 +26,14 @@ inline std::string shared_mesh_path(const std::string& name) {
   const fs::path p = fs::path(BLEND_SOURCE_DIR) / ".." / "shared" / "data" / name;
   if (fs::exists(p)) return p.string();
   throw std::runtime_error(name + " not found: set BLEND_DATA to the shared data folder");
+}
+
+/// Subdivision levels to run: 0, 1, 2 (11k–182k vertices), plus 3 (727k)
+/// when the environment sets BLEND_BENCH_LARGE=1.
+inline std::vector<int64_t> levels() {
+  std::vector<int64_t> l = {0, 1, 2};
+  if (const char* e = std::getenv("BLEND_BENCH_LARGE"); e && std::string(e) == "1") l.push_back(3);
+  return l;
 }
 
 /// camelhead.off after `levels` Loop subdivisions (cached per process).

@@ -30,6 +30,16 @@ void BM_MassMatrix(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_CotanLaplacian)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_MassMatrix)->ArgsProduct({{0, 1, 2, 3}, {0, 1}})->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  for (int64_t level : blend::bench::levels()) {
+    benchmark::RegisterBenchmark("BM_CotanLaplacian", BM_CotanLaplacian)->Arg(level)
+        ->Unit(benchmark::kMillisecond);
+    for (int64_t type : {0, 1})
+      benchmark::RegisterBenchmark("BM_MassMatrix", BM_MassMatrix)->Args({level, type})
+          ->Unit(benchmark::kMillisecond);
+  }
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -79,7 +79,22 @@ void BM_Solve(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_Factor)->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2}})->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Refactor)->ArgsProduct({{0, 1, 2, 3}, {0, 1}})->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Solve)->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2}})->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();
+// Levels 0–2 (11k–182k unknowns) by default; BLEND_BENCH_LARGE=1 adds the
+// 727k-unknown level (cg takes minutes there).
+int main(int argc, char** argv) {
+  const std::vector<int64_t> levels = blend::bench::levels();
+  for (int64_t level : levels)
+    for (int64_t backend = 0; backend < 3; ++backend) {
+      benchmark::RegisterBenchmark("BM_Factor", BM_Factor)->Args({level, backend})
+          ->Unit(benchmark::kMillisecond);
+      if (backend < 2)
+        benchmark::RegisterBenchmark("BM_Refactor", BM_Refactor)->Args({level, backend})
+            ->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark("BM_Solve", BM_Solve)->Args({level, backend})
+          ->Unit(benchmark::kMillisecond);
+    }
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,159 @@
+// ARAP (spokes and rims) and biharmonic deformation on Loop-subdivided
+// camelhead meshes (levels 0, 2; level 3 with BLEND_BENCH_LARGE=1), 10% of
+// the vertices pinned (every 10th vertex), the pinned vertices moved by a
+// smooth twist about the mesh's long axis. Issue 5 anchors at level 2
+// (181,745 vertices): libigl arap_precomputation 8.8 s, arap_solve 0.21 s per
+// iteration; CGAL 3.2 s preprocess, 0.27 s per iteration.
+//
+//   BM_ArapPrecompute/<level>          cell data + K_ff analysis + factorization
+//   BM_ArapIteration/<level>/<threads> one local-global iteration (manual time:
+//                                      the mean over 10 iterations of a solve)
+//   BM_BiharmonicPrecompute/<level>, BM_BiharmonicSolve/<level>
+//
+// Run with the heap controlled (DESIGN.md §5), e.g.
+//   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295 \
+//     build/bench/arap_bench
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Geometry>
+#include <cstdlib>
+#include <map>
+#include <numeric>
+#include <vector>
+
+#include "bench/bench_support.h"
+#include "solvers/arap.h"
+#include "solvers/biharmonic.h"
+
+namespace {
+
+using blend::solvers::RowMatX3;
+using blend::solvers::RowMatX3i;
+
+struct Problem {
+  RowMatX3 V;
+  RowMatX3i F;
+  std::vector<int> pinned;
+  RowMatX3 targets;
+};
+
+const Problem& problem(int levels) {
+  static std::map<int, Problem> cache;
+  auto it = cache.find(levels);
+  if (it != cache.end()) return it->second;
+  const auto& mesh = blend::bench::camelhead(levels);
+  Problem p;
+  p.V = blend::points(mesh);
+  p.F = blend::faces(mesh);
+  for (Eigen::Index i = 0; i < p.V.rows(); i += 10) p.pinned.push_back(static_cast<int>(i));
+  // Twist about the bounding box's longest axis, up to 40° across the mesh.
+  const Eigen::RowVector3d lo = p.V.colwise().minCoeff(), hi = p.V.colwise().maxCoeff();
+  Eigen::Index axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  const Eigen::RowVector3d centre = 0.5 * (lo + hi);
+  Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+  dir[axis] = 1.0;
+  p.targets.resize(static_cast<Eigen::Index>(p.pinned.size()), 3);
+  for (std::size_t k = 0; k < p.pinned.size(); ++k) {
+    const Eigen::RowVector3d x = p.V.row(p.pinned[k]) - centre;
+    const double s = (x[axis]) / (hi[axis] - lo[axis]);  // in [−½, ½]
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7 * s, dir).toRotationMatrix();
+    p.targets.row(static_cast<Eigen::Index>(k)) = (R * x.transpose()).transpose() + centre;
+  }
+  return cache.emplace(levels, std::move(p)).first->second;
+}
+
+void add_size_counters(benchmark::State& state, const Problem& p) {
+  state.counters["vertices"] = static_cast<double>(p.V.rows());
+  state.counters["pinned"] = static_cast<double>(p.pinned.size());
+}
+
+void BM_ArapPrecompute(benchmark::State& state) {
+  const Problem& p = problem(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    blend::solvers::ArapDeformer arap;
+    arap.precompute(p.V, p.F, p.pinned);
+    benchmark::DoNotOptimize(arap.ready());
+  }
+  add_size_counters(state, p);
+}
+
+void BM_ArapIteration(benchmark::State& state) {
+  const Problem& p = problem(static_cast<int>(state.range(0)));
+  blend::solvers::ArapOptions o;
+  o.num_threads = static_cast<int>(state.range(1));
+  o.tolerance = 0.0;
+  o.max_iterations = 10;
+  blend::solvers::ArapDeformer arap;
+  arap.precompute(p.V, p.F, p.pinned, o);
+  double local = 0, global = 0;
+  int iterations = 0;
+  for (auto _ : state) {
+    const auto r = arap.solve(p.targets);
+    const double total = std::accumulate(r.iteration_seconds.begin(), r.iteration_seconds.end(), 0.0);
+    state.SetIterationTime(total / r.iterations);
+    local += r.local_step_seconds / (r.iterations + 1);  // the initial local step included
+    global += r.global_step_seconds / r.iterations;
+    ++iterations;
+  }
+  add_size_counters(state, p);
+  state.counters["threads"] = static_cast<double>(o.num_threads);
+  state.counters["local_s"] = local / iterations;
+  state.counters["global_s"] = global / iterations;
+}
+
+void BM_BiharmonicPrecompute(benchmark::State& state) {
+  const Problem& p = problem(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    blend::solvers::BiharmonicDeformer bh;
+    bh.precompute(p.V, p.F, p.pinned);
+    benchmark::DoNotOptimize(bh.ready());
+  }
+  add_size_counters(state, p);
+}
+
+void BM_BiharmonicSolve(benchmark::State& state) {
+  const Problem& p = problem(static_cast<int>(state.range(0)));
+  blend::solvers::BiharmonicDeformer bh;
+  bh.precompute(p.V, p.F, p.pinned);
+  double residual = 0, steps = 0;
+  for (auto _ : state) {
+    const auto r = bh.solve_targets(p.targets);
+    residual = r.relative_residual;
+    steps = r.refinement_steps;
+  }
+  add_size_counters(state, p);
+  state.counters["rel_residual"] = residual;
+  state.counters["refinement_steps"] = steps;
+}
+
+std::vector<int64_t> levels() {
+  const char* large = std::getenv("BLEND_BENCH_LARGE");
+  if (large && std::string(large) == "1") return {0, 2, 3};
+  return {0, 2};
+}
+
+void register_all() {
+  for (int64_t l : levels()) {
+    benchmark::RegisterBenchmark("BM_ArapPrecompute", BM_ArapPrecompute)
+        ->Arg(l)->Unit(benchmark::kMillisecond)->Iterations(l >= 2 ? 2 : 5);
+    for (int64_t t : {1, 2})
+      benchmark::RegisterBenchmark("BM_ArapIteration", BM_ArapIteration)
+          ->Args({l, t})->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(l >= 2 ? 2 : 5);
+    benchmark::RegisterBenchmark("BM_BiharmonicPrecompute", BM_BiharmonicPrecompute)
+        ->Arg(l)->Unit(benchmark::kMillisecond)->Iterations(l >= 2 ? 1 : 3);
+    benchmark::RegisterBenchmark("BM_BiharmonicSolve", BM_BiharmonicSolve)
+        ->Arg(l)->Unit(benchmark::kMillisecond)->Iterations(l >= 2 ? 2 : 5);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  register_all();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
