@@ -10,9 +10,9 @@
 //                                      the mean over 10 iterations of a solve)
 //   BM_BiharmonicPrecompute/<level>, BM_BiharmonicSolve/<level>
 //
-// Run with the heap controlled (DESIGN.md §5), e.g.
-//   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295 \
-//     build/bench/arap_bench
+// Run with the heap controlled (DESIGN.md §5), e.g. (one line)
+//   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295
+//   OPENBLAS_NUM_THREADS=1 build/bench/arap_bench
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>

@@ -199,6 +199,8 @@ Region extract_region(const Mesh& base, const std::vector<int>& seeds,
   for (size_t i = 0; i < tris.size(); ++i)
     F.row(static_cast<Eigen::Index>(i)) << tris[i][0], tris[i][1], tris[i][2];
   region.mesh = make_mesh(V, F);
+  for (int s : seeds)
+    if (local[s] < 0) ++region.seeds_excluded;
   region.seed_distance.resize(region.base_vertex.size());
   for (size_t i = 0; i < region.base_vertex.size(); ++i)
     region.seed_distance[i] = dist[region.base_vertex[i]];

@@ -33,6 +33,10 @@ struct Region {
   std::vector<double> seed_distance;
   /// True when the region contains base boundary edges (open base).
   bool touches_base_boundary = false;
+  /// Seeds left out because the selection fell apart into several pieces
+  /// and only the piece holding the most seeds was kept (grow the region to
+  /// join them).
+  int seeds_excluded = 0;
 };
 
 /// Extracts the region around `seeds` (base vertex indices). Steps: select

@@ -1,0 +1,115 @@
+// ARAP parameterization (solvers/arap_param.h) on camelhead.off
+// Loop-subdivided 0–2 times (11k, 45k, 181k vertices): Tutte
+// initialisation, precompute (frames, stiffness, analysis + factorization)
+// and one local-global iteration (local step + 2-column back-substitution +
+// flip-preventing line search), timed separately, on 1 and 2 threads.
+//
+// Anchor (issue 4, same machine kind, one thread): libigl's 2-D arap on the
+// 181,745-vertex mesh: 2.5 s harmonic init, 3.9 s precompute, 0.12 s per
+// iteration.
+//
+// Run with a controlled heap (DESIGN.md §5):
+//   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295 \
+//     build/bench/parameterize_bench --benchmark_counters_tabular=true
+#include <benchmark/benchmark.h>
+
+#include "bench/bench_support.h"
+#include "libblend/mesh.h"
+#include "solvers/arap_param.h"
+
+namespace {
+
+using blend::solvers::ArapParameterizer;
+using blend::solvers::ArapParamOptions;
+using blend::solvers::MatX2;
+using blend::solvers::MatX3d;
+using blend::solvers::MatX3int;
+
+struct Input {
+  MatX3d V;
+  MatX3int F;
+};
+
+const Input& input(int levels) {
+  static std::map<int, Input> cache;
+  auto it = cache.find(levels);
+  if (it != cache.end()) return it->second;
+  const auto& m = blend::bench::camelhead(levels);
+  return cache.emplace(levels, Input{MatX3d(blend::points(m)), blend::faces(m)}).first->second;
+}
+
+void set_counters(benchmark::State& state, const Input& in) {
+  state.counters["vertices"] = static_cast<double>(in.V.rows());
+  state.counters["threads"] = static_cast<double>(state.range(1));
+}
+
+// Precompute: validation, frames, cotangent stiffness, CHOLMOD analysis and
+// factorization of the pinned (n−1)×(n−1) system.
+void BM_Precompute(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    ArapParameterizer p;
+    p.precompute(in.V, in.F, {.threads = static_cast<int>(state.range(1))});
+    benchmark::DoNotOptimize(p.ready());
+  }
+  set_counters(state, in);
+}
+
+// Initialisation: Tutte embedding (uniform weights, boundary on a circle),
+// its own analysis + factorization + solve.
+void BM_TutteInit(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  ArapParameterizer p;
+  p.precompute(in.V, in.F, {.threads = static_cast<int>(state.range(1))});
+  for (auto _ : state) {
+    MatX2 uv = p.initialize();
+    benchmark::DoNotOptimize(uv.data());
+  }
+  set_counters(state, in);
+}
+
+// One local-global iteration (global solve, line search, local step +
+// energy), measured as the mean over 10 iterations from the Tutte start.
+void BM_Iteration(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  constexpr int kIterations = 10;
+  ArapParameterizer p;
+  p.precompute(in.V, in.F,
+               {.max_iterations = kIterations, .relative_tolerance = 0.0,
+                .threads = static_cast<int>(state.range(1)), .record_history = false});
+  const MatX2 start = p.initialize();
+  double total = 0, local = 0, global = 0, line = 0;
+  int iters = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    MatX2 uv = start;
+    state.ResumeTiming();
+    const auto r = p.solve(uv);
+    state.PauseTiming();
+    total += r.solve_seconds;
+    local += r.local_seconds;
+    global += r.global_seconds;
+    line += r.line_search_seconds;
+    iters += r.iterations;
+    state.ResumeTiming();
+  }
+  set_counters(state, in);
+  state.counters["s_per_it"] = total / iters;
+  state.counters["local_s_per_it"] = local / iters;
+  state.counters["global_s_per_it"] = global / iters;
+  state.counters["line_s_per_it"] = line / iters;
+}
+
+void args(benchmark::internal::Benchmark* b) {
+  for (int levels : {0, 1, 2})
+    for (int threads : {1, 2}) b->Args({levels, threads});
+  b->Unit(benchmark::kMillisecond);
+}
+
+BENCHMARK(BM_Precompute)->Apply(args);
+BENCHMARK(BM_TutteInit)->Apply(args);
+BENCHMARK(BM_Iteration)->Apply(args);
+
+}  // namespace
+
+BENCHMARK_MAIN();

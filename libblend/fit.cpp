@@ -1,0 +1,206 @@
+#include "libblend/fit.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "libblend/errors.h"
+#include "libblend/geometry.h"
+#include "libblend/validate.h"
+
+namespace blend {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Re-throws e with the stage name in front, keeping its type.
+template <typename Fn>
+auto in_stage(const std::string& stage, Fn&& fn) -> decltype(fn()) {
+  try {
+    return fn();
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(stage + ": " + e.what());
+  } catch (const TopologyError& e) {
+    throw TopologyError(stage + ": " + e.what());
+  } catch (const SolverError& e) {
+    throw SolverError(stage + ": " + e.what());
+  }
+}
+
+// UV of a reference's base point in the region's UV map.
+Eigen::Vector2d region_uv_of(const Reference& ref, const Mesh& base, const Region& region,
+                             const MatX2& uv, const std::vector<int>& local) {
+  if (ref.base_vertex >= 0) {
+    const int l = local[ref.base_vertex];
+    if (l < 0) throw InvalidInput("reference base vertex " + std::to_string(ref.base_vertex) +
+                                  " is not in the region");
+    return uv.row(l).transpose();
+  }
+  Eigen::Vector2d p = Eigen::Vector2d::Zero();
+  int k = 0;
+  for (auto v : base.fv_range(FH(ref.base_face))) {
+    const int l = local[v.idx()];
+    if (l < 0) throw InvalidInput("reference base face " + std::to_string(ref.base_face) +
+                                  " is not in the region");
+    p += ref.bary[k++] * uv.row(l).transpose();
+  }
+  (void)region;
+  return p;
+}
+
+}  // namespace
+
+Mesh reversed_faces(const Mesh& mesh) {
+  MatX3i F = faces(mesh);
+  F.col(1).swap(F.col(2));
+  return make_mesh(points(mesh), F);
+}
+
+FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<Reference> refs,
+                         const FitOptions& options) {
+  const auto t_total = Clock::now();
+  FitResult r;
+  in_stage("base", [&] { require_valid(validate(base), "base"); });
+
+  // 3. Placement.
+  auto t0 = Clock::now();
+  in_stage("placement", [&] {
+    if (refs.empty()) {
+      refs = auto_references(thin_plate, base, options.auto_references);
+      r.auto_references = true;
+    }
+    check_references(refs, thin_plate, base);
+  });
+  r.references = refs;
+  // Orientation of the patch relative to the base at the references.
+  {
+    const MatX3 np = vertex_normals(thin_plate), nb = vertex_normals(base);
+    double cos_sum = 0.0;
+    for (const auto& ref : refs) {
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      if (ref.base_vertex >= 0) {
+        n = nb.row(ref.base_vertex).transpose();
+      } else {
+        int k = 0;
+        for (auto v : base.fv_range(FH(ref.base_face))) n += ref.bary[k++] * nb.row(v.idx()).transpose();
+      }
+      cos_sum += np.row(ref.patch_vertex).dot(n.normalized().transpose());
+    }
+    r.patch_flipped = cos_sum < 0;
+  }
+  const Mesh plate = r.patch_flipped ? reversed_faces(thin_plate) : thin_plate;
+  const std::vector<int> seeds = reference_seeds(base, refs);
+  r.seconds.placement = since(t0);
+
+  // 5a. Flatten the thin-plate (once).
+  t0 = Clock::now();
+  {
+    ParameterizeOptions po = options.parameterize;
+    po.what = "patch";
+    r.patch_uv = in_stage("parameterize (patch)", [&] { return parameterize(plate, po); });
+  }
+  r.seconds.parameterize_patch = since(t0);
+  MatX2 src(static_cast<Eigen::Index>(refs.size()), 2);
+  for (size_t i = 0; i < refs.size(); ++i)
+    src.row(static_cast<Eigen::Index>(i)) = r.patch_uv.uv.row(refs[i].patch_vertex);
+
+  // Region size.
+  RegionOptions ro = options.region;
+  if (ro.method == RegionMethod::Geodesic) {
+    std::vector<int> sources;
+    for (const auto& ref : refs) sources.push_back(ref.patch_vertex);
+    const auto d = edge_geodesic_distance(plate, sources);
+    double extent = 0.0;
+    for (double x : d)
+      if (std::isfinite(x)) extent = std::max(extent, x);
+    ro.radius = (1.0 + options.geodesic_margin) * extent;
+  }
+
+  for (int attempt = 0;; ++attempt) {
+    // 4. Region.
+    t0 = Clock::now();
+    r.region = in_stage("region", [&] { return extract_region(base, seeds, ro); });
+    r.region_radius = ro.radius;
+    r.region_rings = ro.rings;
+    r.seconds.region += since(t0);
+    auto grow = [&] {
+      ++r.region_growths;
+      if (ro.method == RegionMethod::Geodesic)
+        ro.radius *= options.grow_factor;
+      else
+        ro.rings = std::max(ro.rings + 1,
+                            static_cast<int>(std::ceil(ro.rings * options.grow_factor)));
+    };
+    if (r.region.seeds_excluded > 0) {
+      if (attempt >= options.max_growths)
+        throw TopologyError("region: " + std::to_string(r.region.seeds_excluded) +
+                            " reference base vertices are not connected to the others within "
+                            "the region; grow the region or check the references");
+      grow();
+      continue;
+    }
+
+    // 5b. Flatten the region.
+    t0 = Clock::now();
+    {
+      ParameterizeOptions po = options.parameterize;
+      po.what = "base region";
+      r.region_uv = in_stage("parameterize (base region)", [&] { return parameterize(r.region.mesh, po); });
+    }
+    r.seconds.parameterize_region += since(t0);
+
+    // 6. Align.
+    t0 = Clock::now();
+    std::vector<int> local(base.n_vertices(), -1);
+    for (size_t i = 0; i < r.region.base_vertex.size(); ++i)
+      local[r.region.base_vertex[i]] = static_cast<int>(i);
+    MatX2 dst(src.rows(), 2);
+    in_stage("align", [&] {
+      for (size_t i = 0; i < refs.size(); ++i)
+        dst.row(static_cast<Eigen::Index>(i)) =
+            region_uv_of(refs[i], base, r.region, r.region_uv.uv, local).transpose();
+      if (options.align_method == AlignMethod::Procrustes) {
+        const auto p = solvers::procrustes_2d(src, dst);
+        r.alignment = {};
+        r.alignment.transform = p.transform;
+        r.alignment.angle = p.angle;
+        r.alignment.rms = p.rms;
+        r.alignment.max_residual = p.max_residual;
+        r.alignment.spread = p.spread;
+        r.alignment.converged = true;
+        r.alignment.message = "procrustes (closed form)";
+      } else {
+        solvers::AlignOptions ao = options.align;
+        if (ao.model == solvers::AlignModel::warp && ao.warp_box.isEmpty()) {
+          const auto& uv = r.patch_uv.uv;
+          ao.warp_box = Eigen::AlignedBox2d(uv.colwise().minCoeff().transpose(),
+                                            uv.colwise().maxCoeff().transpose());
+        }
+        r.alignment = solvers::align_2d(src, dst, {}, ao);
+      }
+    });
+    r.aligned_uv = r.alignment.transform.apply_rows(r.patch_uv.uv);
+    r.seconds.align += since(t0);
+
+    // 7. Map.
+    t0 = Clock::now();
+    r.map = in_stage("map", [&] {
+      return map_barycentric(r.aligned_uv, r.region_uv.uv, faces(r.region.mesh),
+                             points(r.region.mesh), options.map);
+    });
+    r.seconds.map += since(t0);
+    if (r.map.complete()) break;
+    if (attempt >= options.max_growths) {
+      in_stage("map", [&] { require_complete(r.map); });
+    }
+    grow();
+  }
+  r.fitted = with_points(plate, r.map.positions);
+  r.seconds.total = since(t_total);
+  return r;
+}
+
+}  // namespace blend
