@@ -41,6 +41,8 @@ void add_generate(CLI::App& app, Run& run);
 void add_demo(CLI::App& app, Run& run);
 void add_segment(CLI::App& app, Run& run);    // experiments/cmd_segment.cpp
 void add_thinplate(CLI::App& app, Run& run);  // experiments/cmd_segment.cpp
+void add_fit(CLI::App& app, Run& run);        // experiments/cmd_fit.cpp
+void add_transfer(CLI::App& app, Run& run);   // experiments/cmd_transfer.cpp
 
 /// Wall-clock seconds of named stages, in order.
 class StageTimer {

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   add_demo(app, run);
   add_segment(app, run);
   add_thinplate(app, run);
+  add_fit(app, run);
+  add_transfer(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
