@@ -1,7 +1,258 @@
-// blend segment / blend thinplate (placeholder until the stages land).
+// blend segment / blend thinplate: stages 1 and 2 (paper §3.1), see
+// docs/segmentation.md.
+//
+// GCC 12 reports a false -Wmaybe-uninitialized inside OpenMesh's
+// PropertyT<Vec3uc>::push_back, instantiated by request_vertex_colors().
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <algorithm>
+#include <array>
+
 #include "experiments/cli.h"
+#include "io/json_io.h"
+#include "io/mesh_io.h"
+#include "libblend/errors.h"
+#include "libblend/segment.h"
+#include "libblend/thinplate.h"
 
 namespace blend::cli {
-void add_segment(CLI::App&, Run&) {}
-void add_thinplate(CLI::App&, Run&) {}
+
+namespace {
+
+struct SegmentCliOptions {
+  std::string patch, out, report;
+  SegmentOptions seg;
+  bool keep_boundary = false;  // --no-force-boundary
+  bool no_fill = false;
+  bool free_boundary = false;
+  std::string combine = "max", rotation = "face-min";
+};
+
+void add_segment_options(CLI::App* cmd, SegmentCliOptions& o) {
+  cmd->add_option("--patch", o.patch, "input patch mesh (.obj .off .ply .stl)")->required();
+  cmd->add_option("-o,--out", o.out, "output mesh")->required();
+  cmd->add_option("--report", o.report, "write a JSON report (options, components, timings)");
+  cmd->add_option("--threshold", o.seg.threshold, "feature threshold tau on R in [0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--lambda", o.seg.lambda, "smoothing time t = lambda * (mean edge length)^2")
+      ->capture_default_str();
+  cmd->add_option("--percentile", o.seg.percentile, "normalisation percentile of F_d, F_r")
+      ->capture_default_str();
+  cmd->add_option("--min-scale-fraction", o.seg.min_scale_fraction,
+                  "normalisation scale >= this fraction of the maximum")
+      ->capture_default_str();
+  cmd->add_option("--min-component", o.seg.min_component_size,
+                  "drop feature components with fewer vertices")
+      ->capture_default_str();
+  cmd->add_option("--erode", o.seg.erode, "rings of erosion after filling")->capture_default_str();
+  cmd->add_option("--dilate", o.seg.dilate, "rings of dilation after erosion")
+      ->capture_default_str();
+  cmd->add_option("--combine", o.combine, "R = max(Fd, Fr) or their mean")
+      ->check(CLI::IsMember({"max", "mean"}))
+      ->capture_default_str();
+  cmd->add_option("--rotation", o.rotation, "normal rotation measure")
+      ->check(CLI::IsMember({"face-min", "vertex"}))
+      ->capture_default_str();
+  cmd->add_flag("--no-fill", o.no_fill, "do not fill smooth islands enclosed by features");
+  cmd->add_flag("--no-force-boundary", o.keep_boundary,
+                "allow patch-boundary vertices to be features");
+  cmd->add_flag("--free-boundary", o.free_boundary,
+                "let the boundary move in the smoothing step");
+  cmd->add_flag("--require-disk", o.seg.require_disk,
+                "refuse a patch that is not a single-boundary disk");
+  cmd->add_option("--solver", o.seg.solver, "linear solver: cholmod|ldlt|cg")
+      ->check(CLI::IsMember(solvers::linear_solver_names()))
+      ->capture_default_str();
+}
+
+SegmentOptions finish(const SegmentCliOptions& o) {
+  SegmentOptions s = o.seg;
+  s.fill_holes = !o.no_fill;
+  s.force_boundary_smooth = !o.keep_boundary;
+  s.fix_boundary = !o.free_boundary;
+  s.combine = o.combine == "mean" ? ScoreCombination::Mean : ScoreCombination::Max;
+  s.rotation = o.rotation == "vertex" ? RotationMeasure::VertexNormals : RotationMeasure::FaceMin;
+  return s;
+}
+
+nlohmann::json options_json(const SegmentOptions& s) {
+  return {{"lambda", s.lambda},
+          {"threshold", s.threshold},
+          {"combine", s.combine == ScoreCombination::Max ? "max" : "mean"},
+          {"rotation", s.rotation == RotationMeasure::FaceMin ? "face-min" : "vertex"},
+          {"percentile", s.percentile},
+          {"min_scale_fraction", s.min_scale_fraction},
+          {"min_component_size", s.min_component_size},
+          {"erode", s.erode},
+          {"dilate", s.dilate},
+          {"fill_holes", s.fill_holes},
+          {"force_boundary_smooth", s.force_boundary_smooth},
+          {"fix_boundary", s.fix_boundary},
+          {"require_disk", s.require_disk},
+          {"solver", s.solver}};
+}
+
+nlohmann::json segment_json(const SegmentResult& r) {
+  const auto& d = r.diagnostics;
+  nlohmann::json comps = nlohmann::json::array();
+  for (std::size_t c = 0; c < r.components.size(); ++c)
+    comps.push_back({{"id", c},
+                     {"vertices", r.components[c].vertices.size()},
+                     {"first_vertex", r.components[c].vertices.front()},
+                     {"touches_boundary", r.components[c].touches_boundary},
+                     {"max_score", r.components[c].max_score}});
+  return {{"feature_vertices", r.feature.size()},
+          {"smooth_vertices", r.smooth.size()},
+          {"component_count", r.components.size()},
+          {"components", comps},
+          {"warnings", r.warnings},
+          {"mean_edge_length", d.mean_edge_length},
+          {"time_step", d.time_step},
+          {"scale_displacement", d.scale_displacement},
+          {"scale_rotation", d.scale_rotation},
+          {"score_quantiles",
+           {{"min", d.score_quantiles[0]},
+            {"median", d.score_quantiles[1]},
+            {"q90", d.score_quantiles[2]},
+            {"q99", d.score_quantiles[3]},
+            {"max", d.score_quantiles[4]}}},
+          {"above_threshold", d.above_threshold},
+          {"dropped_small", d.dropped_small},
+          {"added_fill", d.added_fill},
+          {"removed_erosion", d.removed_erosion},
+          {"added_dilation", d.added_dilation},
+          {"removed_boundary", d.removed_boundary},
+          {"mesh_components", d.mesh_components},
+          {"boundary_loops", d.boundary_loops},
+          {"smoothing_relative_residual", d.smoothing_solve.relative_residual},
+          {"seconds",
+           {{"smoothing", d.seconds_smoothing},
+            {"scores", d.seconds_scores},
+            {"cleanup", d.seconds_cleanup},
+            {"total", d.seconds_total}}}};
+}
+
+/// Smooth vertices grey, each feature component its own colour.
+void color_labels(Mesh& mesh, const SegmentResult& r) {
+  static const std::array<Mesh::Color, 8> palette = {
+      Mesh::Color(228, 26, 28),  Mesh::Color(55, 126, 184), Mesh::Color(77, 175, 74),
+      Mesh::Color(152, 78, 163), Mesh::Color(255, 127, 0), Mesh::Color(255, 255, 51),
+      Mesh::Color(166, 86, 40),  Mesh::Color(247, 129, 191)};
+  mesh.request_vertex_colors();
+  for (auto v : mesh.vertices()) mesh.set_color(v, Mesh::Color(180, 180, 180));
+  for (std::size_t c = 0; c < r.components.size(); ++c)
+    for (int v : r.components[c].vertices) mesh.set_color(VH(v), palette[c % palette.size()]);
+}
+
+void log_warnings(const std::vector<std::string>& w) {
+  for (const auto& line : w) log("warning: " + line);
+}
+
+}  // namespace
+
+void add_segment(CLI::App& app, Run& run) {
+  auto* cmd = app.add_subcommand(
+      "segment", "split a patch into feature and smooth vertices (paper 3.1); writes R as the "
+                 "PLY scalar \"R\" and the labels as colours");
+  auto o = std::make_shared<SegmentCliOptions>();
+  add_segment_options(cmd, *o);
+  cmd->callback([&run, o] {
+    run = [o] {
+      StageTimer timer;
+      Mesh patch;
+      timer.time("read", [&] { patch = io::read_mesh(o->patch); });
+      const SegmentOptions so = finish(*o);
+      SegmentResult r;
+      timer.time("segment", [&] { r = segment(patch, so); });
+      log_warnings(r.warnings);
+      log(std::to_string(r.feature.size()) + " feature vertices in " +
+          std::to_string(r.components.size()) + " components (" +
+          std::to_string(r.diagnostics.above_threshold) + " above the threshold)");
+      Mesh out = patch;
+      color_labels(out, r);
+      io::WriteOptions wo;
+      const bool ply = io::mesh_format(o->out) == io::MeshFormat::Ply;
+      if (ply) {
+        wo.scalar_name = "R";
+        wo.scalar = &r.score;
+      } else {
+        log("note: " + o->out + " is not PLY: labels are written as colours, R is not stored");
+      }
+      timer.time("write", [&] { io::write_mesh(out, o->out, wo); });
+      if (!o->report.empty()) {
+        auto j = manifest_header("segment");
+        j["inputs"] = {file_entry(o->patch)};
+        j["options"] = options_json(so);
+        j["segmentation"] = segment_json(r);
+        j["outputs"] = {file_entry(o->out)};
+        j["timings"] = timer.to_json();
+        io::write_json(o->report, j);
+      }
+      return kOk;
+    };
+  });
+}
+
+void add_thinplate(CLI::App& app, Run& run) {
+  auto* cmd = app.add_subcommand(
+      "thinplate", "segment a patch and replace its features by the biharmonic fill (paper 3.1); "
+                   "writes the thin-plate (same connectivity)");
+  auto o = std::make_shared<SegmentCliOptions>();
+  auto method = std::make_shared<std::string>("biharmonic");
+  auto tp_solver = std::make_shared<std::string>("cholmod");
+  add_segment_options(cmd, *o);
+  cmd->add_option("--method", *method, "biharmonic (Q = L M^-1 L) or split (two Laplace solves)")
+      ->check(CLI::IsMember({"biharmonic", "split"}))
+      ->capture_default_str();
+  cmd->add_option("--thinplate-solver", *tp_solver, "linear solver of the thin-plate system")
+      ->check(CLI::IsMember(solvers::linear_solver_names()))
+      ->capture_default_str();
+  cmd->callback([&run, o, method, tp_solver] {
+    run = [o, method, tp_solver] {
+      StageTimer timer;
+      Mesh patch;
+      timer.time("read", [&] { patch = io::read_mesh(o->patch); });
+      const SegmentOptions so = finish(*o);
+      SegmentResult seg;
+      timer.time("segment", [&] { seg = segment(patch, so); });
+      log_warnings(seg.warnings);
+      ThinPlateOptions to;
+      to.method = *method == "split" ? ThinPlateMethod::Split : ThinPlateMethod::Biharmonic;
+      to.solver = *tp_solver;
+      ThinPlateResult tp;
+      timer.time("thinplate", [&] { tp = thin_plate(patch, seg, to); });
+      log_warnings(tp.warnings);
+      log(std::to_string(tp.diagnostics.free_vertices) + " vertices filled, relative residual " +
+          std::to_string(tp.diagnostics.relative_residual));
+      timer.time("write", [&] { io::write_mesh(tp.mesh, o->out); });
+      if (!o->report.empty()) {
+        const auto& d = tp.diagnostics;
+        auto j = manifest_header("thinplate");
+        j["inputs"] = {file_entry(o->patch)};
+        j["options"] = {{"segment", options_json(so)},
+                        {"thinplate", {{"method", *method}, {"solver", *tp_solver}}}};
+        j["segmentation"] = segment_json(seg);
+        j["thinplate"] = {{"free_vertices", d.free_vertices},
+                          {"fixed_vertices", d.fixed_vertices},
+                          {"system_nonzeros", d.system_nonzeros},
+                          {"relative_residual", d.relative_residual},
+                          {"refinement_steps", d.refinement_steps},
+                          {"converged", d.converged},
+                          {"max_displacement", d.max_displacement},
+                          {"warnings", tp.warnings},
+                          {"seconds",
+                           {{"build", d.seconds_build},
+                            {"factor", d.seconds_factor},
+                            {"solve", d.seconds_solve},
+                            {"total", d.seconds_total}}}};
+        j["outputs"] = {file_entry(o->out)};
+        j["timings"] = timer.to_json();
+        io::write_json(o->report, j);
+      }
+      return kOk;
+    };
+  });
+}
+
 }  // namespace blend::cli

@@ -1,0 +1,99 @@
+// Segmentation (stage 1) and thin-plate (stage 2) on generated bump patches
+// of about 10k, 100k and (with BLEND_BENCH_LARGE=1) 1M vertices, for the
+// cholmod and ldlt backends. Generation and the segmentation feeding the
+// thin-plate are cached per process and never timed.
+//
+//   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295
+//   OMP_NUM_THREADS=1 build/bench/thinplate_bench --benchmark_min_time=0.5
+//   (environment variables on the same command line as the binary)
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <map>
+
+#include "libblend/segment.h"
+#include "libblend/synth.h"
+#include "libblend/thinplate.h"
+
+namespace {
+
+const blend::synth::Patch& patch(int resolution) {
+  static std::map<int, blend::synth::Patch> cache;
+  auto it = cache.find(resolution);
+  if (it != cache.end()) return it->second;
+  blend::synth::BumpOptions o;
+  o.patch.resolution = resolution;
+  return cache.emplace(resolution, blend::synth::bump_patch(o)).first->second;
+}
+
+const blend::SegmentResult& segmentation(int resolution) {
+  static std::map<int, blend::SegmentResult> cache;
+  auto it = cache.find(resolution);
+  if (it != cache.end()) return it->second;
+  return cache.emplace(resolution, blend::segment(patch(resolution).mesh)).first->second;
+}
+
+const char* backend(int64_t i) { return i == 0 ? "cholmod" : "ldlt"; }
+
+void BM_Segment(benchmark::State& state) {
+  const auto& p = patch(static_cast<int>(state.range(0)));
+  blend::SegmentOptions o;
+  o.solver = backend(state.range(1));
+  blend::SegmentResult r;
+  for (auto _ : state) {
+    r = blend::segment(p.mesh, o);
+    benchmark::DoNotOptimize(r.score.data());
+  }
+  state.SetLabel(o.solver);
+  state.counters["vertices"] = static_cast<double>(p.mesh.n_vertices());
+  state.counters["features"] = static_cast<double>(r.feature.size());
+  state.counters["smoothing_s"] = r.diagnostics.seconds_smoothing;
+}
+
+void thin_plate_bench(benchmark::State& state, blend::ThinPlateMethod method) {
+  const int res = static_cast<int>(state.range(0));
+  const auto& p = patch(res);
+  const auto& seg = segmentation(res);
+  blend::ThinPlateOptions o;
+  o.solver = backend(state.range(1));
+  o.method = method;
+  blend::ThinPlateResult r;
+  for (auto _ : state) {
+    r = blend::thin_plate(p.mesh, seg.feature, o);
+    benchmark::DoNotOptimize(r.positions.data());
+  }
+  state.SetLabel(o.solver);
+  const auto& d = r.diagnostics;
+  state.counters["vertices"] = static_cast<double>(p.mesh.n_vertices());
+  state.counters["free"] = d.free_vertices;
+  state.counters["rel_residual"] = d.relative_residual;
+  state.counters["refinements"] = d.refinement_steps;
+  state.counters["build_s"] = d.seconds_build;
+  state.counters["factor_s"] = d.seconds_factor;
+  state.counters["solve_s"] = d.seconds_solve;
+}
+
+void BM_ThinPlate(benchmark::State& state) {
+  thin_plate_bench(state, blend::ThinPlateMethod::Biharmonic);
+}
+void BM_ThinPlateSplit(benchmark::State& state) {
+  thin_plate_bench(state, blend::ThinPlateMethod::Split);
+}
+
+void sizes(benchmark::internal::Benchmark* b) {
+  // Square patches: resolution² vertices.
+  std::vector<int> res = {100, 317};
+  const char* large = std::getenv("BLEND_BENCH_LARGE");
+  if (large && std::string(large) == "1") res.push_back(1000);
+  for (int r : res)
+    for (int s = 0; s < 2; ++s) b->Args({r, s});
+  b->Unit(benchmark::kMillisecond)->UseRealTime();
+}
+
+BENCHMARK(BM_Segment)->Apply(sizes);
+BENCHMARK(BM_ThinPlate)->Apply(sizes);
+BENCHMARK(BM_ThinPlateSplit)->Apply(sizes);
+
+}  // namespace
+
+BENCHMARK_MAIN();
