@@ -2,6 +2,8 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <sys/wait.h>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -26,6 +28,19 @@ std::optional<std::string> data_file(const std::string& name) {
   const auto p = std::filesystem::path(*dir) / name;
   if (!std::filesystem::exists(p)) return std::nullopt;
   return p.string();
+}
+
+ProgramResult run_blend(const std::string& args) {
+  const std::string cmd = std::string(BLEND_BINARY_DIR) + "/experiments/blend " + args + " 2>&1";
+  ProgramResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
 }
 
 Mesh grid(int nx, int ny, double sx, double sy) {

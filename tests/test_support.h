@@ -15,6 +15,14 @@ std::optional<std::string> data_dir();
 /// Path of a shared mesh, or std::nullopt (callers GTEST_SKIP with a message).
 std::optional<std::string> data_file(const std::string& name);
 
+/// Runs the built blend program with `args` (a shell-quoted string);
+/// returns its exit code and stdout+stderr.
+struct ProgramResult {
+  int code = -1;
+  std::string output;
+};
+ProgramResult run_blend(const std::string& args);
+
 /// Regular grid of (nx+1)×(ny+1) vertices on [0,sx]×[0,sy] in z = 0, each
 /// cell split into two triangles, counter-clockwise (normals +z).
 Mesh grid(int nx, int ny, double sx = 1.0, double sy = 1.0);

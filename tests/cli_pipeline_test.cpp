@@ -1,0 +1,113 @@
+// blend segment / thinplate / fit from the command line.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "io/mesh_io.h"
+#include "tests/test_support.h"
+
+namespace fs = std::filesystem;
+using blend::test::run_blend;
+
+namespace {
+
+class CliPipeline : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / "blend-cli-pipeline";
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // The demo writes a blade base and a bump patch placed off its leading edge.
+    const auto r = run_blend("-q demo --patch-resolution 33 --out " + (dir_ / "demo").string());
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static std::string path(const std::string& name) { return (dir_ / name).string(); }
+  static fs::path dir_;
+};
+fs::path CliPipeline::dir_;
+
+nlohmann::json read(const std::string& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+}  // namespace
+
+TEST_F(CliPipeline, SegmentWritesScoresAndLabelsAndAReport) {
+  const auto r = run_blend("-q segment --patch " + path("demo/patch.ply") + " --out " +
+                           path("seg.ply") + " --report " + path("seg.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto R = blend::io::read_vertex_scalar(path("seg.ply"), "R");
+  ASSERT_TRUE(R.has_value());
+  EXPECT_EQ(R->size(), 33u * 33u);
+  for (double x : *R) {
+    EXPECT_GE(x, 0.0);
+    EXPECT_LE(x, 1.0);
+  }
+  // One feature component per generated bump.
+  const auto j = read(path("seg.json"));
+  const auto truth = read(path("demo/patch-truth.json"));
+  EXPECT_EQ(j["segmentation"]["component_count"], truth["features"].size());
+  EXPECT_EQ(j["segmentation"]["feature_vertices"].get<int>() +
+                j["segmentation"]["smooth_vertices"].get<int>(),
+            33 * 33);
+}
+
+TEST_F(CliPipeline, ThresholdAboveEveryScoreIsInvalidInputWithQuantiles) {
+  const auto r = run_blend("segment --patch " + path("demo/patch.ply") + " --threshold 0.999 --out " +
+                           path("none.ply"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("quantile"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("none.ply")));
+}
+
+TEST_F(CliPipeline, ThinPlateThenFitLandsOnTheBase) {
+  ASSERT_EQ(run_blend("-q thinplate --patch " + path("demo/patch.ply") + " --out " + path("tp.ply"))
+                .code,
+            0);
+  const auto r = run_blend("-q fit --patch " + path("tp.ply") + " --base " + path("demo/base.ply") +
+                           " --out " + path("fitted.ply") + " --report " + path("fit.json") +
+                           " --uv-out " + path("uv"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = read(path("fit.json"));
+  EXPECT_EQ(j["fit"]["map"]["outside"], 0);
+  EXPECT_EQ(j["fit"]["parameterize_patch"]["flipped"], 0);
+  EXPECT_EQ(j["fit"]["parameterize_region"]["flipped"], 0);
+  EXPECT_TRUE(fs::exists(path("uv/patch-uv.obj")));
+  EXPECT_TRUE(fs::exists(path("uv/region-uv.obj")));
+  // The fitted thin-plate has the thin-plate's connectivity.
+  const auto tp = blend::io::read_mesh(path("tp.ply"));
+  const auto fitted = blend::io::read_mesh(path("fitted.ply"));
+  EXPECT_EQ(fitted.n_vertices(), tp.n_vertices());
+  EXPECT_EQ(fitted.n_faces(), tp.n_faces());
+}
+
+TEST_F(CliPipeline, FitErrorsAreClear) {
+  // Stretch models need the Ceres aligner.
+  auto r = run_blend("fit --patch " + path("demo/patch.ply") + " --base " + path("demo/base.ply") +
+                     " --model stretch --out " + path("x.ply"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("--align ceres"), std::string::npos) << r.output;
+  // A reference file that is not JSON.
+  {
+    std::ofstream f(path("refs.json"));
+    f << "not json";
+  }
+  r = run_blend("fit --patch " + path("demo/patch.ply") + " --base " + path("demo/base.ply") +
+                " --refs " + path("refs.json") + " --out " + path("x.ply"));
+  EXPECT_EQ(r.code, 5) << r.output;
+  EXPECT_NE(r.output.find("refs.json"), std::string::npos) << r.output;
+  // An out-of-range reference.
+  {
+    std::ofstream f(path("refs2.json"));
+    f << R"({"references": [{"patch": 0, "base": 0}, {"patch": 99999, "base": 1}]})";
+  }
+  r = run_blend("fit --patch " + path("demo/patch.ply") + " --base " + path("demo/base.ply") +
+                " --refs " + path("refs2.json") + " --out " + path("x.ply"));
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("placement:"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("x.ply")));
+}
