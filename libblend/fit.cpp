@@ -1,5 +1,6 @@
 #include "libblend/fit.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -108,15 +109,32 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     src.row(static_cast<Eigen::Index>(i)) = r.patch_uv.uv.row(refs[i].patch_vertex);
 
   // Region size.
+  // Geodesic: each reference covers the thin-plate vertices nearest to it;
+  // its base seeds get (1 + margin) × the farthest of those as radius, plus
+  // the gap between the reference's patch vertex and its base point.
   RegionOptions ro = options.region;
   if (ro.method == RegionMethod::Geodesic) {
     std::vector<int> sources;
     for (const auto& ref : refs) sources.push_back(ref.patch_vertex);
-    const auto d = edge_geodesic_distance(plate, sources);
-    double extent = 0.0;
-    for (double x : d)
-      if (std::isfinite(x)) extent = std::max(extent, x);
-    ro.radius = (1.0 + options.geodesic_margin) * extent;
+    std::vector<int> nearest;
+    const auto d = edge_geodesic_distance(plate, sources, 0.0, nullptr, &nearest);
+    std::vector<double> extent(refs.size(), 0.0);
+    for (size_t v = 0; v < d.size(); ++v)
+      if (nearest[v] >= 0) extent[nearest[v]] = std::max(extent[nearest[v]], d[v]);
+    const double floor = 1e-3 * bounding_box_diagonal(plate);
+    std::vector<double> seed_radius(seeds.size(), 0.0);
+    for (size_t k = 0; k < refs.size(); ++k) {
+      const double gap = (points(plate).row(refs[k].patch_vertex).transpose() -
+                          reference_point(base, refs[k]))
+                             .norm();
+      const double rad = (1.0 + options.geodesic_margin) * std::max(extent[k], floor) + gap;
+      for (int s : reference_seeds(base, {refs[k]})) {
+        const auto at = std::lower_bound(seeds.begin(), seeds.end(), s) - seeds.begin();
+        seed_radius[static_cast<size_t>(at)] = std::max(seed_radius[static_cast<size_t>(at)], rad);
+      }
+    }
+    ro.seed_radius = seed_radius;
+    ro.radius = *std::max_element(seed_radius.begin(), seed_radius.end());
   }
 
   for (int attempt = 0;; ++attempt) {
@@ -128,9 +146,10 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     r.seconds.region += since(t0);
     auto grow = [&] {
       ++r.region_growths;
-      if (ro.method == RegionMethod::Geodesic)
+      if (ro.method == RegionMethod::Geodesic) {
         ro.radius *= options.grow_factor;
-      else
+        for (auto& x : ro.seed_radius) x *= options.grow_factor;
+      } else
         ro.rings = std::max(ro.rings + 1,
                             static_cast<int>(std::ceil(ro.rings * options.grow_factor)));
     };

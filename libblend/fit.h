@@ -46,7 +46,9 @@ struct FitOptions {
   double geodesic_margin = 0.25;
   int max_growths = 4;
   double grow_factor = 1.5;
-  ParameterizeOptions parameterize{};
+  /// LSCM start (exact for developable pieces, so ARAP needs few iterations;
+  /// falls back to Tutte when it flips a triangle).
+  ParameterizeOptions parameterize{.arap = {.init = solvers::ArapInit::lscm}};
   AlignMethod align_method = AlignMethod::Procrustes;
   solvers::AlignOptions align{};
   MapOptions map{};

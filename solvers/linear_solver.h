@@ -7,6 +7,11 @@
 //   "ldlt"     Eigen SimplicialLDLT (fastest on small systems)
 //   "cg"       Eigen conjugate gradients, incomplete-Cholesky preconditioner;
 //              reports iterations and residual
+//   "multigrid" stand-alone multigrid cycles, hierarchy by smoothed
+//              aggregation from the matrix (solvers/multigrid/multigrid.h;
+//              a geometric hierarchy from a mesh: libblend/hierarchy.h)
+//   "mg-pcg"   conjugate gradients preconditioned by one multigrid cycle
+//   (plus any name added with register_linear_solver)
 //
 // Usage: analyze the sparsity pattern once, factor (again whenever only the
 // values change), then solve any number of right-hand-side blocks (n×k) at
@@ -32,9 +37,11 @@
 //   * Results are deterministic (cg starts from X = 0).
 //
 // Backends: solvers/cholmod_solver.h, solvers/ldlt_solver.h,
-// solvers/cg_solver.h (constructible directly as well as by name).
+// solvers/cg_solver.h, solvers/multigrid/multigrid.h (constructible directly
+// as well as by name).
 #include <Eigen/Core>
 #include <Eigen/Sparse>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -115,7 +122,29 @@ class LinearSolver {
 std::unique_ptr<LinearSolver> make_linear_solver(const std::string& name,
                                                  const LinearSolverOptions& options = {});
 
-/// Names accepted by make_linear_solver, in a stable order.
+/// The core backends, in a stable order: {"cholmod", "ldlt", "cg"}. (Kept
+/// unchanged: tests/solvers_test.cpp runs its typed suite, which assumes
+/// every non-"cg" name is a direct solver, over exactly this list.)
 std::vector<std::string> linear_solver_names();
+
+/// Every name make_linear_solver accepts: the core backends, then
+/// "multigrid", "mg-pcg", then registered names in registration order.
+std::vector<std::string> available_linear_solver_names();
+
+/// Creates a solver from options (a registered backend).
+using LinearSolverFactory =
+    std::function<std::unique_ptr<LinearSolver>(const LinearSolverOptions&)>;
+
+/// Makes `factory` available to make_linear_solver under `name`, so stages
+/// that take a backend name can use a solver configured elsewhere (e.g. a
+/// geometric multigrid bound to one mesh's hierarchy: libblend/hierarchy.h,
+/// register_geometric_multigrid). Registering a name again replaces the
+/// factory. Throws SolverError for an empty name, a built-in name or an
+/// empty factory. Thread-safe (a mutex guards the registry); the factory is
+/// copied and called under no lock.
+void register_linear_solver(const std::string& name, LinearSolverFactory factory);
+
+/// Removes a registered name; returns false when it was not registered.
+bool unregister_linear_solver(const std::string& name);
 
 }  // namespace blend::solvers

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "io/mesh_io.h"
@@ -16,7 +17,8 @@ namespace {
 class CliPipeline : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "blend-cli-pipeline";
+    // One folder per process: ctest runs each test in its own process, in parallel.
+    dir_ = fs::temp_directory_path() / ("blend-cli-pipeline-" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     // The demo writes a blade base and a bump patch placed off its leading edge.

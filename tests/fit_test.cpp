@@ -109,6 +109,13 @@ TEST(Fit, RegionGrowsUntilThePatchFitsAndRingsAreReported) {
   EXPECT_GT(r.region_growths, 0);
   EXPECT_GT(r.region_rings, 2);
   EXPECT_TRUE(r.map.complete());
+  // Geodesic: a radius deliberately too small (margin −0.6) grows too.
+  FitOptions g;
+  g.geodesic_margin = -0.6;
+  g.max_growths = 10;
+  const auto rg = fit_thin_plate(patch, base, {}, g);
+  EXPECT_GT(rg.region_growths, 0);
+  EXPECT_TRUE(rg.map.complete());
   // Too few growths allowed: a clear error with the count. Two adjacent
   // references (patch centre (8,8) and (9,8) onto base vertices (0,0) and
   // (0.05,0)) keep the region connected, so the mapping is what fails.

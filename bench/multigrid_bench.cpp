@@ -1,0 +1,259 @@
+// Surface multigrid vs cholmod (issue 8): hierarchy construction, setup
+// (factor), solve time to 1e-8 and memory, on camelhead Loop-subdivided
+// 0–2 times (3 with BLEND_BENCH_LARGE=1), for
+//   Screened    M − tL, t = 100·h²  (3 right-hand sides)
+//   BiLaplacian (L M⁻¹ L)_ff, the two boundary rings fixed (3 right-hand
+//               sides, as the thin-plate fill of x, y, z)
+// Solvers: 0 cholmod, 1 geometric multigrid (mg-pcg on the decimation
+// hierarchy; split solver for the bi-Laplacian), 2 algebraic (aggregation).
+//
+// Memory: this binary interposes malloc/free and counts live heap bytes, so
+// "peak_MB" is the peak of live allocations during setup + solve above the
+// live bytes before it, and "kept_MB" what the solver still holds after
+// solve (factor / hierarchy). Independent of glibc's trimming, unlike RSS.
+//
+// Run with the heap controlled (DESIGN.md §5):
+//   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295
+//   build-mg/bench/multigrid_bench   (same command line, tunables first)
+#include <benchmark/benchmark.h>
+#include <malloc.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+
+#include "bench/bench_support.h"
+#include "libblend/geometry.h"
+#include "libblend/hierarchy.h"
+#include "libblend/laplacian.h"
+#include "libblend/topology.h"
+#include "solvers/linear_solver.h"
+#include "solvers/multigrid/multigrid.h"
+#include "solvers/multigrid/split_bilaplacian.h"
+
+// ---- heap accounting (malloc interposition) ---------------------------------
+
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void __libc_free(void*);
+void* __libc_memalign(size_t, size_t);
+}
+
+namespace {
+std::atomic<long long> g_live{0}, g_peak{0};
+inline void note_alloc(void* p) {
+  if (!p) return;
+  const long long now = g_live.fetch_add(static_cast<long long>(malloc_usable_size(p))) +
+                        static_cast<long long>(malloc_usable_size(p));
+  long long peak = g_peak.load(std::memory_order_relaxed);
+  while (now > peak && !g_peak.compare_exchange_weak(peak, now)) {
+  }
+}
+inline void note_free(void* p) {
+  if (p) g_live.fetch_sub(static_cast<long long>(malloc_usable_size(p)));
+}
+}  // namespace
+
+extern "C" {
+void* malloc(size_t n) {
+  void* p = __libc_malloc(n);
+  note_alloc(p);
+  return p;
+}
+void* calloc(size_t a, size_t b) {
+  void* p = __libc_calloc(a, b);
+  note_alloc(p);
+  return p;
+}
+void* realloc(void* q, size_t n) {
+  note_free(q);
+  void* p = __libc_realloc(q, n);
+  if (p) {
+    note_alloc(p);
+  } else if (q && n != 0) {
+    note_alloc(q);  // failed: q still live
+  }
+  return p;
+}
+void free(void* p) {
+  note_free(p);
+  __libc_free(p);
+}
+void* memalign(size_t a, size_t n) {
+  void* p = __libc_memalign(a, n);
+  note_alloc(p);
+  return p;
+}
+void* aligned_alloc(size_t a, size_t n) { return memalign(a, n); }
+int posix_memalign(void** out, size_t a, size_t n) {
+  void* p = memalign(a, n);
+  if (!p) return ENOMEM;
+  *out = p;
+  return 0;
+}
+}
+
+namespace blend::bench {
+namespace {
+
+using solvers::SpMat;
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+SpMat submatrix(const SpMat& A, const std::vector<int>& idx) {
+  std::vector<int> map(static_cast<std::size_t>(A.rows()), -1);
+  for (std::size_t k = 0; k < idx.size(); ++k) map[static_cast<std::size_t>(idx[k])] = static_cast<int>(k);
+  std::vector<Triplet> t;
+  for (Eigen::Index j = 0; j < A.outerSize(); ++j) {
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      const int r = map[static_cast<std::size_t>(it.row())], c = map[static_cast<std::size_t>(j)];
+      if (r >= 0 && c >= 0) t.emplace_back(r, c, it.value());
+    }
+  }
+  SpMat S(static_cast<Eigen::Index>(idx.size()), static_cast<Eigen::Index>(idx.size()));
+  S.setFromTriplets(t.begin(), t.end());
+  return S;
+}
+
+const MeshHierarchy& hierarchy(int level) {
+  static std::map<int, std::unique_ptr<MeshHierarchy>> cache;
+  auto& slot = cache[level];
+  if (!slot) slot = std::make_unique<MeshHierarchy>(build_hierarchy(camelhead(level)));
+  return *slot;
+}
+
+struct System {
+  SpMat A;           ///< the matrix solved
+  Eigen::MatrixXd B; ///< n×3
+  SpMat K;           ///< bi-Laplacian only: −L_ff
+  Eigen::VectorXd mass;
+  std::vector<int> free;
+};
+
+System screened_system(int level) {
+  const Mesh& m = camelhead(level);
+  const double h = mean_edge_length(m);
+  System s;
+  s.A = mass_matrix(m) - 100.0 * h * h * cotan_laplacian(m);
+  s.B = mass_matrix(m) * MatX3(points(m));
+  return s;
+}
+
+System bilaplacian_system(int level) {
+  const Mesh& m = camelhead(level);
+  const SpMat L = cotan_laplacian(m);
+  const Eigen::VectorXd md = mass_diagonal(m);
+  std::vector<int> seeds;
+  for (const auto& loop : boundary_loops(m)) seeds.insert(seeds.end(), loop.begin(), loop.end());
+  std::vector<int> known = k_ring(m, seeds, 1);
+  std::vector<char> is(m.n_vertices(), 0);
+  for (int k : known) is[static_cast<std::size_t>(k)] = 1;
+  System s;
+  for (int i = 0; i < static_cast<int>(m.n_vertices()); ++i) {
+    if (!is[static_cast<std::size_t>(i)]) s.free.push_back(i);
+  }
+  const SpMat Q = L * md.cwiseInverse().asDiagonal() * L;
+  s.A = submatrix(Q, s.free);
+  s.K = submatrix(SpMat(-L), s.free);
+  s.mass = md(s.free);
+  // −Q_fk y_k for y = the positions of the fixed ring (thin-plate fill).
+  MatX3 Y = MatX3::Zero(static_cast<Eigen::Index>(m.n_vertices()), 3);
+  const ConstPointsMap V = points(m);
+  for (int k : known) Y.row(k) = V.row(k);
+  const Eigen::MatrixXd QY = Q * Eigen::MatrixXd(Y);
+  s.B = -QY(s.free, Eigen::all);
+  return s;
+}
+
+solvers::LinearSolverOptions tight() {
+  solvers::LinearSolverOptions o;
+  o.tolerance = 1e-8;
+  return o;
+}
+
+void BM_Hierarchy(benchmark::State& state) {
+  const int level = static_cast<int>(state.range(0));
+  const Mesh& m = camelhead(level);
+  for (auto _ : state) {
+    const long long before = g_live.load();
+    g_peak.store(before);
+    const auto t0 = Clock::now();
+    MeshHierarchy h = build_hierarchy(m);
+    state.counters["build_s"] = since(t0);
+    state.counters["decimate_s"] = h.decimation_seconds;
+    state.counters["project_s"] = h.projection_seconds;
+    state.counters["levels"] = static_cast<double>(h.level_vertices.size());
+    state.counters["kept_MB"] = static_cast<double>(g_live.load() - before) / 1e6;
+    state.counters["peak_MB"] = static_cast<double>(g_peak.load() - before) / 1e6;
+  }
+  state.counters["vertices"] = static_cast<double>(m.n_vertices());
+}
+
+void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
+  const int level = static_cast<int>(state.range(0));
+  const int which = static_cast<int>(state.range(1));
+  const System sys = make(level);
+  if (which == 1) (void)hierarchy(level);  // built outside the timing (BM_Hierarchy times it)
+  for (auto _ : state) {
+    const long long before = g_live.load();
+    g_peak.store(before);
+    std::unique_ptr<solvers::LinearSolver> s;
+    if (which == 0) {
+      s = solvers::make_linear_solver("cholmod", tight());
+    } else if (bilaplacian) {
+      std::optional<solvers::MultigridHierarchy> h;
+      if (which == 1) h = solvers::restrict_hierarchy(hierarchy(level).prolongation, sys.free);
+      s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h));
+    } else if (which == 1) {
+      s = make_geometric_multigrid(hierarchy(level), {}, tight(), {.pcg = true});
+    } else {
+      s = solvers::make_linear_solver("mg-pcg", tight());
+    }
+    auto t0 = Clock::now();
+    s->compute(sys.A);
+    const double setup = since(t0);
+    t0 = Clock::now();
+    const Eigen::MatrixXd X = s->solve(sys.B);
+    const double solve = since(t0);
+    benchmark::DoNotOptimize(X.data());
+    state.counters["setup_s"] = setup;
+    state.counters["solve_s"] = solve;
+    state.counters["total_s"] = setup + solve;
+    state.counters["iterations"] = s->last_report().iterations;
+    state.counters["rel_residual"] = s->last_report().relative_residual;
+    state.counters["converged"] = s->last_report().converged ? 1 : 0;
+    state.counters["peak_MB"] = static_cast<double>(g_peak.load() - before) / 1e6;
+    state.counters["kept_MB"] = static_cast<double>(g_live.load() - before) / 1e6 -
+                                static_cast<double>(X.size() * 8) / 1e6;
+    if (const auto* split = dynamic_cast<const solvers::SplitBiLaplacianSolver*>(s.get())) {
+      state.counters["inner_iterations"] = static_cast<double>(split->inner_iterations());
+    }
+  }
+  state.counters["unknowns"] = static_cast<double>(sys.A.rows());
+  state.SetLabel(which == 0 ? "cholmod" : which == 1 ? "mg-geometric" : "mg-algebraic");
+}
+
+void BM_Screened(benchmark::State& state) { run(state, screened_system, false); }
+void BM_BiLaplacian(benchmark::State& state) { run(state, bilaplacian_system, true); }
+
+void args_levels(benchmark::internal::Benchmark* b) {
+  for (int64_t l : levels()) b->Args({l});
+}
+void args_levels_solvers(benchmark::internal::Benchmark* b) {
+  for (int64_t l : levels()) {
+    for (int64_t s : {0, 1, 2}) b->Args({l, s});
+  }
+}
+
+BENCHMARK(BM_Hierarchy)->Apply(args_levels)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Screened)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BiLaplacian)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace blend::bench
+
+BENCHMARK_MAIN();

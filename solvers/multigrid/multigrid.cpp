@@ -1,0 +1,691 @@
+#include "solvers/multigrid/multigrid.h"
+
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+namespace blend::solvers {
+
+namespace {
+
+using RowSpMat = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+using Index = Eigen::Index;
+
+// ---- a tiny fork-join pool ---------------------------------------------------
+
+/// Runs f(begin, end) over [0, n) split into `threads` contiguous chunks; the
+/// calling thread takes chunk 0. Chunks depend only on (n, threads), and the
+/// kernels compute every row independently, so results do not depend on it.
+class Pool {
+ public:
+  explicit Pool(int threads) : threads_(std::max(1, threads)) {
+    for (int t = 1; t < threads_; ++t) workers_.emplace_back([this, t] { loop(t); });
+  }
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& w : workers_) w.join();
+  }
+  Pool(const Pool&) = delete;
+  Pool& operator=(const Pool&) = delete;
+
+  template <class F>
+  void run(Index n, bool parallel, F&& f) {
+    if (!parallel || threads_ == 1 || n < 2 * threads_) {
+      f(Index{0}, n);
+      return;
+    }
+    auto thunk = [](void* ctx, Index b, Index e) { (*static_cast<F*>(ctx))(b, e); };
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      ctx_ = &f;
+      fn_ = thunk;
+      n_ = n;
+      pending_ = threads_ - 1;
+      ++generation_;
+    }
+    wake_.notify_all();
+    f(Index{0}, n / threads_);
+    std::unique_lock<std::mutex> lk(m_);
+    done_.wait(lk, [this] { return pending_ == 0; });
+  }
+
+ private:
+  void loop(int t) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      void* ctx = nullptr;
+      void (*fn)(void*, Index, Index) = nullptr;
+      Index n = 0;
+      {
+        std::unique_lock<std::mutex> lk(m_);
+        wake_.wait(lk, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        ctx = ctx_;
+        fn = fn_;
+        n = n_;
+      }
+      fn(ctx, n * t / threads_, n * (t + 1) / threads_);
+      {
+        std::lock_guard<std::mutex> lk(m_);
+        if (--pending_ == 0) done_.notify_one();
+      }
+    }
+  }
+
+  int threads_;
+  std::vector<std::thread> workers_;
+  std::mutex m_;
+  std::condition_variable wake_, done_;
+  void* ctx_ = nullptr;
+  void (*fn_)(void*, Index, Index) = nullptr;
+  Index n_ = 0;
+  int pending_ = 0;
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
+// ---- sparse helpers ------------------------------------------------------------
+
+SpMat symmetric_from_lower(const SpMat& lower) {
+  SpMat full = lower.selfadjointView<Eigen::Lower>();
+  full.makeCompressed();
+  return full;
+}
+
+/// Pᵀ A P, symmetrised exactly (lower triangle mirrored).
+SpMat galerkin(const SpMat& A, const SpMat& P) {
+  const SpMat AP = A * P;
+  const SpMat Pt = P.transpose();
+  SpMat Ac = Pt * AP;
+  SpMat lower = Ac.triangularView<Eigen::Lower>();
+  return symmetric_from_lower(lower);
+}
+
+Eigen::VectorXd diagonal(const SpMat& A) {
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(A.rows());
+  for (Index j = 0; j < A.outerSize(); ++j) {
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      if (it.row() == j) d[j] = it.value();
+    }
+  }
+  return d;
+}
+
+/// Upper estimate of λ_max(D⁻¹A) for symmetric A with positive diagonal:
+/// 1.1 × a 20-step power-iteration Rayleigh quotient, capped by Gershgorin.
+double lambda_max_jacobi(const SpMat& A, const Eigen::VectorXd& inv_diag) {
+  const Index n = A.rows();
+  double gersh = 0.0;
+  for (Index j = 0; j < n; ++j) {
+    double s = 0.0;
+    for (SpMat::InnerIterator it(A, j); it; ++it) s += std::abs(it.value());
+    gersh = std::max(gersh, s * inv_diag[j]);  // symmetric: column sums = row sums
+  }
+  Eigen::VectorXd v(n);
+  for (Index i = 0; i < n; ++i) v[i] = 1.0 + 0.5 * std::sin(0.7315 * static_cast<double>(i) + 0.3);
+  double rq = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    Eigen::VectorXd Av = A * v;
+    const double vDv = v.dot(v.cwiseQuotient(inv_diag));
+    if (!(vDv > 0.0)) break;
+    rq = std::max(rq, v.dot(Av) / vDv);
+    v = inv_diag.cwiseProduct(Av);
+    const double nv = v.norm();
+    if (!(nv > 0.0) || !std::isfinite(nv)) break;
+    v /= nv;
+  }
+  if (!(rq > 0.0)) return gersh;
+  return std::min(gersh, 1.1 * rq);
+}
+
+/// Rows `rows` of P (in that order).
+SpMat select_rows(const SpMat& P, const std::vector<int>& rows) {
+  const RowSpMat R = P;
+  std::vector<Eigen::Triplet<double>> t;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    for (RowSpMat::InnerIterator it(R, rows[k]); it; ++it) {
+      t.emplace_back(static_cast<int>(k), static_cast<int>(it.col()), it.value());
+    }
+  }
+  SpMat S(static_cast<Index>(rows.size()), P.cols());
+  S.setFromTriplets(t.begin(), t.end());
+  return S;
+}
+
+/// Smoothed-aggregation prolongation of one level (full symmetric A).
+SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
+                const AggregationOptions& o) {
+  const Index n = A.rows();
+  // Strong-connection graph (CSR), from the symmetric columns.
+  std::vector<int> start(static_cast<std::size_t>(n) + 1, 0), adj;
+  adj.reserve(static_cast<std::size_t>(A.nonZeros()));
+  for (Index j = 0; j < n; ++j) {
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      const Index i = it.row();
+      if (i == j) continue;
+      if (std::abs(it.value()) >= o.strength * std::sqrt(1.0 / (inv_diag[i] * inv_diag[j]))) {
+        adj.push_back(static_cast<int>(i));
+      }
+    }
+    start[static_cast<std::size_t>(j) + 1] = static_cast<int>(adj.size());
+  }
+  std::vector<int> agg(static_cast<std::size_t>(n), -1);
+  int count = 0;
+  // Pass 1: a node whose strong neighbours are all free seeds an aggregate.
+  for (Index i = 0; i < n; ++i) {
+    if (agg[i] >= 0) continue;
+    bool all_free = true;
+    for (int p = start[i]; p < start[i + 1] && all_free; ++p) all_free = agg[adj[p]] < 0;
+    if (!all_free || start[i] == start[i + 1]) continue;
+    agg[i] = count;
+    for (int p = start[i]; p < start[i + 1]; ++p) agg[adj[p]] = count;
+    ++count;
+  }
+  // Pass 2: leftovers join a neighbouring pass-1 aggregate.
+  const std::vector<int> pass1 = agg;
+  for (Index i = 0; i < n; ++i) {
+    if (agg[i] >= 0) continue;
+    for (int p = start[i]; p < start[i + 1]; ++p) {
+      if (pass1[adj[p]] >= 0) {
+        agg[i] = pass1[adj[p]];
+        break;
+      }
+    }
+  }
+  // Pass 3: what is still left (isolated nodes) forms its own aggregates.
+  for (Index i = 0; i < n; ++i) {
+    if (agg[i] >= 0) continue;
+    agg[i] = count;
+    for (int p = start[i]; p < start[i + 1]; ++p) {
+      if (agg[adj[p]] < 0) agg[adj[p]] = count;
+    }
+    ++count;
+  }
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) t.emplace_back(static_cast<int>(i), agg[i], 1.0);
+  SpMat T(n, count);
+  T.setFromTriplets(t.begin(), t.end());
+  if (o.prolongation_damping == 0.0) return T;
+  const double omega = o.prolongation_damping / lmax;
+  SpMat DAT = inv_diag.asDiagonal() * SpMat(A * T);
+  SpMat P = T - omega * DAT;
+  P.prune(0.0);
+  P.makeCompressed();
+  return P;
+}
+
+void check_aggregation(const AggregationOptions& o) {
+  if (!std::isfinite(o.strength) || o.strength < 0.0 || o.strength >= 1.0) {
+    throw SolverError("AggregationOptions: strength must be in [0, 1), got " +
+                      std::to_string(o.strength));
+  }
+  if (o.coarse_size < 1) throw SolverError("AggregationOptions: coarse_size must be >= 1");
+  if (o.max_levels < 1) throw SolverError("AggregationOptions: max_levels must be >= 1");
+  if (!std::isfinite(o.prolongation_damping) || o.prolongation_damping < 0.0 ||
+      o.prolongation_damping >= 2.0) {
+    throw SolverError("AggregationOptions: prolongation_damping must be in [0, 2)");
+  }
+}
+
+}  // namespace
+
+// ---- hierarchy -------------------------------------------------------------------
+
+void MultigridHierarchy::validate() const {
+  for (std::size_t l = 0; l < prolongations.size(); ++l) {
+    const SpMat& P = prolongations[l];
+    if (l + 1 < prolongations.size() && P.cols() != prolongations[l + 1].rows()) {
+      throw SolverError("MultigridHierarchy: prolongation " + std::to_string(l) + " has " +
+                        std::to_string(P.cols()) + " columns but prolongation " +
+                        std::to_string(l + 1) + " has " +
+                        std::to_string(prolongations[l + 1].rows()) + " rows");
+    }
+    if (P.cols() == 0 || P.rows() == 0) {
+      throw SolverError("MultigridHierarchy: prolongation " + std::to_string(l) + " is empty");
+    }
+    for (Index k = 0; k < P.outerSize(); ++k) {
+      for (SpMat::InnerIterator it(P, k); it; ++it) {
+        if (!std::isfinite(it.value())) {
+          throw SolverError("MultigridHierarchy: prolongation " + std::to_string(l) +
+                            " has a non-finite entry");
+        }
+      }
+    }
+  }
+}
+
+MultigridHierarchy restrict_hierarchy(const MultigridHierarchy& hierarchy,
+                                      const std::vector<int>& free) {
+  hierarchy.validate();
+  const Index n = hierarchy.fine_size();
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  for (int i : free) {
+    if (i < 0 || i >= n) {
+      throw SolverError("restrict_hierarchy: free index " + std::to_string(i) +
+                        " out of range [0, " + std::to_string(n) + ")");
+    }
+    if (seen[static_cast<std::size_t>(i)]++) {
+      throw SolverError("restrict_hierarchy: free index " + std::to_string(i) + " repeated");
+    }
+  }
+  MultigridHierarchy out;
+  std::vector<int> rows = free;
+  for (const SpMat& P : hierarchy.prolongations) {
+    // A coarse unknown injected from a removed (fixed) fine unknown — a unit
+    // weight in a removed row, as for decimation survivors — is fixed too
+    // (coarse Dirichlet condition); one without support in the kept rows is
+    // dropped as well. Every kept injected unknown keeps its own unit row,
+    // so the restricted P keeps full column rank.
+    std::vector<char> kept_row(static_cast<std::size_t>(P.rows()), 0);
+    for (int i : rows) kept_row[static_cast<std::size_t>(i)] = 1;
+    std::vector<char> fixed_col(static_cast<std::size_t>(P.cols()), 0);
+    for (Index j = 0; j < P.outerSize(); ++j) {
+      for (SpMat::InnerIterator it(P, j); it; ++it) {
+        if (!kept_row[static_cast<std::size_t>(it.row())] && it.value() >= 1.0 - 1e-9) {
+          fixed_col[static_cast<std::size_t>(j)] = 1;
+        }
+      }
+    }
+    SpMat R = select_rows(P, rows);
+    R.prune(0.0);
+    std::vector<int> keep;
+    std::vector<int> remap(static_cast<std::size_t>(R.cols()), -1);
+    for (Index j = 0; j < R.cols(); ++j) {
+      if (R.col(j).nonZeros() > 0 && !fixed_col[static_cast<std::size_t>(j)]) {
+        remap[static_cast<std::size_t>(j)] = static_cast<int>(keep.size());
+        keep.push_back(static_cast<int>(j));
+      }
+    }
+    if (keep.empty()) break;  // nothing left to coarsen onto
+    std::vector<Eigen::Triplet<double>> t;
+    for (Index j = 0; j < R.cols(); ++j) {
+      const int c = remap[static_cast<std::size_t>(j)];
+      if (c < 0) continue;
+      for (SpMat::InnerIterator it(R, j); it; ++it) {
+        t.emplace_back(static_cast<int>(it.row()), c, it.value());
+      }
+    }
+    SpMat Pk(R.rows(), static_cast<Index>(keep.size()));
+    Pk.setFromTriplets(t.begin(), t.end());
+    out.prolongations.push_back(std::move(Pk));
+    rows = std::move(keep);
+  }
+  return out;
+}
+
+MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOptions& options) {
+  check_aggregation(options);
+  if (A.rows() != A.cols()) throw SolverError("aggregation_hierarchy: matrix is not square");
+  SpMat lower = A.triangularView<Eigen::Lower>();
+  SpMat Al = symmetric_from_lower(lower);
+  MultigridHierarchy h;
+  while (Al.rows() > options.coarse_size && h.levels() < options.max_levels) {
+    const Eigen::VectorXd d = diagonal(Al);
+    if (!(d.minCoeff() > 0.0)) throw SolverError("aggregation_hierarchy: non-positive diagonal");
+    const Eigen::VectorXd inv_diag = d.cwiseInverse();
+    SpMat P = aggregate(Al, inv_diag, lambda_max_jacobi(Al, inv_diag), options);
+    if (P.cols() >= Al.rows()) break;  // coarsening stalled
+    Al = galerkin(Al, P);
+    h.prolongations.push_back(std::move(P));
+  }
+  return h;
+}
+
+// ---- solver ----------------------------------------------------------------------
+
+struct MultigridSolver::Impl {
+  struct Level {
+    SpMat A;  ///< full symmetric: column j is row j
+    Eigen::VectorXd inv_diag;
+    double lmax = 1.0;
+    SpMat P;     ///< to the next coarser level; columns = rows of Pᵀ
+    RowSpMat Pr; ///< the same, row-major (rows of P)
+    Eigen::VectorXd x, b, r, d, xn;
+    bool parallel = false;
+  };
+
+  explicit Impl(int threads) : pool(threads) {}
+
+  Pool pool;
+  std::vector<Level> levels;
+  Eigen::SimplicialLLT<SpMat, Eigen::Lower> coarse;
+  Index coarse_nnz = 0;
+  double chebyshev_ratio = 30.0;
+  int smoothing_steps = 2;
+  MultigridCycle cycle_kind = MultigridCycle::V;
+
+  /// r = b − A x on level L.
+  void residual(Level& L, const Eigen::VectorXd& x, const Eigen::VectorXd& b, Eigen::VectorXd& r) {
+    const int* outer = L.A.outerIndexPtr();
+    const int* inner = L.A.innerIndexPtr();
+    const double* val = L.A.valuePtr();
+    const double* xp = x.data();
+    const double* bp = b.data();
+    double* rp = r.data();
+    pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+      for (Index i = s; i < e; ++i) {
+        double acc = 0.0;
+        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p]];
+        rp[i] = bp[i] - acc;
+      }
+    });
+  }
+
+  /// y = A x.
+  void apply(Level& L, const Eigen::VectorXd& x, Eigen::VectorXd& y) {
+    const int* outer = L.A.outerIndexPtr();
+    const int* inner = L.A.innerIndexPtr();
+    const double* val = L.A.valuePtr();
+    const double* xp = x.data();
+    double* yp = y.data();
+    pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+      for (Index i = s; i < e; ++i) {
+        double acc = 0.0;
+        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p]];
+        yp[i] = acc;
+      }
+    });
+  }
+
+  /// Chebyshev smoothing of A x = b on level L (x in L.x; zero_initial: x = 0).
+  void smooth(Level& L, bool zero_initial) {
+    const double lmax = L.lmax;
+    const double lmin = lmax / chebyshev_ratio;
+    const double theta = 0.5 * (lmax + lmin);
+    const double delta = 0.5 * (lmax - lmin);
+    const double sigma = theta / delta;
+    double rho = 1.0 / sigma;
+    const int* outer = L.A.outerIndexPtr();
+    const int* inner = L.A.innerIndexPtr();
+    const double* val = L.A.valuePtr();
+    const double* bp = L.b.data();
+    const double* dinv = L.inv_diag.data();
+    double* dp = L.d.data();
+    for (int k = 0; k < smoothing_steps; ++k) {
+      double c1 = 0.0, c2 = 1.0 / theta;
+      if (k > 0) {
+        const double rho_new = 1.0 / (2.0 * sigma - rho);
+        c1 = rho_new * rho;
+        c2 = 2.0 * rho_new / delta;
+        rho = rho_new;
+      }
+      const double* xp = L.x.data();
+      double* xn = L.xn.data();
+      if (k == 0 && zero_initial) {
+        pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+          for (Index i = s; i < e; ++i) {
+            dp[i] = c2 * dinv[i] * bp[i];
+            xn[i] = dp[i];
+          }
+        });
+      } else {
+        pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+          for (Index i = s; i < e; ++i) {
+            double acc = 0.0;
+            for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p]];
+            dp[i] = c1 * dp[i] + c2 * dinv[i] * (bp[i] - acc);
+            xn[i] = xp[i] + dp[i];
+          }
+        });
+      }
+      L.x.swap(L.xn);
+    }
+  }
+
+  /// One cycle on level l for A x = b (L.b), improving L.x.
+  void cycle(std::size_t l, bool zero_initial) {
+    Level& L = levels[l];
+    if (l + 1 == levels.size()) {
+      L.x = coarse.solve(L.b);
+      return;
+    }
+    smooth(L, zero_initial);
+    residual(L, L.x, L.b, L.r);
+    Level& C = levels[l + 1];
+    {  // C.b = Pᵀ r
+      const int* outer = L.P.outerIndexPtr();
+      const int* inner = L.P.innerIndexPtr();
+      const double* val = L.P.valuePtr();
+      const double* rp = L.r.data();
+      double* bp = C.b.data();
+      pool.run(L.P.cols(), L.parallel, [&](Index s, Index e) {
+        for (Index j = s; j < e; ++j) {
+          double acc = 0.0;
+          for (int p = outer[j]; p < outer[j + 1]; ++p) acc += val[p] * rp[inner[p]];
+          bp[j] = acc;
+        }
+      });
+    }
+    C.x.setZero();
+    cycle(l + 1, true);
+    if (cycle_kind == MultigridCycle::W && l + 2 < levels.size()) cycle(l + 1, false);
+    {  // x += P x_c
+      const int* outer = L.Pr.outerIndexPtr();
+      const int* inner = L.Pr.innerIndexPtr();
+      const double* val = L.Pr.valuePtr();
+      const double* cp = C.x.data();
+      double* xp = L.x.data();
+      pool.run(L.Pr.rows(), L.parallel, [&](Index s, Index e) {
+        for (Index i = s; i < e; ++i) {
+          double acc = 0.0;
+          for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * cp[inner[p]];
+          xp[i] += acc;
+        }
+      });
+    }
+    smooth(L, false);
+  }
+
+  /// z = C r (one cycle from zero).
+  void precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+    levels[0].b = r;
+    levels[0].x.setZero();
+    cycle(0, true);
+    z = levels[0].x;
+  }
+};
+
+MultigridSolver::MultigridSolver(const LinearSolverOptions& options, const MultigridOptions& mg)
+    : SpdSolverBase(options), mg_(mg) {
+  if (mg.smoothing_steps < 1) throw SolverError("MultigridOptions: smoothing_steps must be >= 1");
+  if (!std::isfinite(mg.chebyshev_ratio) || mg.chebyshev_ratio <= 1.0) {
+    throw SolverError("MultigridOptions: chebyshev_ratio must be finite and > 1");
+  }
+  if (mg.threads < 1) throw SolverError("MultigridOptions: threads must be >= 1");
+  if (mg.parallel_min_rows < 0) throw SolverError("MultigridOptions: parallel_min_rows must be >= 0");
+  if (mg.default_max_iterations < 1) {
+    throw SolverError("MultigridOptions: default_max_iterations must be >= 1");
+  }
+  check_aggregation(mg.aggregation);
+  impl_ = std::make_unique<Impl>(mg.threads);
+}
+
+MultigridSolver::MultigridSolver(const LinearSolverOptions& options, const MultigridOptions& mg,
+                                 MultigridHierarchy hierarchy)
+    : MultigridSolver(options, mg) {
+  hierarchy.validate();
+  geometric_ = std::move(hierarchy);
+}
+
+MultigridSolver::~MultigridSolver() = default;
+
+std::vector<Eigen::Index> MultigridSolver::level_sizes() const {
+  std::vector<Eigen::Index> s;
+  for (const auto& L : impl_->levels) s.push_back(L.A.rows());
+  return s;
+}
+
+double MultigridSolver::operator_complexity() const {
+  if (impl_->levels.empty()) return 0.0;
+  double total = 0.0;
+  for (const auto& L : impl_->levels) total += static_cast<double>(L.A.nonZeros());
+  return total / static_cast<double>(impl_->levels.front().A.nonZeros());
+}
+
+std::size_t MultigridSolver::memory_bytes() const {
+  std::size_t b = 0;
+  auto sp = [](const auto& M) {
+    return static_cast<std::size_t>(M.nonZeros()) * (sizeof(double) + sizeof(int)) +
+           static_cast<std::size_t>(M.outerSize() + 1) * sizeof(int);
+  };
+  for (const auto& L : impl_->levels) {
+    b += sp(L.A) + sp(L.P) + sp(L.Pr);
+    b += static_cast<std::size_t>(L.A.rows()) * 6 * sizeof(double);
+  }
+  b += static_cast<std::size_t>(impl_->coarse_nnz) * (sizeof(double) + sizeof(int));
+  return b;
+}
+
+void MultigridSolver::analyze_lower(const SpMat& lower) {
+  impl_->levels.clear();
+  if (geometric_ && geometric_->fine_size() != lower.rows() && geometric_->levels() > 1) {
+    fail("hierarchy fine size " + std::to_string(geometric_->fine_size()) +
+         " differs from the system size " + std::to_string(lower.rows()) +
+         " (for a system restricted to free unknowns use restrict_hierarchy)");
+  }
+}
+
+void MultigridSolver::factor_lower(const SpMat& lower) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  im.levels.clear();
+  im.chebyshev_ratio = mg_.chebyshev_ratio;
+  im.smoothing_steps = mg_.smoothing_steps;
+  im.cycle_kind = mg_.cycle;
+  if (geometric_ && geometric_->levels() > 1 && geometric_->fine_size() != lower.rows()) {
+    fail("hierarchy fine size " + std::to_string(geometric_->fine_size()) +
+         " differs from the system size " + std::to_string(lower.rows()) +
+         " (for a system restricted to free unknowns use restrict_hierarchy)");
+  }
+  SpMat A = symmetric_from_lower(lower);
+  const AggregationOptions& ag = mg_.aggregation;
+  for (std::size_t l = 0;; ++l) {
+    Impl::Level L;
+    L.A = std::move(A);
+    const Index n = L.A.rows();
+    const Eigen::VectorXd d = diagonal(L.A);
+    if (!(d.minCoeff() > 0.0)) {
+      fail("level " + std::to_string(l) +
+           " has a non-positive diagonal entry (a coarse unknown without fine support?)");
+    }
+    L.inv_diag = d.cwiseInverse();
+    L.lmax = lambda_max_jacobi(L.A, L.inv_diag);
+    L.parallel = n >= mg_.parallel_min_rows;
+    L.x = L.b = L.r = L.d = L.xn = Eigen::VectorXd::Zero(n);
+    bool coarsest = true;
+    if (geometric_) {
+      if (l < geometric_->prolongations.size()) {
+        L.P = geometric_->prolongations[l];
+        coarsest = false;
+      }
+    } else if (n > ag.coarse_size && static_cast<int>(l) + 1 < ag.max_levels) {
+      SpMat P = aggregate(L.A, L.inv_diag, L.lmax, ag);
+      if (P.cols() < n) {
+        L.P = std::move(P);
+        coarsest = false;
+      }
+    }
+    if (!coarsest) {
+      L.P.makeCompressed();
+      L.Pr = L.P;
+      A = galerkin(L.A, L.P);
+    }
+    im.levels.push_back(std::move(L));
+    if (coarsest) break;
+  }
+  Impl::Level& C = im.levels.back();
+  im.coarse.compute(C.A);
+  if (im.coarse.info() != Eigen::Success) {
+    im.levels.clear();
+    fail("matrix is not positive definite (Cholesky of the coarsest level, " +
+         std::to_string(C.A.rows()) + " unknowns, failed)");
+  }
+  im.coarse_nnz = im.coarse.matrixL().nestedExpression().nonZeros();
+  setup_seconds_ =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
+  Impl& im = *impl_;
+  const LinearSolverOptions& o = options();
+  const int max_it = o.max_iterations > 0 ? o.max_iterations : mg_.default_max_iterations;
+  const double tol = o.tolerance;
+  Impl::Level& F = im.levels.front();
+  const Index n = F.A.rows();
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, B.cols());
+  history_.assign(static_cast<std::size_t>(B.cols()), {});
+  report_.converged = true;
+  report_.iterations = 0;
+  Eigen::VectorXd r(n), x(n), p(n), q(n), z(n);
+  for (Index c = 0; c < B.cols(); ++c) {
+    std::vector<double>& hist = history_[static_cast<std::size_t>(c)];
+    const Eigen::VectorXd b = B.col(c);
+    const double bn = b.norm();
+    if (bn == 0.0) continue;  // x = 0 is exact
+    bool ok = false;
+    int it = 0;
+    x.setZero();
+    if (!mg_.pcg) {
+      F.b = b;
+      F.x.setZero();
+      while (it < max_it) {
+        im.cycle(0, it == 0);
+        ++it;
+        im.residual(F, F.x, F.b, r);
+        const double rel = r.norm() / bn;
+        hist.push_back(rel);
+        if (!std::isfinite(rel) || rel > 1e6) break;  // diverging: report
+        if (rel <= tol) {
+          ok = true;
+          break;
+        }
+      }
+      x = F.x;
+    } else {
+      r = b;
+      im.precondition(r, z);
+      p = z;
+      double rz = r.dot(z);
+      while (it < max_it) {
+        im.apply(F, p, q);
+        const double pq = p.dot(q);
+        if (!(pq > 0.0) || !std::isfinite(rz)) break;  // not SPD (or preconditioner not)
+        const double alpha = rz / pq;
+        x.noalias() += alpha * p;
+        r.noalias() -= alpha * q;
+        ++it;
+        double rel = r.norm() / bn;
+        if (rel <= tol) {  // confirm with the true residual
+          im.residual(F, x, b, r);
+          rel = r.norm() / bn;
+        }
+        hist.push_back(rel);
+        if (!std::isfinite(rel)) break;
+        if (rel <= tol) {
+          ok = true;
+          break;
+        }
+        im.precondition(r, z);
+        const double rz_new = r.dot(z);
+        p = z + (rz_new / rz) * p;
+        rz = rz_new;
+      }
+    }
+    X.col(c) = x;
+    report_.converged = report_.converged && ok;
+    report_.iterations = std::max(report_.iterations, it);
+  }
+  return X;
+}
+
+}  // namespace blend::solvers

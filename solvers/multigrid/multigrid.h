@@ -1,0 +1,182 @@
+#pragma once
+// Multigrid for sparse SPD systems A X = B (issue 8), in the mesh-agnostic
+// solver layer. Two backends behind the LinearSolver interface:
+//
+//   "multigrid"  stand-alone cycles x ← x + C(b − A x) until the relative
+//                residual meets the tolerance;
+//   "mg-pcg"     conjugate gradients preconditioned by one cycle C (the
+//                cycle is symmetric, so C is a valid CG preconditioner).
+//
+// C is a V-cycle (or W-cycle) over a hierarchy of prolongations
+// P_l (n_l × n_{l+1}, level 0 finest) with Galerkin coarse operators
+// A_{l+1} = P_lᵀ A_l P_l, Jacobi-preconditioned Chebyshev smoothing (the
+// same polynomial before and after the coarse correction) and a sparse
+// Cholesky solve on the coarsest level. The prolongations come from one of:
+//
+//   * geometry: a MultigridHierarchy handed to the constructor, e.g.
+//     blend::build_hierarchy() (libblend/hierarchy.h: mesh decimation plus
+//     barycentric prolongation by projection, in the spirit of Liu et al.
+//     2021 and Wiersma et al. 2023). Its finest size must equal the system
+//     size; for a system restricted to free unknowns (Dirichlet constraints)
+//     pass restrict_hierarchy(h, free) — constraints by restriction.
+//   * the matrix alone: smoothed aggregation (Vaněk, Mandel, Brezina 1996),
+//     built in factor() when no hierarchy was given. This is what
+//     make_linear_solver("multigrid" | "mg-pcg") creates, so every stage that
+//     takes a backend name (FixedQuadratic, ARAP, biharmonic, ...) can run on
+//     multigrid without knowing about meshes.
+//
+// Cost: factor() is O(nnz) per level (Galerkin products, eigenvalue
+// estimate, aggregation) plus the coarsest factorization; one cycle is
+// O(nnz(A)·(2·smoothing_steps + 2)) summed over levels (≈ 1.3× the finest).
+// Memory is linear: the level matrices, prolongations in two layouts and
+// six n_l vectors per level (memory_bytes() tells).
+//
+// Threads: the smoother, residual, restriction and prolongation kernels run
+// row-parallel on `threads` threads (a small private pool); every row is
+// computed by exactly one thread with the same arithmetic whatever the
+// partition, and dot products are serial, so results are bit-identical for
+// any thread count.
+//
+// Reporting: last_report() (iterations = cycles / CG iterations, max over
+// columns; converged only when every column met the tolerance with its true
+// residual) and residual_history() (relative residual after each
+// cycle / iteration, per column). Hitting max_iterations, a NaN or a
+// diverging residual ends the solve with converged = false; never throws.
+//
+// Errors (SolverError, "multigrid: ..." / "mg-pcg: ..."), besides the shared
+// checks of linear_solver.h: a hierarchy whose sizes do not chain or whose
+// finest size differs from the system, non-finite prolongation entries,
+// a coarsest level that is not positive definite (reported as
+// "not positive definite"), invalid MultigridOptions.
+//
+// Not thread-safe (one object per thread); not copyable or movable.
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "solvers/spd_solver_base.h"
+
+namespace blend::solvers {
+
+/// Prolongations of a multigrid hierarchy: prolongations[l] is
+/// n_l × n_{l+1} (fine rows, coarse columns), level 0 the finest; levels()
+/// = prolongations.size() + 1. Rows of a geometric prolongation hold the
+/// barycentric weights of a fine vertex on the coarse surface (sum 1).
+struct MultigridHierarchy {
+  std::vector<SpMat> prolongations;
+
+  int levels() const { return static_cast<int>(prolongations.size()) + 1; }
+  /// n_0 (0 for an empty hierarchy).
+  Eigen::Index fine_size() const {
+    return prolongations.empty() ? 0 : prolongations.front().rows();
+  }
+  /// Throws SolverError unless consecutive sizes chain
+  /// (P_l.cols() == P_{l+1}.rows()) and every entry is finite.
+  void validate() const;
+};
+
+/// Dirichlet constraints by restriction: the hierarchy of the system
+/// restricted to the unknowns `free` (indices into level 0, unique, in
+/// range; row k of the result is free[k]). Keeps those rows of P_0, then
+/// drops, level by level, the coarse unknowns that are fixed themselves
+/// (injected from a removed unknown: a weight ≥ 1 − 1e−9 in a removed row,
+/// as for decimation survivors) or left without fine support (a zero or
+/// dependent column would make the Galerkin operator singular). Throws
+/// SolverError on invalid indices. O(nnz of the hierarchy).
+MultigridHierarchy restrict_hierarchy(const MultigridHierarchy& hierarchy,
+                                      const std::vector<int>& free);
+
+/// Smoothed-aggregation coarsening from the matrix alone.
+struct AggregationOptions {
+  /// j is a strong neighbour of i when |a_ij| >= strength·sqrt(a_ii·a_jj).
+  double strength = 0.08;
+  /// Stop coarsening when a level has at most this many unknowns (>= 1).
+  int coarse_size = 400;
+  /// At most this many levels, finest included (>= 1).
+  int max_levels = 20;
+  /// Smooth the tentative prolongation with ω = prolongation_damping / λ_max(D⁻¹A)
+  /// (4/3 is the classical choice; 0 gives plain aggregation).
+  double prolongation_damping = 4.0 / 3.0;
+};
+
+/// Hierarchy of smoothed-aggregation prolongations for A (full or lower
+/// storage; only the lower triangle is read; SPD, positive diagonal).
+/// Deterministic. O(nnz) per level.
+MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOptions& options = {});
+
+enum class MultigridCycle { V, W };
+
+struct MultigridOptions {
+  /// false: stand-alone cycles ("multigrid"); true: CG preconditioned by one
+  /// cycle ("mg-pcg").
+  bool pcg = false;
+  MultigridCycle cycle = MultigridCycle::V;
+  /// Degree of the Chebyshev smoother before and after the coarse
+  /// correction (>= 1).
+  int smoothing_steps = 2;
+  /// The smoother damps the eigenvalues of D⁻¹A in [λ_max/ratio, λ_max]
+  /// (> 1; λ_max estimated by power iteration, times 1.1).
+  double chebyshev_ratio = 30.0;
+  /// Threads for the row-parallel kernels (>= 1).
+  int threads = 2;
+  /// Levels with fewer rows run their kernels on one thread (>= 0).
+  int parallel_min_rows = 4096;
+  /// Cycles / CG iterations when LinearSolverOptions::max_iterations is 0.
+  int default_max_iterations = 200;
+  /// Aggregation parameters (used only without a geometric hierarchy).
+  AggregationOptions aggregation{};
+};
+
+class MultigridSolver final : public SpdSolverBase {
+ public:
+  /// Algebraic: the hierarchy is built from A by smoothed aggregation in
+  /// every factor(). Throws SolverError for invalid options.
+  explicit MultigridSolver(const LinearSolverOptions& options = {},
+                           const MultigridOptions& mg = {});
+  /// Geometric: uses `hierarchy` (validated here; its fine size must equal
+  /// the size of every system factored later, else factor() throws).
+  MultigridSolver(const LinearSolverOptions& options, const MultigridOptions& mg,
+                  MultigridHierarchy hierarchy);
+  ~MultigridSolver() override;
+  MultigridSolver(const MultigridSolver&) = delete;
+  MultigridSolver& operator=(const MultigridSolver&) = delete;
+
+  /// "mg-pcg" when MultigridOptions::pcg, else "multigrid".
+  std::string name() const override { return mg_.pcg ? "mg-pcg" : "multigrid"; }
+  const MultigridOptions& multigrid_options() const { return mg_; }
+  /// True when constructed with a geometric hierarchy.
+  bool geometric() const { return geometric_.has_value(); }
+
+  /// Unknowns per level of the last factor() (finest first).
+  std::vector<Eigen::Index> level_sizes() const;
+  /// Σ nnz(A_l) / nnz(A_0) of the last factor().
+  double operator_complexity() const;
+  /// Bytes held by the factored hierarchy (matrices, prolongations, work
+  /// vectors, coarsest factor). Excludes SpdSolverBase's copy of A's lower
+  /// triangle (nnz(A)/2·12 bytes), which every backend keeps.
+  std::size_t memory_bytes() const;
+  /// Wall-clock seconds of the last factor() (hierarchy + Galerkin + smoother
+  /// setup + coarsest factorization).
+  double setup_seconds() const { return setup_seconds_; }
+  /// Relative residual ‖b − A x‖/‖b‖ after each cycle (multigrid) or CG
+  /// iteration (mg-pcg, recurrence residual), one vector per column of the
+  /// last solve().
+  const std::vector<std::vector<double>>& residual_history() const { return history_; }
+
+ private:
+  void analyze_lower(const SpMat& lower) override;
+  void factor_lower(const SpMat& lower) override;
+  Eigen::MatrixXd solve_factored(const Eigen::MatrixXd& B) override;
+  bool is_direct() const override { return false; }
+
+  struct Impl;
+  MultigridOptions mg_;
+  std::optional<MultigridHierarchy> geometric_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::vector<double>> history_;
+  double setup_seconds_ = 0.0;
+};
+
+}  // namespace blend::solvers

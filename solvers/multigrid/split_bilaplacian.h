@@ -1,0 +1,88 @@
+#pragma once
+// Split (mixed) multigrid for the constrained bi-Laplacian of the thin-plate
+// fill (issue 8, system 3): Q_ff x = b with Q = L M⁻¹ L, L the cotangent
+// Laplacian (negative semi-definite), M the lumped mass, f the free
+// unknowns.
+//
+// Multigrid applied to Q_ff directly (mg-pcg with a geometric or algebraic
+// hierarchy) converges, but slowly and mesh-dependently: fourth order, with
+// linear prolongation (m_P + m_R = 4 = 2m, below the classical requirement),
+// it took 150–520 PCG iterations on 10k-vertex meshes (docs/multigrid.md).
+// This solver instead runs flexible CG on Q_ff preconditioned by
+//
+//     Z = K⁻¹ M_f K⁻¹,   K = −L_ff  (the constrained Laplacian, SPD),
+//
+// i.e. two second-order solves with a mass scaling between them: since
+// Q_ff = K M_f⁻¹ K + L_fk M_k⁻¹ L_kf, the preconditioned operator is the
+// identity plus a positive semi-definite term of rank ≤ the number of fixed
+// vertices adjacent to free ones, whose spectrum clusters well in practice
+// (16 outer iterations on camelhead with exact inner solves). Each K⁻¹ is an
+// inner "mg-pcg" solve to `inner_tolerance` — geometric on a restricted
+// hierarchy when given, else algebraic — and the outer CG uses the
+// Polak–Ribière β, which tolerates the slightly variable preconditioner.
+//
+// The solver reads Q (the matrix given to factor()) only for products; K and
+// M_f are fixed at construction, so factor() of a new Q with the same free
+// set reuses the inner hierarchy (built in the first factor()). Q must be
+// the bi-Laplacian of the same free set for the fast convergence; any SPD Q
+// is solved correctly, only slower.
+//
+// Reporting as every iterative backend: iterations = outer iterations (max
+// over columns), converged only when the true residual met the tolerance;
+// inner_iterations() totals the inner PCG iterations of the last solve().
+// Errors (SolverError, "mg-split: ..."): K not square or not matching M_f,
+// M_f not finite and positive, a system whose size differs from K's.
+#include <memory>
+#include <optional>
+
+#include "solvers/multigrid/multigrid.h"
+
+namespace blend::solvers {
+
+struct SplitBiLaplacianOptions {
+  /// Relative residual of each inner K⁻¹ solve (finite, in (0, 1)).
+  double inner_tolerance = 1e-3;
+  /// Options of the inner multigrid (its pcg flag is forced on).
+  MultigridOptions inner{};
+  /// Outer iterations when LinearSolverOptions::max_iterations is 0.
+  int default_max_iterations = 500;
+};
+
+class SplitBiLaplacianSolver final : public SpdSolverBase {
+ public:
+  /// K = −L_ff (m×m SPD, full or lower storage), mass_free = diagonal of
+  /// M_f (m, > 0), hierarchy: for K's unknowns (e.g. restrict_hierarchy of a
+  /// mesh hierarchy to the free vertices) or std::nullopt for aggregation.
+  SplitBiLaplacianSolver(const LinearSolverOptions& options, SpMat K,
+                         Eigen::VectorXd mass_free,
+                         std::optional<MultigridHierarchy> hierarchy = std::nullopt,
+                         const SplitBiLaplacianOptions& split = {});
+  ~SplitBiLaplacianSolver() override;
+  SplitBiLaplacianSolver(const SplitBiLaplacianSolver&) = delete;
+  SplitBiLaplacianSolver& operator=(const SplitBiLaplacianSolver&) = delete;
+
+  std::string name() const override { return "mg-split"; }
+  /// Inner mg-pcg iterations summed over the last solve().
+  long long inner_iterations() const { return inner_iterations_; }
+  /// The inner Laplacian solver (nullptr before the first factor()).
+  const MultigridSolver* inner() const { return inner_.get(); }
+  /// Relative residual after each outer iteration, per column.
+  const std::vector<std::vector<double>>& residual_history() const { return history_; }
+
+ private:
+  void analyze_lower(const SpMat& lower) override;
+  void factor_lower(const SpMat& lower) override;
+  Eigen::MatrixXd solve_factored(const Eigen::MatrixXd& B) override;
+  bool is_direct() const override { return false; }
+
+  SpMat K_;
+  Eigen::VectorXd mass_;
+  std::optional<MultigridHierarchy> hierarchy_;
+  SplitBiLaplacianOptions split_;
+  std::unique_ptr<MultigridSolver> inner_;
+  SpMat Q_;
+  long long inner_iterations_ = 0;
+  std::vector<std::vector<double>> history_;
+};
+
+}  // namespace blend::solvers

@@ -1,0 +1,483 @@
+// Tests of the surface multigrid (issue 8): solvers/multigrid/multigrid.h
+// (cycles, smoother, aggregation, restriction) and libblend/hierarchy.h
+// (decimation + projection prolongation), on the three systems
+//   screened Laplacian      A = M − tL
+//   constrained Laplacian   −L with fixed vertices (ARAP global step)
+//   constrained bi-Laplacian L M⁻¹ L with fixed vertices (thin-plate fill)
+// against cholmod, on generated meshes and camelhead.off.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "io/mesh_io.h"
+#include "libblend/errors.h"
+#include "libblend/geometry.h"
+#include "libblend/hierarchy.h"
+#include "libblend/laplacian.h"
+#include "libblend/synth.h"
+#include "libblend/topology.h"
+#include "solvers/linear_solver.h"
+#include "solvers/multigrid/multigrid.h"
+#include "solvers/multigrid/split_bilaplacian.h"
+#include "solvers/quadratic.h"
+#include "test_support.h"
+
+namespace blend {
+namespace {
+
+using solvers::FixedQuadratic;
+using solvers::LinearSolverOptions;
+using solvers::MultigridOptions;
+using solvers::MultigridSolver;
+using solvers::SpMat;
+
+constexpr double kTol = 1e-8;
+
+LinearSolverOptions tight() {
+  LinearSolverOptions o;
+  o.tolerance = kTol;
+  return o;
+}
+
+/// Smooth test function of position (n×1).
+Eigen::VectorXd smooth_field(const Mesh& mesh) {
+  const ConstPointsMap V = points(mesh);
+  Eigen::VectorXd f(V.rows());
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    f[i] = std::sin(3.0 * V(i, 0)) + std::cos(2.0 * V(i, 1)) + V(i, 2) * V(i, 0);
+  }
+  return f;
+}
+
+/// n×3 right-hand side: M·(three smooth fields).
+Eigen::MatrixXd rhs3(const Mesh& mesh) {
+  const Eigen::VectorXd f = smooth_field(mesh);
+  const ConstPointsMap V = points(mesh);
+  Eigen::MatrixXd F(V.rows(), 3);
+  F.col(0) = f;
+  F.col(1) = V.col(1).array().square().matrix();
+  F.col(2) = (4.0 * V.col(0)).array().cos().matrix();
+  return mass_matrix(mesh) * F;
+}
+
+/// Screened Laplacian M − tL with t = t_scale · (mean edge length)².
+SpMat screened(const Mesh& mesh, double t_scale) {
+  const double h = mean_edge_length(mesh);
+  return SpMat(mass_matrix(mesh) - t_scale * h * h * cotan_laplacian(mesh));
+}
+
+/// L M⁻¹ L (positive semi-definite).
+SpMat bilaplacian(const Mesh& mesh) {
+  const SpMat L = cotan_laplacian(mesh);
+  const Eigen::VectorXd minv = mass_diagonal(mesh).cwiseInverse();
+  return SpMat(L * minv.asDiagonal() * L);
+}
+
+/// Boundary vertices (closed meshes: a cap of vertices with z above
+/// `cap_z`, and the lowest vertex, so every component is pinned).
+std::vector<int> fixed_set(const Mesh& mesh, int rings, double cap_z = 0.7) {
+  std::vector<int> seeds;
+  for (const auto& loop : boundary_loops(mesh)) seeds.insert(seeds.end(), loop.begin(), loop.end());
+  if (seeds.empty()) {
+    const ConstPointsMap V = points(mesh);
+    const double zmax = V.col(2).maxCoeff(), zmin = V.col(2).minCoeff();
+    for (Eigen::Index i = 0; i < V.rows(); ++i) {
+      if (V(i, 2) > zmin + cap_z * (zmax - zmin)) seeds.push_back(static_cast<int>(i));
+    }
+  }
+  std::sort(seeds.begin(), seeds.end());
+  seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+  if (rings <= 1) return seeds;
+  std::vector<int> ring = k_ring(mesh, seeds, rings - 1);
+  std::sort(ring.begin(), ring.end());
+  return ring;
+}
+
+std::vector<int> complement(Eigen::Index n, const std::vector<int>& known) {
+  std::vector<char> is(static_cast<std::size_t>(n), 0);
+  for (int k : known) is[static_cast<std::size_t>(k)] = 1;
+  std::vector<int> free;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!is[static_cast<std::size_t>(i)]) free.push_back(static_cast<int>(i));
+  }
+  return free;
+}
+
+double rel_error(const Eigen::MatrixXd& X, const Eigen::MatrixXd& ref) {
+  return (X - ref).norm() / ref.norm();
+}
+
+double true_residual(const SpMat& A, const Eigen::MatrixXd& X, const Eigen::MatrixXd& B) {
+  const Eigen::MatrixXd R = Eigen::MatrixXd(A * X) - B;
+  double m = 0.0;
+  for (Eigen::Index j = 0; j < B.cols(); ++j) m = std::max(m, R.col(j).norm() / B.col(j).norm());
+  return m;
+}
+
+/// A(rows, cols) as a sparse submatrix.
+SpMat submatrix(const SpMat& A, const std::vector<int>& rows, const std::vector<int>& cols) {
+  std::vector<int> cmap(static_cast<std::size_t>(A.cols()), -1), rmap(static_cast<std::size_t>(A.rows()), -1);
+  for (std::size_t k = 0; k < cols.size(); ++k) cmap[static_cast<std::size_t>(cols[k])] = static_cast<int>(k);
+  for (std::size_t k = 0; k < rows.size(); ++k) rmap[static_cast<std::size_t>(rows[k])] = static_cast<int>(k);
+  std::vector<Triplet> t;
+  for (Eigen::Index j = 0; j < A.outerSize(); ++j) {
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      const int r = rmap[static_cast<std::size_t>(it.row())], c = cmap[static_cast<std::size_t>(j)];
+      if (r >= 0 && c >= 0) t.emplace_back(r, c, it.value());
+    }
+  }
+  SpMat S(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(cols.size()));
+  S.setFromTriplets(t.begin(), t.end());
+  return S;
+}
+
+struct NamedMesh {
+  std::string name;
+  Mesh mesh;
+};
+
+/// ~10k-vertex generated meshes and camelhead.off (when present).
+const std::vector<NamedMesh>& meshes() {
+  static const std::vector<NamedMesh> m = [] {
+    std::vector<NamedMesh> v;
+    v.push_back({"plane100", synth::plane({.nx = 100, .ny = 100})});
+    v.push_back({"sphere5", synth::sphere({.subdivisions = 5})});
+    synth::BumpOptions bo;
+    bo.patch.resolution = 100;
+    bo.patch.support = synth::SupportKind::cylinder;
+    v.push_back({"bump_cylinder100", synth::bump_patch(bo).mesh});
+    if (const auto path = test::data_file("camelhead.off")) {
+      v.push_back({"camelhead", io::read_mesh(*path)});
+    }
+    return v;
+  }();
+  return m;
+}
+
+const MeshHierarchy& hierarchy_of(std::size_t i) {
+  static std::vector<std::unique_ptr<MeshHierarchy>> cache(8);
+  if (!cache[i]) cache[i] = std::make_unique<MeshHierarchy>(build_hierarchy(meshes()[i].mesh));
+  return *cache[i];
+}
+
+void print(const std::string& what, const std::string& mesh, const std::string& backend,
+           const solvers::SolveReport& r, double err) {
+  std::printf("[mg] %-22s %-18s %-10s it=%3d res=%.2e err=%.2e\n", what.c_str(), mesh.c_str(),
+              backend.c_str(), r.iterations, r.relative_residual, err);
+}
+
+// ---- hierarchy -----------------------------------------------------------------
+
+TEST(Hierarchy, ProlongationRowsAreBarycentric) {
+  const Mesh& mesh = meshes()[1].mesh;  // sphere
+  const MeshHierarchy& h = hierarchy_of(1);
+  ASSERT_GE(h.prolongation.levels(), 3);
+  EXPECT_EQ(h.prolongation.fine_size(), static_cast<Eigen::Index>(mesh.n_vertices()));
+  EXPECT_LE(h.level_vertices.back(), 500);
+  for (std::size_t l = 0; l < h.prolongation.prolongations.size(); ++l) {
+    const SpMat& P = h.prolongation.prolongations[l];
+    const double ratio = static_cast<double>(P.cols()) / static_cast<double>(P.rows());
+    EXPECT_GT(ratio, 0.15) << "level " << l;
+    EXPECT_LT(ratio, 0.40) << "level " << l;
+    const Eigen::VectorXd rows = P * Eigen::VectorXd::Ones(P.cols());
+    EXPECT_LT((rows.array() - 1.0).abs().maxCoeff(), 1e-12) << "rows sum to 1";
+    EXPECT_GE(P.coeffs().minCoeff(), 0.0);
+    // Every coarse vertex is used (Galerkin operator non-singular).
+    const Eigen::VectorXd cols = Eigen::RowVectorXd::Ones(P.rows()) * P;
+    EXPECT_GT(cols.minCoeff(), 0.0);
+  }
+  // Coarse positions prolongate to near the fine surface (sphere radius 1).
+  const SpMat& P0 = h.prolongation.prolongations[0];
+  const MatX3 Vp = P0 * MatX3(points(h.coarse[0]));
+  const Eigen::VectorXd r = Vp.rowwise().norm();
+  EXPECT_GT(r.minCoeff(), 0.95);
+  EXPECT_LE(r.maxCoeff(), 1.0 + 1e-12);
+}
+
+TEST(Hierarchy, RejectsBadInput) {
+  EXPECT_THROW(build_hierarchy(Mesh{}), InvalidInput);
+  EXPECT_THROW(build_hierarchy(test::grid(4, 4), {.ratio = 1.5}), InvalidInput);
+  EXPECT_THROW(build_hierarchy(test::grid(4, 4), {.coarsest_vertices = 1}), InvalidInput);
+  // A mesh already below the coarsest size has one level.
+  const MeshHierarchy h = build_hierarchy(test::grid(4, 4));
+  EXPECT_EQ(h.prolongation.levels(), 1);
+}
+
+TEST(Hierarchy, RestrictionDropsUnsupportedCoarseUnknowns) {
+  const MeshHierarchy& h = hierarchy_of(0);  // plane
+  const std::vector<int> known = fixed_set(meshes()[0].mesh, 3);
+  const std::vector<int> free = complement(h.prolongation.fine_size(), known);
+  const solvers::MultigridHierarchy r = solvers::restrict_hierarchy(h.prolongation, free);
+  ASSERT_GE(r.levels(), 2);
+  EXPECT_EQ(r.fine_size(), static_cast<Eigen::Index>(free.size()));
+  for (const SpMat& P : r.prolongations) {
+    const Eigen::VectorXd cols = Eigen::RowVectorXd::Ones(P.rows()) * P;
+    EXPECT_GT(cols.minCoeff(), 0.0);
+  }
+  EXPECT_LT(r.prolongations[0].cols(), h.prolongation.prolongations[0].cols());
+  EXPECT_THROW(solvers::restrict_hierarchy(h.prolongation, {0, 0}), solvers::SolverError);
+  EXPECT_THROW(solvers::restrict_hierarchy(h.prolongation, {-1}), solvers::SolverError);
+}
+
+// ---- the three systems vs cholmod ------------------------------------------------
+
+class Systems : public ::testing::TestWithParam<std::size_t> {
+ protected:
+  void SetUp() override {
+    if (GetParam() >= meshes().size()) GTEST_SKIP() << "camelhead.off not found (set BLEND_DATA)";
+  }
+  const NamedMesh& nm() const { return meshes()[GetParam()]; }
+};
+
+std::string mesh_name(const ::testing::TestParamInfo<std::size_t>& info) {
+  static const char* names[] = {"plane100", "sphere5", "bump_cylinder100", "camelhead"};
+  return names[info.param];
+}
+
+INSTANTIATE_TEST_SUITE_P(Meshes, Systems, ::testing::Values(0u, 1u, 2u, 3u), mesh_name);
+
+TEST_P(Systems, ScreenedLaplacianAgreesWithCholmod) {
+  const SpMat A = screened(nm().mesh, 100.0);
+  const Eigen::MatrixXd B = rhs3(nm().mesh);
+  auto direct = solvers::make_linear_solver("cholmod");
+  direct->compute(A);
+  const Eigen::MatrixXd ref = direct->solve(B);
+  std::vector<std::unique_ptr<solvers::LinearSolver>> mgs;
+  mgs.push_back(solvers::make_linear_solver("multigrid", tight()));
+  mgs.push_back(solvers::make_linear_solver("mg-pcg", tight()));
+  mgs.push_back(make_geometric_multigrid(hierarchy_of(GetParam()), {}, tight()));
+  mgs.push_back(make_geometric_multigrid(hierarchy_of(GetParam()), {}, tight(), {.pcg = true}));
+  for (auto& s : mgs) {
+    s->compute(A);
+    const Eigen::MatrixXd X = s->solve(B);
+    const solvers::SolveReport& r = s->last_report();
+    const auto* mg = dynamic_cast<const MultigridSolver*>(s.get());
+    const std::string label = s->name() + (mg->geometric() ? "/geo" : "/amg");
+    print("screened t=100h^2", nm().name, label, r, rel_error(X, ref));
+    EXPECT_TRUE(r.converged) << label;
+    EXPECT_LE(r.relative_residual, kTol) << label;
+    EXPECT_NEAR(r.relative_residual, true_residual(A, X, B), 1e-10) << label;
+    EXPECT_LT(rel_error(X, ref), 1e-6) << label;
+    EXPECT_LE(r.iterations, s->name() == "mg-pcg" ? 40 : 200) << label;
+    ASSERT_EQ(mg->residual_history().size(), 3u);
+    EXPECT_EQ(static_cast<int>(mg->residual_history()[0].size()) <= r.iterations, true);
+    EXPECT_GE(mg->level_sizes().size(), 3u) << label;
+  }
+}
+
+TEST_P(Systems, ConstrainedLaplacianAgreesWithCholmod) {
+  const Mesh& mesh = nm().mesh;
+  const SpMat Q = SpMat(-cotan_laplacian(mesh));
+  const std::vector<int> known = fixed_set(mesh, 1);
+  const Eigen::VectorXd f = smooth_field(mesh);
+  Eigen::MatrixXd Y(known.size(), 2);
+  for (std::size_t k = 0; k < known.size(); ++k) Y.row(k) << f[known[k]], 1.0;
+  const Eigen::MatrixXd Bq = -rhs3(mesh).leftCols(2);  // linear term: a source
+  FixedQuadratic ref;
+  ref.precompute(Q, known, "cholmod");
+  const Eigen::MatrixXd Xref = ref.solve(Y, Bq);
+  register_geometric_multigrid("mg-geo-test", hierarchy_of(GetParam()), complement(Q.rows(), known),
+                               {.pcg = true});
+  for (const std::string backend : {"multigrid", "mg-pcg", "mg-geo-test"}) {
+    FixedQuadratic fq;
+    fq.precompute(Q, known, backend, tight());
+    const Eigen::MatrixXd X = fq.solve(Y, Bq);
+    const solvers::SolveReport& r = fq.last_report();
+    print("constrained Laplacian", nm().name, backend, r, rel_error(X, Xref));
+    EXPECT_TRUE(r.converged) << backend;
+    EXPECT_LE(r.relative_residual, kTol) << backend;
+    EXPECT_LT(rel_error(X, Xref), 1e-6) << backend;
+    for (std::size_t k = 0; k < known.size(); ++k) {
+      EXPECT_EQ(X(known[k], 0), Y(k, 0)) << "Dirichlet values kept exactly";
+    }
+  }
+  solvers::unregister_linear_solver("mg-geo-test");
+}
+
+TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
+  const Mesh& mesh = nm().mesh;
+  const SpMat Q = bilaplacian(mesh);
+  const std::vector<int> known = fixed_set(mesh, 2);
+  const Eigen::VectorXd f = smooth_field(mesh);
+  Eigen::MatrixXd Y(known.size(), 1);
+  for (std::size_t k = 0; k < known.size(); ++k) Y(k, 0) = f[known[k]];
+  FixedQuadratic ref;
+  ref.precompute(Q, known, "cholmod");
+  const Eigen::MatrixXd Xref = ref.solve(Y);
+  register_geometric_multigrid("mg-geo-test", hierarchy_of(GetParam()), complement(Q.rows(), known),
+                               {.pcg = true});
+  // The split preconditioner: K = −L_ff and M_f of the same free set.
+  const std::vector<int> free = complement(Q.rows(), known);
+  const SpMat K = submatrix(SpMat(-cotan_laplacian(mesh)), free, free);
+  const Eigen::VectorXd mass = mass_diagonal(mesh)(free);
+  const solvers::MultigridHierarchy restricted =
+      solvers::restrict_hierarchy(hierarchy_of(GetParam()).prolongation, free);
+  solvers::register_linear_solver("mg-split-geo", [&](const LinearSolverOptions& o) {
+    return std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass, restricted);
+  });
+  solvers::register_linear_solver("mg-split-amg", [&](const LinearSolverOptions& o) {
+    return std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass);
+  });
+  // Multigrid on Q_ff itself converges slowly (150–1000 iterations; on
+  // camelhead the algebraic one misses 1e-8 within 1000): run it only on the
+  // generated meshes, geometric hierarchy. The split solver is the method.
+  std::vector<std::string> backends = {"mg-split-geo", "mg-split-amg"};
+  if (nm().name != "camelhead") backends.push_back("mg-geo-test");
+  for (const std::string& backend : backends) {
+    const bool split = backend.rfind("mg-split", 0) == 0;
+    LinearSolverOptions o = tight();
+    o.max_iterations = split ? 0 : 1000;
+    FixedQuadratic fq;
+    fq.precompute(Q, known, backend, o);
+    const Eigen::MatrixXd X = fq.solve(Y);
+    const solvers::SolveReport& r = fq.last_report();
+    print("constrained bi-Laplacian", nm().name, backend, r, rel_error(X, Xref));
+    EXPECT_TRUE(r.converged) << backend;
+    EXPECT_LE(r.relative_residual, kTol) << backend;
+    EXPECT_LT(rel_error(X, Xref), 1e-4) << backend;
+    if (split) {
+      EXPECT_LE(r.iterations, 60) << backend << ": outer iterations";
+    }
+  }
+  solvers::unregister_linear_solver("mg-geo-test");
+  solvers::unregister_linear_solver("mg-split-geo");
+  solvers::unregister_linear_solver("mg-split-amg");
+}
+
+// ---- scaling, reporting, determinism ------------------------------------------
+
+/// Iterations to 1e-8 on the 2.5k- and 10k-vertex planes.
+TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
+  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo;
+  for (int nx : {50, 100}) {
+    const Mesh mesh = synth::plane({.nx = nx, .ny = nx});
+    const MeshHierarchy h = build_hierarchy(mesh);
+    const SpMat A = screened(mesh, 100.0);
+    const Eigen::MatrixXd B = rhs3(mesh).leftCols(1);
+    auto amg = solvers::make_linear_solver("mg-pcg", tight());
+    amg->compute(A);
+    amg->solve(B);
+    ASSERT_TRUE(amg->last_report().converged);
+    screened_amg.push_back(amg->last_report().iterations);
+    auto geo = make_geometric_multigrid(h, {}, tight(), {.pcg = true});
+    geo->compute(A);
+    geo->solve(B);
+    ASSERT_TRUE(geo->last_report().converged);
+    screened_geo.push_back(geo->last_report().iterations);
+
+    const std::vector<int> known = fixed_set(mesh, 2);
+    const std::vector<int> free = complement(A.rows(), known);
+    const SpMat K = submatrix(SpMat(-cotan_laplacian(mesh)), free, free);
+    const Eigen::MatrixXd Bf = B(free, Eigen::all);
+    auto lap = solvers::make_linear_solver("mg-pcg", tight());
+    lap->compute(K);
+    lap->solve(Bf);
+    ASSERT_TRUE(lap->last_report().converged);
+    constrained_amg.push_back(lap->last_report().iterations);
+
+    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
+    solvers::SplitBiLaplacianSolver split(tight(), K, mass_diagonal(mesh)(free),
+                                          solvers::restrict_hierarchy(h.prolongation, free));
+    split.compute(Q);
+    split.solve(Bf);
+    ASSERT_TRUE(split.last_report().converged);
+    split_geo.push_back(split.last_report().iterations);
+  }
+  auto check = [](const char* what, const std::vector<int>& it) {
+    std::printf("[mg] iterations 2.5k -> 10k  %-22s %d -> %d\n", what, it[0], it[1]);
+    EXPECT_LE(it[1], 1.5 * it[0]) << what;
+  };
+  check("screened mg-pcg/amg", screened_amg);
+  check("screened mg-pcg/geo", screened_geo);
+  check("constrained Lap amg", constrained_amg);
+  check("bi-Lap split/geo", split_geo);
+}
+
+TEST(Multigrid, NonConvergenceIsReportedNotThrown) {
+  const Mesh& mesh = meshes()[0].mesh;
+  const SpMat A = screened(mesh, 100.0);
+  const Eigen::MatrixXd B = rhs3(mesh);
+  LinearSolverOptions one = tight();
+  one.max_iterations = 1;
+  for (const std::string name : {"multigrid", "mg-pcg"}) {
+    auto s = solvers::make_linear_solver(name, one);
+    s->compute(A);
+    Eigen::MatrixXd X;
+    ASSERT_NO_THROW(X = s->solve(B)) << name;
+    const solvers::SolveReport& r = s->last_report();
+    EXPECT_FALSE(r.converged) << name;
+    EXPECT_EQ(r.iterations, 1) << name;
+    EXPECT_GT(r.relative_residual, kTol) << name;
+    EXPECT_NEAR(r.relative_residual, true_residual(A, X, B), 1e-12) << name;
+    const auto& hist = dynamic_cast<const MultigridSolver&>(*s).residual_history();
+    ASSERT_EQ(hist.size(), 3u);
+    EXPECT_EQ(hist[0].size(), 1u);
+  }
+  const std::vector<int> known = fixed_set(mesh, 2);
+  const std::vector<int> free = complement(A.rows(), known);
+  solvers::SplitBiLaplacianSolver split(one, submatrix(SpMat(-cotan_laplacian(mesh)), free, free),
+                                        mass_diagonal(mesh)(free));
+  split.compute(submatrix(bilaplacian(mesh), free, free));
+  split.solve(B(free, Eigen::all));
+  EXPECT_FALSE(split.last_report().converged);
+  EXPECT_EQ(split.last_report().iterations, 1);
+}
+
+TEST(Multigrid, ParallelSmootherIsDeterministic) {
+  const Mesh& mesh = meshes()[1].mesh;
+  const SpMat A = screened(mesh, 100.0);
+  const Eigen::MatrixXd B = rhs3(mesh);
+  const MeshHierarchy& h = hierarchy_of(1);
+  for (bool pcg : {false, true}) {
+    for (bool geometric : {false, true}) {
+      Eigen::MatrixXd X[2];
+      int it[2] = {0, 0};
+      for (int threads : {1, 2}) {
+        MultigridOptions mo{.pcg = pcg, .threads = threads, .parallel_min_rows = 0};
+        std::unique_ptr<MultigridSolver> s =
+            geometric ? std::make_unique<MultigridSolver>(tight(), mo, h.prolongation)
+                      : std::make_unique<MultigridSolver>(tight(), mo);
+        s->compute(A);
+        X[threads - 1] = s->solve(B);
+        it[threads - 1] = s->last_report().iterations;
+      }
+      EXPECT_EQ(it[0], it[1]);
+      EXPECT_EQ((X[0] - X[1]).cwiseAbs().maxCoeff(), 0.0)
+          << "pcg " << pcg << " geometric " << geometric << ": bit-identical";
+    }
+  }
+  // The hierarchy does not depend on the projection's thread count either.
+  const SpMat P1 = projection_prolongation(mesh, h.coarse[0], 8, 1);
+  const SpMat P2 = projection_prolongation(mesh, h.coarse[0], 8, 2);
+  EXPECT_EQ(SpMat(P1 - P2).norm(), 0.0);
+}
+
+TEST(Multigrid, FactoryAndRegistry) {
+  const std::vector<std::string> names = solvers::available_linear_solver_names();
+  EXPECT_NE(std::find(names.begin(), names.end(), "multigrid"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "mg-pcg"), names.end());
+  EXPECT_EQ(solvers::make_linear_solver("multigrid")->name(), "multigrid");
+  EXPECT_EQ(solvers::make_linear_solver("mg-pcg")->name(), "mg-pcg");
+  EXPECT_THROW(solvers::register_linear_solver("cholmod", [](const LinearSolverOptions& o) {
+                 return solvers::make_linear_solver("ldlt", o);
+               }),
+               solvers::SolverError);
+  EXPECT_THROW(solvers::make_linear_solver("mg-nothing"), solvers::SolverError);
+  EXPECT_FALSE(solvers::unregister_linear_solver("mg-nothing"));
+  // A geometric hierarchy of the wrong size is refused, naming the fix.
+  MultigridSolver s(tight(), {}, hierarchy_of(1).prolongation);
+  try {
+    s.compute(screened(meshes()[0].mesh, 1.0));
+    FAIL() << "no SolverError for a hierarchy of another size";
+  } catch (const solvers::SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("restrict_hierarchy"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(MultigridSolver(tight(), {.smoothing_steps = 0}), solvers::SolverError);
+}
+
+}  // namespace
+}  // namespace blend
