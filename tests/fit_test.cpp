@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "libblend/errors.h"
 #include "libblend/geometry.h"
@@ -13,6 +15,12 @@
 using namespace blend;
 
 namespace {
+
+std::string sci(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3e", x);
+  return b;
+}
 
 // Kabsch: RMS distance between B and the best rigid motion of A.
 double rigid_residual(const MatX3& A, const MatX3& B) {
@@ -50,7 +58,7 @@ TEST(Fit, FlatPatchOntoAPlaneIsARigidMotion) {
   // Every fitted vertex lies on the plane z = 0.
   EXPECT_LT(points(r.fitted).col(2).cwiseAbs().maxCoeff(), 1e-12);
   const double res = rigid_residual(MatX3(points(patch)), MatX3(points(r.fitted)));
-  RecordProperty("rigid_residual_over_size", std::to_string(res / size));
+  RecordProperty("rigid_residual_over_size", sci(res / size));
   EXPECT_LT(res, 1e-9 * size);
 }
 
@@ -71,7 +79,7 @@ TEST(Fit, FlatPatchOntoACylinderLiesOnItAndKeepsEdgeLengths) {
     max_off = std::max(max_off, std::abs(std::hypot(F(i, 0), F(i, 1)) - R));
   // Chordal tessellation error of the base: R (1 − cos(π/256)).
   const double tess = R * (1 - std::cos(M_PI / 256));
-  RecordProperty("max_distance_from_cylinder_over_R", std::to_string(max_off / R));
+  RecordProperty("max_distance_from_cylinder_over_R", sci(max_off / R));
   EXPECT_LE(max_off, 1e-3 * R);
   EXPECT_LE(max_off, tess + 1e-9);
   // Edge lengths: kept to within the tessellation's relative error (the
@@ -84,7 +92,7 @@ TEST(Fit, FlatPatchOntoACylinderLiesOnItAndKeepsEdgeLengths) {
     const double l0 = (P.row(a) - P.row(b)).norm(), l1 = (F.row(a) - F.row(b)).norm();
     max_rel = std::max(max_rel, std::abs(l1 - l0) / l0);
   }
-  RecordProperty("max_edge_length_error", std::to_string(max_rel));
+  RecordProperty("max_edge_length_error", sci(max_rel));
   EXPECT_LT(max_rel, 5e-3);
 }
 
