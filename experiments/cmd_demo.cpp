@@ -1,7 +1,16 @@
 // blend demo [--out DIR]: the embedded default. Generates a turbine-blade
-// base and a bump patch placed just off its leading edge at mid-span, runs
-// the pipeline as far as it exists, and writes what it produced together
-// with a JSON manifest (inputs, options, version, per-stage seconds).
+// base, a bump patch and a scratch patch placed just off its leading edge at
+// mid-span, runs the full transfer (segment → thin-plate → fit → reconstruct,
+// libblend/transfer.h) of each — the paper's figures 17 (bumps bent around
+// the leading edge) and 18 (scratches bending around it) — and writes the
+// inputs, the blended patches and a JSON manifest (inputs, options, version,
+// outputs with sha256, per-stage seconds, diagnostics).
+//
+// GCC 12 reports a false -Wmaybe-uninitialized on the std::string members of
+// TransferOptions' nested option aggregates when the struct is copied.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <cmath>
 #include <filesystem>
 
@@ -10,9 +19,15 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "libblend/geometry.h"
+#include "libblend/transfer.h"
 #include "libblend/validate.h"
 
 namespace blend::cli {
+
+// Defined in cmd_transfer.cpp (the report format of blend transfer).
+nlohmann::json transfer_options_json(const TransferOptions& o);
+nlohmann::json transfer_diagnostics_json(const TransferResult& r);
+nlohmann::json transfer_seconds_json(const TransferResult& r);
 
 namespace {
 
@@ -22,6 +37,9 @@ struct DemoOptions {
   double patch_size = 0.4;       ///< relative to the blade chord
   double gap = 0.02;             ///< patch offset from the base, relative to the chord
   std::uint64_t seed = 1;
+  std::string method = "arap";
+  std::string solver = "cholmod";
+  bool no_scratch = false;
 };
 
 // Rigid frame that puts the patch (built in z = 0 facing +z) just outside
@@ -62,12 +80,20 @@ void add_demo(CLI::App& app, Run& run) {
   cmd->add_option("--patch-resolution", o->patch_resolution, "patch vertices along a side")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "bump placement seed")->capture_default_str();
+  cmd->add_option("--method", o->method, "reconstruction method")
+      ->check(CLI::IsMember(reconstruction_method_names()))
+      ->capture_default_str();
+  cmd->add_option("--solver", o->solver, "linear solver of every stage")
+      ->check(CLI::IsMember(solvers::linear_solver_names()))
+      ->capture_default_str();
+  cmd->add_flag("--no-scratch", o->no_scratch, "only the bump transfer (figure 17)");
   cmd->callback([&run, o] {
     run = [o] {
       namespace fs = std::filesystem;
       const fs::path dir = o->out;
       fs::create_directories(dir);
       StageTimer timer;
+      nlohmann::json timings_extra = nlohmann::json::array();
       nlohmann::json manifest = manifest_header("demo");
       log("blend demo -> " + dir.string());
 
@@ -100,12 +126,59 @@ void add_demo(CLI::App& app, Run& run) {
         require_valid(patch_report, "patch");
       });
 
+      // Scratch patch (figure 18): same size and placement, grooves across it.
+      synth::Patch scratch;
+      if (!o->no_scratch) {
+        timer.time("generate scratch", [&] {
+          synth::ScratchOptions so;
+          so.patch.resolution = o->patch_resolution;
+          so.patch.size = o->patch_size * blade_opt.chord;
+          so.patch.seed = o->seed;
+          so.count = 2;
+          so.length = 0.6 * so.patch.size;
+          so.width = 0.05 * so.patch.size;
+          so.depth = 0.015 * so.patch.size;
+          scratch = synth::scratch_patch(so);
+          auto X = points(scratch.mesh);
+          X = (X * place.R.transpose()).rowwise() + place.t.transpose();
+        });
+      }
+
       const fs::path base_file = dir / "base.ply", patch_file = dir / "patch.ply",
                      truth_file = dir / "patch-truth.json";
+      const fs::path scratch_file = dir / "scratch.ply";
       timer.time("write", [&] {
         io::write_mesh(blade, base_file);
         write_patch(patch, patch_file, truth_file);
+        if (!o->no_scratch) write_patch(scratch, scratch_file, "");
       });
+
+      // The full transfer of each patch onto the leading edge.
+      TransferOptions topt;
+      topt.solver = o->solver;
+      topt.reconstruct.method = o->method;
+      topt.progress = [](const std::string& line) { log("    " + line); };
+      nlohmann::json transfers = nlohmann::json::object();
+      std::vector<fs::path> blended_files;
+      auto run_transfer = [&](const std::string& name, const Mesh& p) {
+        log("  transfer " + name + " (" + std::to_string(p.n_vertices()) + " vertices, method " +
+            o->method + ")");
+        const TransferResult tr = transfer(p, blade, {}, topt);
+        const auto secs = transfer_seconds_json(tr);
+        for (const char* st : {"segment", "thinplate", "fit", "reconstruct"}) {
+          timings_extra.push_back({{"stage", name + "/" + st}, {"seconds", secs[st]}});
+        }
+        const fs::path out = dir / ("blended-" + name + ".ply");
+        const fs::path fitted = dir / ("fitted-" + name + ".ply");
+        io::write_mesh(tr.blended, out);
+        io::write_mesh(tr.fit.fitted, fitted);
+        blended_files.push_back(out);
+        blended_files.push_back(fitted);
+        transfers[name] = transfer_diagnostics_json(tr);
+        transfers[name]["seconds"] = secs;
+      };
+      run_transfer("bump", patch.mesh);
+      if (!o->no_scratch) run_transfer("scratch", scratch.mesh);
 
       manifest["options"] = {{"patch_resolution", o->patch_resolution},
                              {"patch_size_over_chord", o->patch_size},
@@ -121,7 +194,12 @@ void add_demo(CLI::App& app, Run& run) {
                                {"taper", blade_opt.taper},
                                {"n_around", blade_opt.n_around},
                                {"n_span", blade_opt.n_span}}}};
-      manifest["inputs"] = {{"base", "generated blade"}, {"patch", "generated bump patch"}};
+      manifest["options"]["method"] = o->method;
+      manifest["options"]["solver"] = o->solver;
+      manifest["options"]["transfer"] = transfer_options_json(topt);
+      manifest["inputs"] = {{"base", "generated blade"},
+                            {"patch", "generated bump patch"},
+                            {"scratch", o->no_scratch ? "none" : "generated scratch patch"}};
       manifest["placement"] = {
           {"base_vertex", place.base_vertex},
           {"rotation",
@@ -134,15 +212,23 @@ void add_demo(CLI::App& app, Run& run) {
                     {"genus", base_report.genus}, {"boundary_loops", base_report.boundary_loops}}},
           {"patch", {{"vertices", patch_report.vertices}, {"faces", patch_report.faces},
                      {"boundary_loops", patch_report.boundary_loops},
-                     {"features", patch.features.size()}}}};
-      manifest["pipeline"] = {{"stages_run", {"generate", "validate", "write"}},
-                              {"stages_pending",
-                               {"segment", "thinplate", "placement", "region", "parameterize",
-                                "align", "map", "reconstruct", "merge"}}};
+                     {"features", patch.features.size()}}},
+          {"transfers", transfers}};
+      manifest["pipeline"] = {{"stages_run",
+                               {"generate", "validate", "write", "segment", "thinplate",
+                                "placement", "region", "parameterize", "align", "map",
+                                "reconstruct"}},
+                              {"stages_pending", {"merge"}}};
       manifest["outputs"] = {file_entry(base_file), file_entry(patch_file),
                              file_entry(truth_file)};
-      manifest["timings"] = timer.to_json();
-      manifest["total_seconds"] = timer.total();
+      if (!o->no_scratch) manifest["outputs"].push_back(file_entry(scratch_file));
+      for (const auto& f : blended_files) manifest["outputs"].push_back(file_entry(f));
+      nlohmann::json timings = timer.to_json();
+      for (const auto& t : timings_extra) timings.push_back(t);
+      manifest["timings"] = timings;
+      double total = 0.0;
+      for (const auto& t : timings) total += t["seconds"].get<double>();
+      manifest["total_seconds"] = total;
       io::write_json(dir / "manifest.json", manifest);
       log("wrote " + (dir / "manifest.json").string());
       return kOk;

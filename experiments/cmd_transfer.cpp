@@ -1,6 +1,328 @@
-// blend transfer (placeholder until the reconstruction stage lands).
+// blend transfer: the whole pipeline (segment → thin-plate → placement →
+// region → parameterize → align → map → reconstruct), libblend/transfer.h.
+// See docs/transfer.md.
+//
+// GCC 12 reports a false -Wmaybe-uninitialized inside OpenMesh's
+// PropertyT<Vec3uc>::push_back, instantiated by request_vertex_colors().
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <cmath>
+#include <filesystem>
+
 #include "experiments/cli.h"
+#include "io/json_io.h"
+#include "io/mesh_io.h"
+#include "io/references.h"
+#include "libblend/errors.h"
+#include "libblend/transfer.h"
 
 namespace blend::cli {
-void add_transfer(CLI::App&, Run&) {}
+
+// Shared with cmd_demo.cpp (declared there too).
+nlohmann::json transfer_options_json(const TransferOptions& o);
+nlohmann::json transfer_diagnostics_json(const TransferResult& r);
+nlohmann::json transfer_seconds_json(const TransferResult& r);
+nlohmann::json sanitize_json(nlohmann::json j);
+void write_segmentation(const Mesh& patch, const SegmentResult& seg,
+                        const std::filesystem::path& out);
+
+namespace {
+
+struct TransferCliOptions {
+  std::string patch, base, refs, out, report, thinplate_out, fitted_out, segmentation_out;
+  int auto_refs = 0;
+  std::string method = "arap";
+  std::string solver = "cholmod";
+  std::string blend = "auto";
+  std::string arap_init = "biharmonic";
+  std::vector<std::string> params;
+  int threads = 0;
+  TransferOptions t;
+};
+
+const char* blend_name(BoundaryBlend b) {
+  switch (b) {
+    case BoundaryBlend::Off: return "off";
+    case BoundaryBlend::On: return "on";
+    default: return "auto";
+  }
+}
+
+const char* init_name(ArapInitialGuess g) {
+  switch (g) {
+    case ArapInitialGuess::Fitted: return "fitted";
+    case ArapInitialGuess::Rest: return "rest";
+    default: return "biharmonic";
+  }
+}
+
+}  // namespace
+
+nlohmann::json sanitize_json(nlohmann::json j) {
+  if (j.is_number_float()) {
+    if (!std::isfinite(j.get<double>())) return nullptr;
+  } else if (j.is_array() || j.is_object()) {
+    for (auto& v : j) v = sanitize_json(v);
+  }
+  return j;
+}
+
+nlohmann::json transfer_options_json(const TransferOptions& o) {
+  const auto& r = o.reconstruct;
+  return {{"solver", o.solver},
+          {"threads", o.num_threads},
+          {"segment",
+           {{"threshold", o.segment.threshold},
+            {"lambda", o.segment.lambda},
+            {"dilate", o.segment.dilate},
+            {"erode", o.segment.erode},
+            {"force_boundary_smooth", o.segment.force_boundary_smooth}}},
+          {"thinplate",
+           {{"method", o.thin_plate.method == ThinPlateMethod::Split ? "split" : "biharmonic"}}},
+          {"fit",
+           {{"auto_references_k", o.fit.auto_references.k},
+            {"region", o.fit.region.method == RegionMethod::Rings ? "rings" : "geodesic"},
+            {"geodesic_margin", o.fit.geodesic_margin},
+            {"max_growths", o.fit.max_growths},
+            {"align", o.fit.align_method == AlignMethod::Ceres ? "ceres" : "procrustes"}}},
+          {"reconstruct",
+           {{"method", r.method},
+            {"solver", r.solver},
+            {"arap_tolerance", r.arap.tolerance},
+            {"arap_max_iterations", r.arap.max_iterations},
+            {"arap_initial_guess", init_name(r.arap_initial_guess)},
+            {"lattice_ratio", r.lattice.ratio},
+            {"lattice_min_vertices", r.lattice.min_vertices},
+            {"parameters", r.parameters},
+            {"blend", blend_name(r.blend)},
+            {"blend_width", r.blend_width}}}};
+}
+
+nlohmann::json transfer_seconds_json(const TransferResult& r) {
+  const auto& s = r.seconds;
+  const auto& f = s.fit_stages;
+  return {{"validate", s.validate},
+          {"segment", s.segment},
+          {"thinplate", s.thin_plate},
+          {"fit", s.fit},
+          {"placement", f.placement},
+          {"region", f.region},
+          {"parameterize_patch", f.parameterize_patch},
+          {"parameterize_region", f.parameterize_region},
+          {"align", f.align},
+          {"map", f.map},
+          {"reconstruct", s.reconstruct},
+          {"reconstruct_precompute", r.reconstruction.seconds_precompute},
+          {"reconstruct_solve", r.reconstruction.seconds_solve},
+          {"reconstruct_blend", r.reconstruction.seconds_blend},
+          {"total", s.total}};
+}
+
+nlohmann::json transfer_diagnostics_json(const TransferResult& r) {
+  const auto& seg = r.segmentation;
+  nlohmann::json comps = nlohmann::json::array();
+  for (size_t c = 0; c < seg.components.size(); ++c)
+    comps.push_back({{"id", c},
+                     {"vertices", seg.components[c].vertices.size()},
+                     {"touches_boundary", seg.components[c].touches_boundary}});
+  const auto& tp = r.thin_plate.diagnostics;
+  const auto& fit = r.fit;
+  const auto& rec = r.reconstruction;
+  nlohmann::json metrics = nlohmann::json::object();
+  for (const auto& [k, v] : rec.metrics) metrics[k] = v;
+  const double e0 = rec.energy.empty() ? 0.0 : rec.energy.front();
+  const double e1 = rec.energy.empty() ? 0.0 : rec.energy.back();
+  return sanitize_json(
+      {{"patch", {{"vertices", r.blended.n_vertices()}, {"faces", r.blended.n_faces()}}},
+       {"segmentation",
+        {{"feature_vertices", seg.feature.size()},
+         {"smooth_vertices", seg.smooth.size()},
+         {"components", comps},
+         {"warnings", seg.warnings}}},
+       {"thinplate",
+        {{"free_vertices", tp.free_vertices},
+         {"relative_residual", tp.relative_residual},
+         {"refinement_steps", tp.refinement_steps},
+         {"max_displacement", tp.max_displacement}}},
+       {"fit",
+        {{"references", fit.references.size()},
+         {"auto_references", fit.auto_references},
+         {"patch_flipped", fit.patch_flipped},
+         {"region_vertices", fit.region.mesh.n_vertices()},
+         {"region_growths", fit.region_growths},
+         {"region_radius", fit.region_radius},
+         {"patch_uv",
+          {{"iterations", fit.patch_uv.report.iterations},
+           {"converged", fit.patch_uv.report.converged},
+           {"flipped", fit.patch_uv.report.flipped},
+           {"planar", fit.patch_uv.planar},
+           {"energy", fit.patch_uv.report.energy}}},
+         {"region_uv",
+          {{"iterations", fit.region_uv.report.iterations},
+           {"converged", fit.region_uv.report.converged},
+           {"flipped", fit.region_uv.report.flipped},
+           {"planar", fit.region_uv.planar},
+           {"energy", fit.region_uv.report.energy}}},
+         {"alignment",
+          {{"angle", fit.alignment.angle},
+           {"scale", fit.alignment.scale},
+           {"rms", fit.alignment.rms},
+           {"max_residual", fit.alignment.max_residual}}}}},
+       {"reconstruct",
+        {{"method", rec.method},
+         {"iterations", rec.iterations},
+         {"converged", rec.converged},
+         {"energy_initial", e0},
+         {"energy_final", e1},
+         {"energy", rec.energy.size() <= 1000 ? nlohmann::json(rec.energy) : nlohmann::json()},
+         {"relative_residual", rec.relative_residual},
+         {"flipped_faces", rec.flipped_faces},
+         {"flipped_smooth_faces", rec.flipped_smooth_faces},
+         {"max_detail_over_diagonal", rec.max_detail},
+         {"metrics", metrics},
+         {"blend",
+          {{"applied", rec.blend.applied},
+           {"reason", rec.blend.reason},
+           {"width", rec.blend.width},
+           {"band_vertices", rec.blend.band_vertices},
+           {"faded_components", rec.blend.faded_components},
+           {"max_removed", rec.blend.max_removed}}}}},
+       {"warnings", r.warnings}});
+}
+
+void write_segmentation(const Mesh& patch, const SegmentResult& seg,
+                        const std::filesystem::path& out) {
+  Mesh m = patch;
+  m.request_vertex_colors();
+  for (auto v : m.vertices())
+    m.set_color(v, seg.is_feature[static_cast<size_t>(v.idx())] ? Mesh::Color(228, 26, 28)
+                                                                 : Mesh::Color(180, 180, 180));
+  io::WriteOptions wo;
+  if (io::mesh_format(out) == io::MeshFormat::Ply) {
+    wo.scalar_name = "R";
+    wo.scalar = &seg.score;
+  }
+  io::write_mesh(m, out, wo);
+}
+
+void add_transfer(CLI::App& app, Run& run) {
+  auto* cmd = app.add_subcommand(
+      "transfer", "transfer a patch's detail onto a base: segment, thin-plate, fit, reconstruct "
+                  "(paper 3); writes the blended patch");
+  auto o = std::make_shared<TransferCliOptions>();
+  cmd->add_option("--patch", o->patch, "patch mesh (.obj .off .ply .stl), placed near the base")
+      ->required();
+  cmd->add_option("--base", o->base, "base mesh")->required();
+  auto* refs = cmd->add_option("--refs", o->refs, "placement references (JSON, io/references.h)");
+  cmd->add_option("--auto-refs", o->auto_refs,
+                  "automatic references: the K closest thin-plate/base vertex pairs (default 20)")
+      ->excludes(refs);
+  cmd->add_option("-o,--out", o->out, "blended patch P' (mesh file)")->required();
+  cmd->add_option("--report", o->report,
+                  "JSON report: options, inputs, outputs, per-stage seconds, diagnostics");
+  cmd->add_option("--thinplate-out", o->thinplate_out, "also write the thin-plate");
+  cmd->add_option("--fitted-out", o->fitted_out, "also write the fitted thin-plate");
+  cmd->add_option("--segmentation-out", o->segmentation_out,
+                  "also write the patch coloured by feature/smooth (PLY: with the score R)");
+  cmd->add_option("--method", o->method, "reconstruction method")
+      ->check(CLI::IsMember(reconstruction_method_names()))
+      ->capture_default_str();
+  cmd->add_option("--solver", o->solver, "linear solver of every stage")
+      ->check(CLI::IsMember(solvers::linear_solver_names()))
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "threads (0: hardware, at most 8)")
+      ->capture_default_str();
+  cmd->add_option("--threshold", o->t.segment.threshold, "segmentation threshold tau in [0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--dilate", o->t.segment.dilate, "rings of feature dilation")
+      ->capture_default_str();
+  cmd->add_option("--max-iterations", o->t.reconstruct.arap.max_iterations,
+                  "ARAP iterations at most")
+      ->capture_default_str();
+  cmd->add_option("--tolerance", o->t.reconstruct.arap.tolerance,
+                  "ARAP relative energy change to stop")
+      ->capture_default_str();
+  cmd->add_option("--arap-init", o->arap_init, "ARAP initial guess")
+      ->check(CLI::IsMember({"biharmonic", "fitted", "rest"}))
+      ->capture_default_str();
+  cmd->add_option("--lattice-ratio", o->t.reconstruct.lattice.ratio,
+                  "lattice size as a fraction of the patch vertices")
+      ->capture_default_str();
+  cmd->add_option("--blend", o->blend,
+                  "boundary blending: auto (when features touch the boundary), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
+  cmd->add_option("--blend-width", o->t.reconstruct.blend_width,
+                  "blending band width relative to the patch's bounding-box diagonal")
+      ->capture_default_str();
+  cmd->add_option("--param", o->params, "method parameter NAME=VALUE (repeatable)");
+  cmd->callback([&run, o] {
+    run = [o] {
+      namespace fs = std::filesystem;
+      StageTimer timer;
+      Mesh patch, base;
+      std::vector<Reference> refs;
+      timer.time("read", [&] {
+        patch = io::read_mesh(o->patch);
+        base = io::read_mesh(o->base);
+        if (!o->refs.empty()) refs = io::read_references(o->refs);
+      });
+      TransferOptions t = o->t;
+      t.solver = o->solver;
+      t.num_threads = o->threads;
+      t.reconstruct.method = o->method;
+      if (o->auto_refs > 0) t.fit.auto_references.k = o->auto_refs;
+      t.reconstruct.blend = o->blend == "on"    ? BoundaryBlend::On
+                            : o->blend == "off" ? BoundaryBlend::Off
+                                                : BoundaryBlend::Auto;
+      t.reconstruct.arap_initial_guess = o->arap_init == "fitted" ? ArapInitialGuess::Fitted
+                                         : o->arap_init == "rest" ? ArapInitialGuess::Rest
+                                                                  : ArapInitialGuess::Biharmonic;
+      for (const auto& p : o->params) {
+        const auto eq = p.find('=');
+        if (eq == std::string::npos || eq == 0)
+          throw InvalidInput("--param expects NAME=VALUE, got '" + p + "'");
+        try {
+          size_t used = 0;
+          const double v = std::stod(p.substr(eq + 1), &used);
+          if (used != p.size() - eq - 1) throw std::invalid_argument(p);
+          t.reconstruct.parameters[p.substr(0, eq)] = v;
+        } catch (const std::logic_error&) {
+          throw InvalidInput("--param " + p + ": the value is not a number");
+        }
+      }
+      t.progress = [](const std::string& line) { log("  " + line); };
+      log("blend transfer: " + o->patch + " -> " + o->base + " (method " + o->method + ")");
+      TransferResult r;
+      timer.time("transfer", [&] { r = transfer(patch, base, refs, t); });
+      for (const auto& w : r.warnings) log("warning: " + w);
+      timer.time("write", [&] {
+        io::write_mesh(r.blended, o->out);
+        if (!o->thinplate_out.empty()) io::write_mesh(r.thin_plate.mesh, o->thinplate_out);
+        if (!o->fitted_out.empty()) io::write_mesh(r.fit.fitted, o->fitted_out);
+        if (!o->segmentation_out.empty())
+          write_segmentation(patch, r.segmentation, o->segmentation_out);
+      });
+      log("wrote " + o->out + " (" + std::to_string(r.reconstruction.flipped_smooth_faces) +
+          " flipped smooth faces, " + std::to_string(r.seconds.total) + " s)");
+      if (!o->report.empty()) {
+        auto j = manifest_header("transfer");
+        j["inputs"] = {{"patch", file_entry(o->patch)}, {"base", file_entry(o->base)}};
+        if (!o->refs.empty()) j["inputs"]["refs"] = file_entry(o->refs);
+        j["options"] = sanitize_json(transfer_options_json(t));
+        nlohmann::json outs = nlohmann::json::array({file_entry(o->out)});
+        for (const auto* p : {&o->thinplate_out, &o->fitted_out, &o->segmentation_out})
+          if (!p->empty()) outs.push_back(file_entry(*p));
+        j["outputs"] = outs;
+        j["seconds"] = sanitize_json(transfer_seconds_json(r));
+        j["timings"] = timer.to_json();
+        j["diagnostics"] = transfer_diagnostics_json(r);
+        io::write_json(o->report, j);
+      }
+      return kOk;
+    };
+  });
+}
+
 }  // namespace blend::cli

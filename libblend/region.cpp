@@ -13,16 +13,26 @@
 namespace blend {
 
 std::vector<double> edge_geodesic_distance(const Mesh& mesh, const std::vector<int>& sources,
-                                           double max_distance) {
+                                           double max_distance, const std::vector<double>* start,
+                                           std::vector<int>* nearest) {
   const int n = static_cast<int>(mesh.n_vertices());
+  if (start && start->size() != sources.size())
+    throw InvalidInput("geodesic distance: " + std::to_string(start->size()) +
+                       " start values for " + std::to_string(sources.size()) + " sources");
   std::vector<double> dist(n, std::numeric_limits<double>::infinity());
+  std::vector<int> label(n, -1);
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
-  for (int s : sources) {
+  for (size_t k = 0; k < sources.size(); ++k) {
+    const int s = sources[k];
     if (s < 0 || s >= n)
       throw InvalidInput("geodesic source " + std::to_string(s) + " out of range");
-    dist[s] = 0.0;
-    heap.emplace(0.0, s);
+    const double d0 = start ? (*start)[k] : 0.0;
+    if (d0 < dist[s]) {
+      dist[s] = d0;
+      label[s] = static_cast<int>(k);
+      heap.emplace(d0, s);
+    }
   }
   const auto X = points(mesh);
   while (!heap.empty()) {
@@ -34,10 +44,12 @@ std::vector<double> edge_geodesic_distance(const Mesh& mesh, const std::vector<i
       if (max_distance > 0 && nd > max_distance) continue;
       if (nd < dist[w.idx()]) {
         dist[w.idx()] = nd;
+        label[w.idx()] = label[v];
         heap.emplace(nd, w.idx());
       }
     }
   }
+  if (nearest) *nearest = std::move(label);
   return dist;
 }
 
@@ -84,6 +96,18 @@ Region extract_region(const Mesh& base, const std::vector<int>& seeds,
     dist.resize(rd.size());
     for (size_t i = 0; i < rd.size(); ++i)
       dist[i] = rd[i] >= 0 ? rd[i] : std::numeric_limits<double>::infinity();
+  } else if (!options.seed_radius.empty()) {
+    if (options.seed_radius.size() != seeds.size())
+      throw InvalidInput("region: " + std::to_string(options.seed_radius.size()) +
+                         " seed radii for " + std::to_string(seeds.size()) + " seeds");
+    std::vector<double> start(seeds.size());
+    for (size_t k = 0; k < seeds.size(); ++k) {
+      if (!(options.seed_radius[k] > 0) || !std::isfinite(options.seed_radius[k]))
+        throw InvalidInput("region: seed radii must be positive");
+      start[k] = -options.seed_radius[k];
+    }
+    dist = edge_geodesic_distance(base, seeds, 0.0, &start);
+    for (auto& d : dist) d = d <= 0 ? 0.0 : std::numeric_limits<double>::infinity();
   } else {
     if (!(options.radius > 0) || !std::isfinite(options.radius))
       throw InvalidInput("region: geodesic radius must be positive, got " +

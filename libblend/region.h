@@ -20,6 +20,11 @@ struct RegionOptions {
   /// Geodesic: radius (absolute, in base units). The fit stage sets it to
   /// (1 + margin) × the thin-plate's geodesic extent from its references.
   double radius = 0.0;
+  /// Geodesic: optional per-seed radii (same length as the seeds); a vertex
+  /// is selected when dist(seed, v) ≤ seed_radius[seed] for some seed. The
+  /// fit stage uses it to cover each thin-plate vertex by the ball of its
+  /// nearest reference only, which keeps the region close to the footprint.
+  std::vector<double> seed_radius;
 };
 
 struct Region {
@@ -54,8 +59,14 @@ Region extract_region(const Mesh& base, const std::vector<int>& seeds,
                       const RegionOptions& options = {});
 
 /// Multi-source Dijkstra over mesh edges (Euclidean edge lengths). Vertices
-/// farther than max_distance (if > 0) are left at +∞.
+/// farther than max_distance (if > 0) are left at +∞. `start`, when given
+/// (one value per source), is each source's initial distance (a negative
+/// start −r makes "distance ≤ 0" mean "within r of that source").
+/// `nearest`, when given, receives each vertex's closest source (index into
+/// `sources`, −1 when unreached).
 std::vector<double> edge_geodesic_distance(const Mesh& mesh, const std::vector<int>& sources,
-                                           double max_distance = 0.0);
+                                           double max_distance = 0.0,
+                                           const std::vector<double>* start = nullptr,
+                                           std::vector<int>* nearest = nullptr);
 
 }  // namespace blend
