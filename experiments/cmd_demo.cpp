@@ -15,6 +15,7 @@
 #include <filesystem>
 
 #include "experiments/cli.h"
+#include "experiments/transfer_report.h"
 #include "experiments/synth_cli.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
@@ -23,11 +24,6 @@
 #include "libblend/validate.h"
 
 namespace blend::cli {
-
-// Defined in cmd_transfer.cpp (the report format of blend transfer).
-nlohmann::json transfer_options_json(const TransferOptions& o);
-nlohmann::json transfer_diagnostics_json(const TransferResult& r);
-nlohmann::json transfer_seconds_json(const TransferResult& r);
 
 namespace {
 

@@ -11,6 +11,8 @@
 #include <filesystem>
 
 #include "experiments/cli.h"
+#include "experiments/fit_report.h"
+#include "experiments/transfer_report.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/references.h"
@@ -19,11 +21,6 @@
 
 namespace blend::cli {
 
-// Shared with cmd_demo.cpp (declared there too).
-nlohmann::json transfer_options_json(const TransferOptions& o);
-nlohmann::json transfer_diagnostics_json(const TransferResult& r);
-nlohmann::json transfer_seconds_json(const TransferResult& r);
-nlohmann::json sanitize_json(nlohmann::json j);
 void write_segmentation(const Mesh& patch, const SegmentResult& seg,
                         const std::filesystem::path& out);
 
@@ -58,15 +55,6 @@ const char* init_name(ArapInitialGuess g) {
 }
 
 }  // namespace
-
-nlohmann::json sanitize_json(nlohmann::json j) {
-  if (j.is_number_float()) {
-    if (!std::isfinite(j.get<double>())) return nullptr;
-  } else if (j.is_array() || j.is_object()) {
-    for (auto& v : j) v = sanitize_json(v);
-  }
-  return j;
-}
 
 nlohmann::json transfer_options_json(const TransferOptions& o) {
   const auto& r = o.reconstruct;
@@ -133,7 +121,7 @@ nlohmann::json transfer_diagnostics_json(const TransferResult& r) {
   for (const auto& [k, v] : rec.metrics) metrics[k] = v;
   const double e0 = rec.energy.empty() ? 0.0 : rec.energy.front();
   const double e1 = rec.energy.empty() ? 0.0 : rec.energy.back();
-  return sanitize_json(
+  return finite_json(
       {{"patch", {{"vertices", r.blended.n_vertices()}, {"faces", r.blended.n_faces()}}},
        {"segmentation",
         {{"feature_vertices", seg.feature.size()},
@@ -310,12 +298,12 @@ void add_transfer(CLI::App& app, Run& run) {
         auto j = manifest_header("transfer");
         j["inputs"] = {{"patch", file_entry(o->patch)}, {"base", file_entry(o->base)}};
         if (!o->refs.empty()) j["inputs"]["refs"] = file_entry(o->refs);
-        j["options"] = sanitize_json(transfer_options_json(t));
+        j["options"] = finite_json(transfer_options_json(t));
         nlohmann::json outs = nlohmann::json::array({file_entry(o->out)});
         for (const auto* p : {&o->thinplate_out, &o->fitted_out, &o->segmentation_out})
           if (!p->empty()) outs.push_back(file_entry(*p));
         j["outputs"] = outs;
-        j["seconds"] = sanitize_json(transfer_seconds_json(r));
+        j["seconds"] = finite_json(transfer_seconds_json(r));
         j["timings"] = timer.to_json();
         j["diagnostics"] = transfer_diagnostics_json(r);
         io::write_json(o->report, j);
