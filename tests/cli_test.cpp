@@ -1,35 +1,19 @@
 // The blend program end to end: exit codes, messages, outputs.
 #include <gtest/gtest.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tests/test_support.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-Result blend_run(const std::string& args) {
-  const std::string exe = std::string(BLEND_BINARY_DIR) + "/experiments/blend";
-  const std::string cmd = exe + " " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Result = blend::test::ProgramResult;
+Result blend_run(const std::string& args) { return blend::test::run_blend(args); }
 
 class Cli : public ::testing::Test {
  protected:
