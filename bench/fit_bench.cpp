@@ -2,6 +2,8 @@
 // alignment, mapping) of a flat thin-plate of n vertices onto a cylinder
 // whose resolution matches the thin-plate's, n ≈ 10k and 100k (1M with
 // BLEND_BENCH_LARGE=1). Counters give the per-stage seconds of the last run.
+// Second argument: 0 = region seeded from the references, 1 = from the
+// thin-plate's footprint (FitOptions::footprint_region).
 //
 //   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295 \
 //     OPENBLAS_NUM_THREADS=1 build/bench/fit_bench
@@ -45,7 +47,8 @@ const Input& input(int side) {
 void BM_Fit(benchmark::State& state) {
   const Input& in = input(static_cast<int>(state.range(0)));
   blend::FitResult r;
-  const blend::FitOptions o;
+  blend::FitOptions o;
+  o.footprint_region = state.range(1) == 1;
   for (auto _ : state) {
     r = blend::fit_thin_plate(in.plate, in.base, {}, o);
     benchmark::DoNotOptimize(r.fitted.n_vertices());
@@ -70,8 +73,9 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("BLEND_BENCH_LARGE"); e && std::string(e) == "1")
     sides.push_back(1000);
   for (int s : sides)
-    benchmark::RegisterBenchmark("BM_Fit", BM_Fit)->Arg(s)->Unit(benchmark::kMillisecond)
-        ->Iterations(1);
+    for (int footprint : {0, 1})
+      benchmark::RegisterBenchmark("BM_Fit", BM_Fit)->Args({s, footprint})
+          ->Unit(benchmark::kMillisecond)->Iterations(1);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

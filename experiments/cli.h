@@ -43,6 +43,7 @@ void add_segment(CLI::App& app, Run& run);    // experiments/cmd_segment.cpp
 void add_thinplate(CLI::App& app, Run& run);  // experiments/cmd_segment.cpp
 void add_fit(CLI::App& app, Run& run);        // experiments/cmd_fit.cpp
 void add_transfer(CLI::App& app, Run& run);   // experiments/cmd_transfer.cpp
+void add_compare(CLI::App& app, Run& run);
 
 /// Wall-clock seconds of named stages, in order.
 class StageTimer {

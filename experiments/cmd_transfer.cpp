@@ -17,6 +17,7 @@
 #include "io/mesh_io.h"
 #include "io/references.h"
 #include "libblend/errors.h"
+#include "libblend/metrics.h"
 #include "libblend/transfer.h"
 
 namespace blend::cli {
@@ -179,6 +180,45 @@ nlohmann::json transfer_diagnostics_json(const TransferResult& r) {
        {"warnings", r.warnings}});
 }
 
+nlohmann::json distortion_json(const DistortionMetrics& m) {
+  nlohmann::json comps = nlohmann::json::array();
+  for (size_t c = 0; c < m.components.size(); ++c) {
+    const auto& k = m.components[c];
+    comps.push_back({{"id", c},
+                     {"vertices", k.vertices},
+                     {"height", k.height},
+                     {"diameter", k.diameter},
+                     {"shape_rms", k.shape_rms},
+                     {"shape_max", k.shape_max},
+                     {"apex", k.apex},
+                     {"foot", k.foot},
+                     {"tilt_before_deg", k.tilt_before},
+                     {"tilt_after_deg", k.tilt_after},
+                     {"tilt_change_deg", k.tilt_change},
+                     {"rigid_residual", k.rigid_residual}});
+  }
+  nlohmann::json j = {
+      {"components", comps},
+      {"shape_rms", m.shape_rms},
+      {"shape_max", m.shape_max},
+      {"tilt_change_max_deg", m.tilt_change_max},
+      {"tilt_change_mean_deg", m.tilt_change_mean},
+      {"rigid_residual_max", m.rigid_residual_max},
+      {"rigid_residual_mean", m.rigid_residual_mean},
+      {"stretch",
+       {{"quantiles", {0.0, 0.05, 0.5, 0.95, 1.0}},
+        {"edge_ratio", m.stretch.edge_ratio},
+        {"area_ratio", m.stretch.area_ratio},
+        {"flipped_faces", m.stretch.flipped_faces},
+        {"degenerate_faces", m.stretch.degenerate_faces}}}};
+  if (m.base.measured)
+    j["base_distance"] = {{"rms", m.base.rms},
+                          {"max", m.base.max},
+                          {"rms_relative", m.base.rms_relative},
+                          {"max_relative", m.base.max_relative}};
+  return finite_json(j);
+}
+
 void write_segmentation(const Mesh& patch, const SegmentResult& seg,
                         const std::filesystem::path& out) {
   Mesh m = patch;
@@ -306,6 +346,16 @@ void add_transfer(CLI::App& app, Run& run) {
         j["seconds"] = finite_json(transfer_seconds_json(r));
         j["timings"] = timer.to_json();
         j["diagnostics"] = transfer_diagnostics_json(r);
+        // Distortion metrics (libblend/metrics.h, docs/metrics.md); a
+        // failure to measure is reported, not fatal: P′ is already written.
+        try {
+          j["metrics"] = distortion_json(measure_distortion(
+              patch, r.thin_plate.mesh, r.blended, r.fit.fitted, r.segmentation, &base));
+          if (!r.reconstruction.energy.empty())
+            j["metrics"]["reconstruction_energy_final"] = r.reconstruction.energy.back();
+        } catch (const InvalidInput& e) {
+          j["metrics"] = {{"error", e.what()}};
+        }
         io::write_json(o->report, j);
       }
       return kOk;

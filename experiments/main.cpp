@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   add_thinplate(app, run);
   add_fit(app, run);
   add_transfer(app, run);
+  add_compare(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -6,6 +6,7 @@
 
 #include "libblend/errors.h"
 #include "libblend/geometry.h"
+#include "libblend/spatial.h"
 #include "libblend/validate.h"
 
 namespace blend {
@@ -76,19 +77,30 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     check_references(refs, thin_plate, base);
   });
   r.references = refs;
-  // Orientation of the patch relative to the base at the references.
+  // Orientation of the patch relative to the base at the references (area-
+  // weighted normals of the touched vertices only: the base may be large).
   {
-    const MatX3 np = vertex_normals(thin_plate), nb = vertex_normals(base);
+    auto normal_at = [](const Mesh& m, int v) {
+      const auto X = points(m);
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      for (auto f : m.vf_range(VH(v))) {
+        Eigen::Vector3d p[3];
+        int k = 0;
+        for (auto w : m.fv_range(f)) p[k++] = X.row(w.idx()).transpose();
+        n += (p[1] - p[0]).cross(p[2] - p[0]);
+      }
+      return n.normalized();
+    };
     double cos_sum = 0.0;
     for (const auto& ref : refs) {
       Eigen::Vector3d n = Eigen::Vector3d::Zero();
       if (ref.base_vertex >= 0) {
-        n = nb.row(ref.base_vertex).transpose();
+        n = normal_at(base, ref.base_vertex);
       } else {
         int k = 0;
-        for (auto v : base.fv_range(FH(ref.base_face))) n += ref.bary[k++] * nb.row(v.idx()).transpose();
+        for (auto v : base.fv_range(FH(ref.base_face))) n += ref.bary[k++] * normal_at(base, v.idx());
       }
-      cos_sum += np.row(ref.patch_vertex).dot(n.normalized().transpose());
+      cos_sum += normal_at(thin_plate, ref.patch_vertex).dot(n.normalized());
     }
     r.patch_flipped = cos_sum < 0;
   }
@@ -113,7 +125,17 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   // its base seeds get (1 + margin) × the farthest of those as radius, plus
   // the gap between the reference's patch vertex and its base point.
   RegionOptions ro = options.region;
-  if (ro.method == RegionMethod::Geodesic) {
+  std::vector<int> region_seeds = seeds;
+  if (ro.method == RegionMethod::Geodesic && options.footprint_region) {
+    const PointTree tree(points(base));
+    const auto P = points(plate);
+    for (Eigen::Index i = 0; i < P.rows(); ++i)
+      region_seeds.push_back(tree.nearest(P.row(i).transpose()).index);
+    std::sort(region_seeds.begin(), region_seeds.end());
+    region_seeds.erase(std::unique(region_seeds.begin(), region_seeds.end()), region_seeds.end());
+    ro.radius = options.footprint_margin * bounding_box_diagonal(plate);
+    ro.seed_radius.assign(region_seeds.size(), ro.radius);
+  } else if (ro.method == RegionMethod::Geodesic) {
     std::vector<int> sources;
     for (const auto& ref : refs) sources.push_back(ref.patch_vertex);
     std::vector<int> nearest;
@@ -140,7 +162,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   for (int attempt = 0;; ++attempt) {
     // 4. Region.
     t0 = Clock::now();
-    r.region = in_stage("region", [&] { return extract_region(base, seeds, ro); });
+    r.region = in_stage("region", [&] { return extract_region(base, region_seeds, ro); });
     r.region_radius = ro.radius;
     r.region_rings = ro.rings;
     r.seconds.region += since(t0);

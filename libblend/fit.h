@@ -44,6 +44,16 @@ struct FitOptions {
   /// Geodesic radius = (1 + margin) × the thin-plate's largest edge-path
   /// distance from its reference vertices.
   double geodesic_margin = 0.25;
+  /// Geodesic only: seed the region from the thin-plate's footprint (the
+  /// nearest base vertex of every thin-plate vertex, plus the references'
+  /// seeds), each with radius footprint_margin × the thin-plate's bounding-box
+  /// diagonal, instead of from the references alone. The region then hugs the
+  /// patch (references clustered along a line of contact otherwise give a
+  /// region several times the footprint); where the projection underestimates
+  /// the wrapped extent (a flat patch on a curved base) automatic growth
+  /// makes up for it.
+  bool footprint_region = true;
+  double footprint_margin = 0.1;
   int max_growths = 4;
   double grow_factor = 1.5;
   /// LSCM start (exact for developable pieces, so ARAP needs few iterations;

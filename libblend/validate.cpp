@@ -188,14 +188,68 @@ ValidationReport validate(const Eigen::Ref<const MatX3>& V,
 }
 
 ValidationReport validate(const Mesh& mesh, const ValidationOptions& options) {
-  std::vector<std::vector<int>> F;
-  F.reserve(mesh.n_faces());
-  for (auto f : mesh.faces()) {
-    std::vector<int> fv;
-    for (auto v : mesh.fv_range(f)) fv.push_back(v.idx());
-    F.push_back(std::move(fv));
+  // The half-edge structure already rules out non-triangles (TriMesh),
+  // non-manifold edges and inconsistent orientation; everything else is
+  // checked in O(n) on the connectivity, without the soup's hash maps.
+  ValidationReport r;
+  const int mx = options.max_examples;
+  const auto X = points(mesh);
+  r.vertices = static_cast<int>(mesh.n_vertices());
+  r.faces = static_cast<int>(mesh.n_faces());
+  r.edges = static_cast<int>(mesh.n_edges());
+  int referenced = 0;
+  for (auto v : mesh.vertices()) {
+    const int i = v.idx();
+    if (!X.row(i).allFinite()) note(r.non_finite_vertices, r.example_non_finite, i, mx);
+    if (mesh.is_isolated(v)) {
+      note(r.isolated_vertices, r.example_isolated, i, mx);
+      continue;
+    }
+    ++referenced;
+    if (!mesh.is_manifold(v)) note(r.non_manifold_vertices, r.example_non_manifold_vertices, i, mx);
   }
-  return validate(points(mesh), F, options);
+  for (auto f : mesh.faces()) {
+    Eigen::Vector3d p[3];
+    int k = 0;
+    for (auto v : mesh.fv_range(f)) {
+      if (k < 3) p[k] = X.row(v.idx()).transpose();
+      ++k;
+    }
+    if (k != 3) {
+      note(r.non_triangle_faces, r.example_non_triangle, f.idx(), mx);
+      continue;
+    }
+    double longest = 0.0;
+    for (int e = 0; e < 3; ++e) longest = std::max(longest, (p[(e + 1) % 3] - p[e]).squaredNorm());
+    const double area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    if (std::isfinite(area) && !(area > options.degenerate_area_ratio * longest))
+      note(r.degenerate_faces, r.example_degenerate, f.idx(), mx);
+  }
+  std::vector<char> seen(mesh.n_halfedges(), 0);
+  for (auto h : mesh.halfedges()) {
+    if (!mesh.is_boundary(h) || seen[h.idx()]) continue;
+    ++r.boundary_loops;
+    auto cur = h;
+    for (size_t guard = 0; guard <= mesh.n_halfedges() && !seen[cur.idx()]; ++guard) {
+      seen[cur.idx()] = 1;
+      cur = mesh.next_halfedge_handle(cur);
+    }
+  }
+  {
+    UnionFind uf(r.vertices);
+    for (auto e : mesh.edges()) {
+      const auto h = mesh.halfedge_handle(e, 0);
+      uf.unite(mesh.from_vertex_handle(h).idx(), mesh.to_vertex_handle(h).idx());
+    }
+    for (auto v : mesh.vertices())
+      if (!mesh.is_isolated(v) && uf.find(v.idx()) == v.idx()) ++r.components;
+  }
+  r.euler_characteristic = referenced - r.edges + r.faces;
+  if (r.manifold()) {
+    const int twice_genus = 2 * r.components - r.euler_characteristic - r.boundary_loops;
+    r.genus = twice_genus >= 0 && twice_genus % 2 == 0 ? twice_genus / 2 : -1;
+  }
+  return r;
 }
 
 bool ValidationReport::manifold() const {

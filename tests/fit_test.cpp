@@ -96,6 +96,30 @@ TEST(Fit, FlatPatchOntoACylinderLiesOnItAndKeepsEdgeLengths) {
   EXPECT_LT(max_rel, 5e-3);
 }
 
+TEST(Fit, FootprintRegionIsSmallerAndAsAccurate) {
+  const double R = 2.0;
+  const Mesh base = synth::cylinder({.radius = R, .height = 3.0, .n_around = 256, .n_along = 64});
+  Mesh patch = test::grid(24, 24, 1.0, 1.0);
+  auto P = points(patch);
+  const MatX3 flat = P;
+  for (Eigen::Index i = 0; i < P.rows(); ++i)
+    P.row(i) << R + 0.01, flat(i, 0) - 0.5, flat(i, 1) + 1.0;
+  FitOptions refs_only;
+  refs_only.footprint_region = false;
+  const auto by_refs = fit_thin_plate(patch, base, {}, refs_only);
+  const auto by_footprint = fit_thin_plate(patch, base);
+  EXPECT_LT(by_footprint.region.mesh.n_vertices(), by_refs.region.mesh.n_vertices());
+  const auto A = points(by_refs.fitted), B = points(by_footprint.fitted);
+  double max_off = 0.0;
+  for (Eigen::Index i = 0; i < B.rows(); ++i)
+    max_off = std::max(max_off, std::abs(std::hypot(B(i, 0), B(i, 1)) - R));
+  EXPECT_LE(max_off, R * (1 - std::cos(M_PI / 256)) + 1e-9);
+  // Both fits place the patch the same way up to the references' snapping.
+  EXPECT_LT((A - B).rowwise().norm().maxCoeff(), 0.02);
+  RecordProperty("region_vertices_refs", std::to_string(by_refs.region.mesh.n_vertices()));
+  RecordProperty("region_vertices_footprint", std::to_string(by_footprint.region.mesh.n_vertices()));
+}
+
 TEST(Fit, ReversedPatchIsFlippedAndReported) {
   const Mesh base = synth::plane({.size_x = 3, .size_y = 3, .nx = 41, .ny = 41});
   const Mesh patch = reversed_faces(flat_patch(12, 1.0, 0.0, 0.0, 0.02));
@@ -119,6 +143,7 @@ TEST(Fit, RegionGrowsUntilThePatchFitsAndRingsAreReported) {
   EXPECT_TRUE(r.map.complete());
   // Geodesic: a radius deliberately too small (margin −0.6) grows too.
   FitOptions g;
+  g.footprint_region = false;
   g.geodesic_margin = -0.6;
   g.max_growths = 10;
   const auto rg = fit_thin_plate(patch, base, {}, g);

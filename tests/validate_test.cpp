@@ -178,3 +178,32 @@ TEST(Validate, SharedMeshes) {
   }
   if (found == 0) GTEST_SKIP() << "shared meshes not found (set BLEND_DATA)";
 }
+
+TEST(Validate, MeshAndSoupValidatorsAgree) {
+  std::vector<Mesh> meshes = {test::grid(5, 4), test::icosphere(2), test::tetrahedron()};
+  // A grid with a degenerate (collinear) triangle and an isolated vertex.
+  MatX3 V(5, 3);
+  V << 0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0, 7, 7, 7;
+  MatX3i F(2, 3);
+  F << 0, 1, 3, 0, 2, 1;
+  meshes.push_back(make_mesh(V, F));
+  for (const auto& m : meshes) {
+    std::vector<std::vector<int>> soup;
+    for (auto f : m.faces()) {
+      std::vector<int> fv;
+      for (auto v : m.fv_range(f)) fv.push_back(v.idx());
+      soup.push_back(fv);
+    }
+    const auto a = validate(m);
+    const auto b = validate(points(m), soup);
+    EXPECT_EQ(a.vertices, b.vertices);
+    EXPECT_EQ(a.edges, b.edges);
+    EXPECT_EQ(a.boundary_loops, b.boundary_loops);
+    EXPECT_EQ(a.components, b.components);
+    EXPECT_EQ(a.euler_characteristic, b.euler_characteristic);
+    EXPECT_EQ(a.genus, b.genus);
+    EXPECT_EQ(a.degenerate_faces, b.degenerate_faces);
+    EXPECT_EQ(a.isolated_vertices, b.isolated_vertices);
+    EXPECT_EQ(a.non_manifold_vertices, b.non_manifold_vertices);
+  }
+}
