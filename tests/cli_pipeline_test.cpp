@@ -113,3 +113,24 @@ TEST_F(CliPipeline, FitErrorsAreClear) {
   EXPECT_NE(r.output.find("placement:"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(path("x.ply")));
 }
+
+TEST_F(CliPipeline, CompareRunsEveryMethodAndTransferReportsMetrics) {
+  const auto r = run_blend("-q compare --patch " + path("demo/patch.ply") + " --base " +
+                           path("demo/base.ply") + " --methods arap,biharmonic --json " +
+                           path("cmp.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("arap"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("biharmonic"), std::string::npos) << r.output;
+  const auto j = read(path("cmp.json"));
+  const std::string text = j.dump();
+  EXPECT_NE(text.find("arap"), std::string::npos);
+  EXPECT_NE(text.find("biharmonic"), std::string::npos);
+  // blend transfer --report carries the distortion metrics.
+  const auto t = run_blend("-q transfer --patch " + path("demo/patch.ply") + " --base " +
+                           path("demo/base.ply") + " --out " + path("blended.ply") +
+                           " --report " + path("transfer.json"));
+  ASSERT_EQ(t.code, 0) << t.output;
+  const auto rep = read(path("transfer.json"));
+  ASSERT_TRUE(rep.contains("metrics")) << rep.dump().substr(0, 400);
+  EXPECT_FALSE(rep["metrics"].contains("error")) << rep["metrics"].dump();
+}
