@@ -295,6 +295,23 @@ struct ArapParameterizer::Impl {
   std::vector<double> wS, wM;  // per triangle: S = WᵀW (3), M = S R (4)
   Eigen::VectorXd sd_rhs;      // 2(n−1)
 
+  /// Jacobian [[a, bb], [c, d]] of triangle t's map uv (in its 2-D rest
+  /// frame) and whether its signed UV area is positive. The orientation
+  /// comes from the UV cross product itself (the formula of
+  /// signed_uv_areas), not from det J, so both always agree.
+  char jacobian(const MatX2& uv, Eigen::Index t, double& a, double& bb, double& c,
+                double& d) const {
+    const double* g = &grad[6 * t];
+    const int i = F(t, 0), j = F(t, 1), k = F(t, 2);
+    const double ux0 = uv(i, 0), uy0 = uv(i, 1), ux1 = uv(j, 0), uy1 = uv(j, 1),
+                 ux2 = uv(k, 0), uy2 = uv(k, 1);
+    a = ux0 * g[0] + ux1 * g[2] + ux2 * g[4];
+    bb = ux0 * g[1] + ux1 * g[3] + ux2 * g[5];
+    c = uy0 * g[0] + uy1 * g[2] + uy2 * g[4];
+    d = uy0 * g[1] + uy1 * g[3] + uy2 * g[5];
+    return cross2(ux1 - ux0, uy1 - uy0, ux2 - ux0, uy2 - uy0) > 0.0 ? 1 : 0;
+  }
+
   int tri_blocks() const { return static_cast<int>((m + kBlock - 1) / kBlock); }
 
   /// SLIM local step: per triangle SVD, proxy weights S, M = S R, energy
@@ -307,15 +324,8 @@ struct ArapParameterizer::Impl {
       double e = 0.0;
       int bad = 0;
       for (Eigen::Index t = t0; t < t1; ++t) {
-        const double* g = &grad[6 * t];
-        const int i = F(t, 0), j = F(t, 1), k = F(t, 2);
-        const double ux0 = uv(i, 0), uy0 = uv(i, 1), ux1 = uv(j, 0), uy1 = uv(j, 1),
-                     ux2 = uv(k, 0), uy2 = uv(k, 1);
-        const double a = ux0 * g[0] + ux1 * g[2] + ux2 * g[4];
-        const double bb = ux0 * g[1] + ux1 * g[3] + ux2 * g[5];
-        const double c = uy0 * g[0] + uy1 * g[2] + uy2 * g[4];
-        const double d = uy0 * g[1] + uy1 * g[3] + uy2 * g[5];
-        const char pos = cross2(ux1 - ux0, uy1 - uy0, ux2 - ux0, uy2 - uy0) > 0.0 ? 1 : 0;
+        double a, bb, c, d;
+        const char pos = jacobian(uv, t, a, bb, c, d);
         positive_new[t] = pos;
         const double E = 0.5 * (a + d), Fh = 0.5 * (a - d), G = 0.5 * (c + bb),
                      Hh = 0.5 * (c - bb);
@@ -460,23 +470,14 @@ struct ArapParameterizer::Impl {
       double e = 0.0;
       int bad = 0;
       for (Eigen::Index t = t0; t < t1; ++t) {
-        const double* g = &grad[6 * t];
-        const int i = F(t, 0), j = F(t, 1), k = F(t, 2);
-        const double ux0 = uv(i, 0), uy0 = uv(i, 1), ux1 = uv(j, 0), uy1 = uv(j, 1),
-                     ux2 = uv(k, 0), uy2 = uv(k, 1);
-        const double a = ux0 * g[0] + ux1 * g[2] + ux2 * g[4];
-        const double bb = ux0 * g[1] + ux1 * g[3] + ux2 * g[5];
-        const double c = uy0 * g[0] + uy1 * g[2] + uy2 * g[4];
-        const double d = uy0 * g[1] + uy1 * g[3] + uy2 * g[5];
+        double a, bb, c, d;
+        const char pos = jacobian(uv, t, a, bb, c, d);
         double cs, sn;
         closest_rotation(a, bb, c, d, cs, sn);
         rot[2 * t] = cs;
         rot[2 * t + 1] = sn;
         const double r0 = a - cs, r1 = bb + sn, r2 = c - sn, r3 = d - cs;
         e += area[t] * (r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3);
-        // Orientation from the UV cross product itself (the formula of
-        // signed_uv_areas), not from det J, so both always agree.
-        const char pos = cross2(ux1 - ux0, uy1 - uy0, ux2 - ux0, uy2 - uy0) > 0.0 ? 1 : 0;
         if (positive[t] && !pos) ++bad;
         positive_new[t] = pos;
       }

@@ -52,7 +52,7 @@ TEST(Fit, FlatPatchOntoAPlaneIsARigidMotion) {
   const Mesh base = synth::plane({.size_x = 3, .size_y = 3, .nx = 61, .ny = 61});
   const Mesh patch = flat_patch(20, 1.0, 0.1, -0.2, 0.02);
   const auto r = fit_thin_plate(patch, base);
-  EXPECT_EQ(r.region_growths >= 0, true);
+  EXPECT_TRUE(r.map.complete());
   EXPECT_FALSE(r.patch_flipped);
   const double size = bounding_box_diagonal(patch);
   // Every fitted vertex lies on the plane z = 0.
@@ -172,6 +172,17 @@ TEST(Fit, ErrorsNameTheirStage) {
     FAIL();
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("placement:"), std::string::npos) << e.what();
+  }
+  // References whose seeds cannot be joined within the allowed growths.
+  FitOptions rings;
+  rings.region.method = RegionMethod::Rings;
+  rings.region.rings = 1;
+  rings.max_growths = 0;
+  try {
+    fit_thin_plate(patch, base, {{0, 0, -1, {}}, {10, 30, -1, {}}}, rings);
+    FAIL();
+  } catch (const TopologyError& e) {
+    EXPECT_NE(std::string(e.what()).find("not connected"), std::string::npos) << e.what();
   }
   // Coincident references: the rotation is undetermined.
   try {

@@ -35,9 +35,6 @@ std::vector<Mesh> test_meshes() {
   ms.push_back(test::tetrahedron());
   ms.push_back(test::icosphere(2));
   ms.push_back(jittered_grid(12, 0.35, 1));
-  if (auto f = test::data_file("decimated-knight.off")) {
-    // Loaded through OpenMesh directly to keep this test independent of io/.
-  }
   return ms;
 }
 
