@@ -29,6 +29,13 @@ find_package(OpenMesh REQUIRED)
 find_package(CHOLMOD REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# CGAL (header-only): constrained Delaunay triangulation for stitching and the
+# self-intersection test of the quality report; OpenEXR: displacement maps;
+# libpng: the renderer's images.
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
+find_package(CGAL 5 REQUIRED)
+find_package(OpenEXR 3 REQUIRED)
+find_package(PNG REQUIRED)
 
 add_subdirectory(solvers)
 add_subdirectory(libblend)
