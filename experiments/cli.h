@@ -44,6 +44,10 @@ void add_thinplate(CLI::App& app, Run& run);  // experiments/cmd_segment.cpp
 void add_fit(CLI::App& app, Run& run);        // experiments/cmd_fit.cpp
 void add_transfer(CLI::App& app, Run& run);   // experiments/cmd_transfer.cpp
 void add_compare(CLI::App& app, Run& run);
+void add_quality(CLI::App& app, Run& run);    // experiments/cmd_quality.cpp
+void add_render(CLI::App& app, Run& run);     // experiments/cmd_render.cpp
+void add_displacement(CLI::App& app, Run& run);  // experiments/cmd_displacement.cpp (export-map, apply-map)
+void add_figures(CLI::App& app, Run& run);    // experiments/cmd_figures.cpp
 
 /// Wall-clock seconds of named stages, in order.
 class StageTimer {

@@ -22,6 +22,10 @@ int main(int argc, char** argv) {
   add_fit(app, run);
   add_transfer(app, run);
   add_compare(app, run);
+  add_quality(app, run);
+  add_render(app, run);
+  add_displacement(app, run);
+  add_figures(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

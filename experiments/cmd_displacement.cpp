@@ -1,0 +1,6 @@
+// Placeholder: registers nothing yet.
+#include "experiments/cli.h"
+
+namespace blend::cli {
+void add_displacement(CLI::App&, Run&) {}
+}  // namespace blend::cli
