@@ -127,11 +127,7 @@ void BM_BiharmonicSolve(benchmark::State& state) {
   state.counters["refinement_steps"] = steps;
 }
 
-std::vector<int64_t> levels() {
-  const char* large = std::getenv("BLEND_BENCH_LARGE");
-  if (large && std::string(large) == "1") return {0, 2, 3};
-  return {0, 2};
-}
+std::vector<int64_t> levels() { return blend::bench::sizes({0, 2}, {3}); }
 
 void register_all() {
   for (int64_t l : levels()) {

@@ -14,6 +14,7 @@
 #include <map>
 #include <string>
 
+#include "bench/bench_support.h"
 #include "libblend/fit.h"
 #include "libblend/synth.h"
 
@@ -69,13 +70,14 @@ void BM_Fit(benchmark::State& state) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<int> sides = {100, 317};  // 10k, 100k thin-plate vertices
-  if (const char* e = std::getenv("BLEND_BENCH_LARGE"); e && std::string(e) == "1")
-    sides.push_back(1000);
-  for (int s : sides)
-    for (int footprint : {0, 1})
+  // 10k, 100k (1M) thin-plate vertices.
+  for (int64_t s : blend::bench::sizes({100, 317}, {1000}))
+    for (int footprint : {0, 1}) {
+      // The reference-seeded region at 100k+ (≈43 s CPU) only with --large.
+      if (footprint == 0 && s >= 300 && !blend::bench::large()) continue;
       benchmark::RegisterBenchmark("BM_Fit", BM_Fit)->Args({s, footprint})
           ->Unit(benchmark::kMillisecond)->Iterations(1);
+    }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -251,7 +251,17 @@ void args_levels_solvers(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Hierarchy)->Apply(args_levels)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Screened)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_BiLaplacian)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
+// The multigrid bi-Laplacian at level 2 (181,745 unknowns) takes minutes
+// (about 220 s CPU per multigrid solver on the 2-core machine): only with
+// BLEND_BENCH_LARGE=1, so the default bench/run stays under 15 minutes.
+void args_bilaplacian(benchmark::internal::Benchmark* b) {
+  for (int64_t l : levels()) {
+    for (int64_t s : {0, 1, 2})
+      if (s == 0 || l < 2 || large()) b->Args({l, s});
+  }
+}
+
+BENCHMARK(BM_BiLaplacian)->Apply(args_bilaplacian)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace blend::bench

@@ -101,7 +101,7 @@ void BM_Iteration(benchmark::State& state) {
 }
 
 void args(benchmark::internal::Benchmark* b) {
-  for (int levels : {0, 1, 2})
+  for (int64_t levels : blend::bench::levels())
     for (int threads : {1, 2}) b->Args({levels, threads});
   b->Unit(benchmark::kMillisecond);
 }

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <map>
 
+#include "bench/bench_support.h"
 #include "libblend/segment.h"
 #include "libblend/synth.h"
 #include "libblend/thinplate.h"
@@ -82,10 +83,7 @@ void BM_ThinPlateSplit(benchmark::State& state) {
 
 void sizes(benchmark::internal::Benchmark* b) {
   // Square patches: resolution² vertices.
-  std::vector<int> res = {100, 317};
-  const char* large = std::getenv("BLEND_BENCH_LARGE");
-  if (large && std::string(large) == "1") res.push_back(1000);
-  for (int r : res)
+  for (int64_t r : blend::bench::sizes({100, 317}, {1000}))
     for (int s = 0; s < 2; ++s) b->Args({r, s});
   b->Unit(benchmark::kMillisecond)->UseRealTime();
 }

@@ -1,23 +1,30 @@
 // blend transfer: the whole pipeline (segment → thin-plate → placement →
-// region → parameterize → align → map → reconstruct), libblend/transfer.h.
-// See docs/transfer.md.
+// region → parameterize → align → map → reconstruct), libblend/transfer.h,
+// optionally merged into the base (--merge stitch|morph: libblend/merge_stitch.h,
+// libblend/merge_morph.h). See docs/transfer.md and docs/morph.md.
 //
 // GCC 12 reports a false -Wmaybe-uninitialized inside OpenMesh's
 // PropertyT<Vec3uc>::push_back, instantiated by request_vertex_colors().
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "experiments/cli.h"
 #include "experiments/fit_report.h"
+#include "experiments/quality_report.h"
 #include "experiments/transfer_report.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/references.h"
 #include "libblend/errors.h"
+#include "libblend/merge_morph.h"
+#include "libblend/merge_stitch.h"
 #include "libblend/metrics.h"
+#include "libblend/quality.h"
 #include "libblend/transfer.h"
 
 namespace blend::cli {
@@ -29,6 +36,8 @@ namespace {
 
 struct TransferCliOptions {
   std::string patch, base, refs, out, report, thinplate_out, fitted_out, segmentation_out;
+  std::string merge = "none", refine, blended_out;
+  double stitch_band = StitchOptions{}.band;
   int auto_refs = 0;
   std::string method = "arap";
   std::string solver = "cholmod";
@@ -53,6 +62,83 @@ const char* init_name(ArapInitialGuess g) {
     case ArapInitialGuess::Rest: return "rest";
     default: return "biharmonic";
   }
+}
+
+// --refine: a positive length (base units), or "patch" (the fitted patch's
+// mean edge length, known after the transfer): std::nullopt.
+std::optional<double> parse_refine(const std::string& text) {
+  if (text == "patch") return std::nullopt;
+  double v = 0.0;
+  try {
+    size_t used = 0;
+    v = std::stod(text, &used);
+    if (used != text.size()) throw std::invalid_argument(text);
+  } catch (const std::logic_error&) {
+    throw InvalidInput("--refine expects a positive edge length or 'patch', got '" + text + "'");
+  }
+  if (!(v > 0.0) || !std::isfinite(v))
+    throw InvalidInput("--refine must be a positive, finite edge length (base units) or 'patch', "
+                       "got " + text);
+  return v;
+}
+
+// The merged mesh and its report (stitch or morph).
+struct Merged {
+  Mesh mesh;
+  nlohmann::json report;
+  std::vector<std::string> warnings;
+};
+
+Merged merge_into_base(const TransferCliOptions& o, const Mesh& base, const TransferResult& r) {
+  Merged m;
+  if (o.merge == "stitch") {
+    StitchOptions so;
+    so.band = o.stitch_band;
+    const auto t0 = std::chrono::steady_clock::now();
+    StitchResult s = stitch(base, r, so);
+    const double sec =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    m.report = {{"method", "stitch"},
+                {"band", so.band},
+                {"base_faces_removed", s.base_faces_removed},
+                {"gap_triangles", s.gap_triangles},
+                {"hole_boundary_vertices", s.hole_boundary_vertices},
+                {"patch_boundary_vertices", s.patch_boundary_vertices},
+                {"seconds", sec},
+                {"warnings", s.warnings}};
+    m.warnings = s.warnings;
+    m.mesh = std::move(s.mesh);
+  } else {
+    MorphOptions mo;
+    if (!o.refine.empty()) mo.refine_edge = parse_refine(o.refine).value_or(refine_edge_for(r));
+    MorphResult mr = morph(base, r, mo);
+    m.report = {{"method", "morph"},
+                {"refine_edge", mo.refine_edge},
+                {"patch_mean_edge", refine_edge_for(r)},
+                {"moved_vertices", mr.moved.size()},
+                {"vertices_added", mr.vertices_added},
+                {"faces_added", mr.faces_added},
+                {"footprint_faces", mr.footprint_faces},
+                {"folded_faces", mr.flipped_faces},
+                {"max_footprint_edge", mr.max_footprint_edge},
+                {"seconds_refine", mr.seconds_refine},
+                {"seconds_morph", mr.seconds_morph},
+                {"warnings", mr.warnings}};
+    if (!o.report.empty()) {
+      const MorphDeviation d = morph_deviation(base, r, mr);
+      m.report["deviation"] = {{"hausdorff", d.hausdorff},
+                               {"patch_to_mesh", d.patch_to_mesh},
+                               {"mesh_to_patch", d.mesh_to_patch},
+                               {"rms", d.rms},
+                               {"feature_height", d.feature_height},
+                               {"hausdorff_over_feature_height", d.relative()}};
+    }
+    m.warnings = mr.warnings;
+    m.mesh = std::move(mr.mesh);
+  }
+  if (!o.report.empty()) m.report["quality"] = to_json(mesh_quality(m.mesh));
+  m.report = finite_json(m.report);
+  return m;
 }
 
 }  // namespace
@@ -237,7 +323,7 @@ void write_segmentation(const Mesh& patch, const SegmentResult& seg,
 void add_transfer(CLI::App& app, Run& run) {
   auto* cmd = app.add_subcommand(
       "transfer", "transfer a patch's detail onto a base: segment, thin-plate, fit, reconstruct "
-                  "(paper 3); writes the blended patch");
+                  "(paper 3); writes the blended patch, or with --merge the base merged with it");
   auto o = std::make_shared<TransferCliOptions>();
   cmd->add_option("--patch", o->patch, "patch mesh (.obj .off .ply .stl), placed near the base")
       ->required();
@@ -246,7 +332,23 @@ void add_transfer(CLI::App& app, Run& run) {
   cmd->add_option("--auto-refs", o->auto_refs,
                   "automatic references: the K closest thin-plate/base vertex pairs (default 20)")
       ->excludes(refs);
-  cmd->add_option("-o,--out", o->out, "blended patch P' (mesh file)")->required();
+  cmd->add_option("-o,--out", o->out,
+                  "blended patch P' (mesh file); with --merge stitch|morph the merged base")
+      ->required();
+  cmd->add_option("--merge", o->merge,
+                  "merge P' into the base: none (P' alone), stitch (cut the base, fill the gap), "
+                  "morph (move the base onto P')")
+      ->check(CLI::IsMember({"none", "stitch", "morph"}))
+      ->capture_default_str();
+  cmd->add_option("--refine", o->refine,
+                  "--merge morph: first split base edges under the footprint longer than EDGE "
+                  "(base units), or 'patch' for the patch's mean edge length");
+  cmd->add_option("--stitch-band", o->stitch_band,
+                  "--merge stitch: extra band removed around the footprint, fraction of its UV "
+                  "diagonal")
+      ->capture_default_str();
+  cmd->add_option("--blended-out", o->blended_out,
+                  "with --merge: also write the blended patch P' alone");
   cmd->add_option("--report", o->report,
                   "JSON report: options, inputs, outputs, per-stage seconds, diagnostics");
   cmd->add_option("--thinplate-out", o->thinplate_out, "also write the thin-plate");
@@ -320,32 +422,58 @@ void add_transfer(CLI::App& app, Run& run) {
           throw InvalidInput("--param " + p + ": the value is not a number");
         }
       }
+      if (!o->refine.empty() && o->merge != "morph")
+        throw InvalidInput("--refine applies to --merge morph only (got --merge " + o->merge + ")");
+      if (!o->refine.empty()) parse_refine(o->refine);  // a bad value fails before the transfer
+      if (!(o->stitch_band >= 0.0) || !std::isfinite(o->stitch_band))
+        throw InvalidInput("--stitch-band must be a finite fraction >= 0");
       t.progress = [](const std::string& line) { log("  " + line); };
       log("blend transfer: " + o->patch + " -> " + o->base + " (method " + o->method + ")");
       TransferResult r;
       timer.time("transfer", [&] { r = transfer(patch, base, refs, t); });
       for (const auto& w : r.warnings) log("warning: " + w);
+      // Merge before writing anything, so that a failed merge writes nothing.
+      Merged merged;
+      const bool merging = o->merge != "none";
+      if (merging) {
+        timer.time("merge", [&] { merged = merge_into_base(*o, base, r); });
+        for (const auto& w : merged.warnings) log("warning: merge: " + w);
+      }
       timer.time("write", [&] {
-        io::write_mesh(r.blended, o->out);
+        if (merging) {
+          io::write_mesh(merged.mesh, o->out);
+          if (!o->blended_out.empty()) io::write_mesh(r.blended, o->blended_out);
+        } else {
+          io::write_mesh(r.blended, o->out);
+          if (!o->blended_out.empty()) io::write_mesh(r.blended, o->blended_out);
+        }
         if (!o->thinplate_out.empty()) io::write_mesh(r.thin_plate.mesh, o->thinplate_out);
         if (!o->fitted_out.empty()) io::write_mesh(r.fit.fitted, o->fitted_out);
         if (!o->segmentation_out.empty())
           write_segmentation(patch, r.segmentation, o->segmentation_out);
       });
-      log("wrote " + o->out + " (" + std::to_string(r.reconstruction.flipped_smooth_faces) +
-          " flipped smooth faces, " + std::to_string(r.seconds.total) + " s)");
+      log("wrote " + o->out + (merging ? " (the base merged by " + o->merge + ", " +
+                                            std::to_string(merged.mesh.n_vertices()) + " vertices; "
+                                      : " (") +
+          std::to_string(r.reconstruction.flipped_smooth_faces) + " flipped smooth faces, " +
+          std::to_string(r.seconds.total) + " s)");
       if (!o->report.empty()) {
         auto j = manifest_header("transfer");
         j["inputs"] = {{"patch", file_entry(o->patch)}, {"base", file_entry(o->base)}};
         if (!o->refs.empty()) j["inputs"]["refs"] = file_entry(o->refs);
         j["options"] = finite_json(transfer_options_json(t));
+        j["options"]["merge"] = o->merge;
+        if (o->merge == "morph") j["options"]["refine"] = o->refine.empty() ? "0" : o->refine;
+        if (o->merge == "stitch") j["options"]["stitch_band"] = o->stitch_band;
         nlohmann::json outs = nlohmann::json::array({file_entry(o->out)});
-        for (const auto* p : {&o->thinplate_out, &o->fitted_out, &o->segmentation_out})
+        for (const auto* p :
+             {&o->thinplate_out, &o->fitted_out, &o->segmentation_out, &o->blended_out})
           if (!p->empty()) outs.push_back(file_entry(*p));
         j["outputs"] = outs;
         j["seconds"] = finite_json(transfer_seconds_json(r));
         j["timings"] = timer.to_json();
         j["diagnostics"] = transfer_diagnostics_json(r);
+        if (merging) j["merge"] = merged.report;
         // Distortion metrics (libblend/metrics.h, docs/metrics.md); a
         // failure to measure is reported, not fatal: P′ is already written.
         try {

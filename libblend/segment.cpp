@@ -9,6 +9,7 @@
 #include "libblend/errors.h"
 #include "libblend/geometry.h"
 #include "libblend/laplacian.h"
+#include "libblend/thinplate.h"
 #include "libblend/topology.h"
 #include "libblend/validate.h"
 #include "solvers/quadratic.h"
@@ -48,6 +49,14 @@ void check_options(const SegmentOptions& o) {
                " (must be >= 1)");
   if (o.erode < 0) bad_option("erode = " + std::to_string(o.erode) + " (must be >= 0)");
   if (o.dilate < 0) bad_option("dilate = " + std::to_string(o.dilate) + " (must be >= 0)");
+  if (!(o.refine_fraction > 0.0 && o.refine_fraction < 1.0))
+    bad_option("refine_fraction = " + fmt(o.refine_fraction) + " (must be in (0, 1))");
+  if (o.refine_rings < 1)
+    bad_option("refine_rings = " + std::to_string(o.refine_rings) + " (must be >= 1)");
+  if (!(o.refine_growth >= 0.0 && o.refine_growth <= 10.0))
+    bad_option("refine_growth = " + fmt(o.refine_growth) + " (must be in [0, 10])");
+  if (!(o.wall_angle_deg > 0.0 && o.wall_angle_deg <= 90.0))
+    bad_option("wall_angle_deg = " + fmt(o.wall_angle_deg) + " (must be in (0, 90])");
 }
 
 /// Robust scale of a non-negative field; 0 when the field is below `floor`.
@@ -72,6 +81,101 @@ std::vector<int> indices_of(const std::vector<std::uint8_t>& m, std::uint8_t val
   for (std::size_t i = 0; i < m.size(); ++i)
     if (m[i] == value) out.push_back(static_cast<int>(i));
   return out;
+}
+
+
+/// Height refinement (step 6 of the header): the feature set becomes the
+/// vertices that stand off the thin-plate of a grown region by more than
+/// refine_fraction of their region's peak. Returns false (mask unchanged) when
+/// the region has no fixed vertex to anchor the plate.
+bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
+                      const std::vector<std::uint8_t>& on_boundary, const SegmentOptions& o,
+                      std::vector<std::uint8_t>& mask, std::vector<double>& height,
+                      SegmentDiagnostics& diag, std::vector<std::string>& warnings) {
+  const int n = static_cast<int>(mask.size());
+  // Grow each seed component by max(refine_rings, ceil(refine_growth · its
+  // half-width in rings)): the plate's rim must clear the feature's tail.
+  const auto depth = ring_distance(patch, indices_of(mask, 0));
+  const Components seeds = connected_components(patch, mask);
+  std::vector<std::uint8_t> region(static_cast<std::size_t>(n), 0);
+  for (const auto& members : seeds.members()) {
+    int half_width = 0;
+    for (int v : members) half_width = std::max(half_width, depth[static_cast<std::size_t>(v)]);
+    const int rings = std::max(o.refine_rings,
+                               static_cast<int>(std::ceil(o.refine_growth * half_width)));
+    diag.refine_rings_max = std::max(diag.refine_rings_max, rings);
+    for (int v : k_ring(patch, members, rings)) region[static_cast<std::size_t>(v)] = 1;
+  }
+  for (int v = 0; v < n; ++v)
+    if (on_boundary[static_cast<std::size_t>(v)]) region[static_cast<std::size_t>(v)] = 0;
+  const std::vector<int> free = indices_of(region, 1);
+  diag.refine_region = static_cast<int>(free.size());
+  if (free.empty() || static_cast<int>(free.size()) == n) return false;
+  ThinPlateOptions tpo;
+  tpo.solver = o.solver;
+  ThinPlateSolver plate;
+  try {
+    plate.precompute(patch, free, tpo);
+  } catch (const TopologyError& e) {
+    // A component of the patch without a fixed vertex (no boundary and the
+    // region covers it): the plate is undetermined there.
+    warnings.push_back(std::string("height refinement skipped: ") + e.what());
+    return false;
+  }
+  const MatX3 B = plate.solve(P);
+  const Mesh plate_mesh = with_points(patch, B);
+  const MatX3 nB = vertex_normals(plate_mesh);
+  const MatX3 fB = face_normals(plate_mesh);
+  const MatX3 fP = face_normals(patch);
+  std::fill(height.begin(), height.end(), 0.0);
+  for (int v : free) {
+    const double h = (P.row(v) - B.row(v)).dot(nB.row(v));
+    height[static_cast<std::size_t>(v)] = std::isfinite(h) ? std::abs(h) : 0.0;
+  }
+  const Components rc = connected_components(patch, region);
+  std::vector<double> peak(static_cast<std::size_t>(rc.count), 0.0);
+  for (int v : free) {
+    double& pk = peak[static_cast<std::size_t>(rc.label[static_cast<std::size_t>(v)])];
+    pk = std::max(pk, height[static_cast<std::size_t>(v)]);
+  }
+  // Additions stay within refine_rings of the score set (the plate's region
+  // may reach farther, to clear a tail): on a surface that is not plate-like
+  // at the region's scale the height never spreads the set far.
+  const auto reach = ring_distance(patch, indices_of(mask, 1), o.refine_rings);
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(n), 0);
+  for (int v : free) {
+    if (reach[static_cast<std::size_t>(v)] < 0) continue;
+    const double pk = peak[static_cast<std::size_t>(rc.label[static_cast<std::size_t>(v)])];
+    out[static_cast<std::size_t>(v)] = pk > 0.0 && height[static_cast<std::size_t>(v)] > o.refine_fraction * pk;
+  }
+  // The foot of a wall: a face steeper than wall_angle_deg against the plate
+  // that reaches a feature vertex brings its other region vertices in (the
+  // grid vertices at the foot of a vertical wall stand 0 off the plate).
+  const double cos_wall = std::cos(o.wall_angle_deg * 3.14159265358979323846 / 180.0);
+  std::vector<std::uint8_t> foot(static_cast<std::size_t>(n), 0);
+  for (auto fh : patch.faces()) {
+    const int f = fh.idx();
+    if (fP.row(f).dot(fB.row(f)) >= cos_wall) continue;
+    bool reaches = false;
+    for (auto fv : patch.fv_range(fh)) reaches = reaches || out[static_cast<std::size_t>(fv.idx())];
+    if (!reaches) continue;
+    for (auto fv : patch.fv_range(fh))
+      if (region[static_cast<std::size_t>(fv.idx())] && !out[static_cast<std::size_t>(fv.idx())] &&
+          reach[static_cast<std::size_t>(fv.idx())] >= 0)
+        foot[static_cast<std::size_t>(fv.idx())] = 1;
+  }
+  for (int v = 0; v < n; ++v) out[static_cast<std::size_t>(v)] |= foot[static_cast<std::size_t>(v)];
+  diag.refine_wall_feet = count_set(foot);
+  int added = 0, removed = 0;
+  for (int v = 0; v < n; ++v) {
+    added += out[static_cast<std::size_t>(v)] && !mask[static_cast<std::size_t>(v)];
+    removed += !out[static_cast<std::size_t>(v)] && mask[static_cast<std::size_t>(v)];
+  }
+  diag.refine_added = added;
+  diag.refine_removed = removed;
+  diag.refine_solve_residual = plate.diagnostics().relative_residual;
+  mask = std::move(out);
+  return true;
 }
 
 }  // namespace
@@ -274,6 +378,26 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
       if (mask[static_cast<std::size_t>(i)] && near[static_cast<std::size_t>(i)] > 0)
         mask[static_cast<std::size_t>(i)] = 0;
     diag.removed_erosion = before - count_set(mask);
+  }
+  // 6. Height refinement against the thin-plate of the grown region.
+  res.height.assign(static_cast<std::size_t>(n), 0.0);
+  if (options.refine) {
+    const auto t_refine = Clock::now();
+    // The plate holds the boundary, so the refinement leaves it smooth.
+    int boundary_features = 0;
+    for (int v : boundary) boundary_features += mask[static_cast<std::size_t>(v)];
+    diag.refined = refine_by_height(patch, P, on_boundary, options, mask, res.height, diag,
+                                    res.warnings);
+    if (diag.refined) diag.removed_boundary += boundary_features;
+    if (diag.refined && options.min_component_size > 1) {
+      const Components cc = connected_components(patch, mask);
+      for (const auto& members : cc.members()) {
+        if (static_cast<int>(members.size()) >= options.min_component_size) continue;
+        for (int v : members) mask[static_cast<std::size_t>(v)] = 0;
+        diag.dropped_small += static_cast<int>(members.size());
+      }
+    }
+    diag.seconds_refine = seconds_since(t_refine);
   }
   // 5d. Dilate.
   if (options.dilate > 0) {

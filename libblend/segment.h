@@ -27,10 +27,24 @@
 //      its interior scores 0; the dip of the mean score inside a Gaussian
 //      bump, too); erode by `erode` rings (the scores of a sharp feature
 //      reach about one ring beyond it); dilate by `dilate` rings; force
-//      patch-boundary vertices smooth.
+//      patch-boundary vertices smooth;
+//   6. height refinement (refine, default on): grow each feature component
+//      by max(refine_rings, ⌈refine_growth · its half-width in rings⌉) rings
+//      into a region D (boundary excluded), fill D with the thin-plate B of
+//      thinplate.h (P held outside D), and take as features the vertices of
+//      D whose height |(P − B)·n_B| exceeds refine_fraction of the peak
+//      height of their connected part of D, plus the feet of walls (region
+//      vertices of a face steeper than wall_angle_deg against B that touches
+//      such a vertex); components smaller than min_component_size are
+//      dropped again. The score decides *where* the features are, the
+//      height decides their extent: on a narrow feature the smoothing's
+//      response spreads a ring beyond the footprint and vanishes at faded
+//      ends, while the height is the detail itself. The dilation and the
+//      boundary forcing of step 5 run after it.
 //
 // The defaults were chosen by measuring the IoU against the synthetic
-// generators' ground truth (docs/segmentation.md has the table): the max
+// generators' ground truth (docs/segmentation.md has the table;
+// refine_fraction = 0.02 is the generators' mask level, 2 % of the peak): the max
 // combination has no dip inside a bump, so one threshold serves bumps,
 // cages and scratches; face-min rotation and one ring of erosion keep sharp
 // features (cages) from growing by a ring.
@@ -84,6 +98,22 @@ struct SegmentOptions {
   /// Rings of dilation after erosion (≥ 0). Raise it to give the thin-plate
   /// more room around each feature.
   int dilate = 0;
+  /// Height refinement (step 6): replace the feature set by the vertices
+  /// that stand off the thin-plate of the grown feature region by more than
+  /// refine_fraction of that region's peak.
+  bool refine = true;
+  /// Fraction (in (0, 1)) of a region's peak height above which a vertex is
+  /// a feature.
+  double refine_fraction = 0.02;
+  /// Minimum rings (≥ 1) by which each feature component is grown into the
+  /// plate's free region.
+  int refine_rings = 3;
+  /// Each component is grown by at least this multiple (in [0, 10]) of its
+  /// half-width in rings, so the plate's rim clears a wide feature's tail.
+  double refine_growth = 0.5;
+  /// Faces steeper than this (degrees, in (0, 90]) against the plate that
+  /// touch a feature vertex bring their vertices in (the foot of a wall).
+  double wall_angle_deg = 60.0;
   /// Fill smooth regions enclosed by the feature set (not reaching the
   /// patch boundary) into the feature set.
   bool fill_holes = true;
@@ -119,12 +149,20 @@ struct SegmentDiagnostics {
   int added_dilation = 0;    ///< vertices added by dilation
   int added_fill = 0;        ///< vertices added by filling enclosed islands
   int removed_boundary = 0;  ///< boundary vertices forced smooth
+  bool refined = false;      ///< the height refinement ran (refine and a plate could be built)
+  int refine_region = 0;     ///< free vertices of the refinement's thin-plate
+  int refine_rings_max = 0;  ///< largest growth (rings) of a component
+  int refine_added = 0;      ///< vertices the refinement added
+  int refine_removed = 0;    ///< vertices the refinement removed
+  int refine_wall_feet = 0;  ///< of the added/kept ones, feet of a wall
+  double refine_solve_residual = 0.0;  ///< relative residual of the plate solve
   int mesh_components = 0;   ///< connected components of the patch
   int boundary_loops = 0;    ///< boundary loops of the patch
   solvers::SolveReport smoothing_solve;  ///< residual of (M − tL)S = MP
   double seconds_smoothing = 0.0;  ///< operators + factor + solve
   double seconds_scores = 0.0;     ///< normals, F_d, F_r, R
-  double seconds_cleanup = 0.0;
+  double seconds_cleanup = 0.0;   ///< includes seconds_refine
+  double seconds_refine = 0.0;    ///< height refinement (plate factor + solve)
   double seconds_total = 0.0;
 };
 
@@ -132,6 +170,9 @@ struct SegmentResult {
   std::vector<double> score;            ///< R per vertex, in [0, 1], finite
   std::vector<double> displacement;     ///< F_d per vertex (before normalisation)
   std::vector<double> rotation;         ///< F_r per vertex, radians
+  /// |(P − B)·n_B| per vertex against the refinement's plate B (0 outside
+  /// its region or without refinement).
+  std::vector<double> height;
   MatX3 smoothed;                       ///< S (n×3)
   std::vector<std::uint8_t> is_feature; ///< 1 for I_feature, per vertex
   std::vector<int> feature;             ///< I_feature, sorted

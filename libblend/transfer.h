@@ -8,8 +8,10 @@
 //                                                          libblend/fit.h
 //   → reconstruct (P, 𝒫′, I_smooth → P′)                  libblend/reconstruct.h
 //
-// Merging P′ into the base (stage 9) is not done: P′ is returned as a
-// separate mesh lying on the base (DESIGN.md's default "keep separate").
+// Merging P′ into the base (stage 9) is not done here: P′ is returned as a
+// separate mesh lying on the base (DESIGN.md's default "keep separate");
+// stitch() (libblend/merge_stitch.h) or morph() (libblend/merge_morph.h)
+// make one mesh of the base and this result.
 //
 // Errors: every exception carries the name of the stage that raised it at
 // the front of its message — "patch: ", "segment: ", "thinplate: ",

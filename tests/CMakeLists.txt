@@ -23,10 +23,12 @@ add_test(NAME install_consumer
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
 
-# The CLI tests run the blend program.
-if(TARGET blend AND TARGET cli_test)
-  add_dependencies(cli_test blend)
-endif()
-if(TARGET blend AND TARGET cli_pipeline_test)
-  add_dependencies(cli_pipeline_test blend)
+# The CLI tests (cli_*_test.cpp) run the blend program.
+if(TARGET blend)
+  foreach(src ${BLEND_TEST_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    if(name MATCHES "^cli_")
+      add_dependencies(${name} blend)
+    endif()
+  endforeach()
 endif()
