@@ -26,6 +26,7 @@ struct SegmentCliOptions {
   bool keep_boundary = false;  // --no-force-boundary
   bool no_fill = false;
   bool free_boundary = false;
+  bool no_refine = false;
   std::string combine = "max", rotation = "face-min";
 };
 
@@ -59,6 +60,17 @@ void add_segment_options(CLI::App* cmd, SegmentCliOptions& o) {
                 "allow patch-boundary vertices to be features");
   cmd->add_flag("--free-boundary", o.free_boundary,
                 "let the boundary move in the smoothing step");
+  cmd->add_flag("--no-refine", o.no_refine,
+                "skip the height refinement (step 6): features are the thresholded score only");
+  cmd->add_option("--refine-fraction", o.seg.refine_fraction,
+                  "refinement: keep vertices higher than this fraction of their region's peak")
+      ->capture_default_str();
+  cmd->add_option("--refine-rings", o.seg.refine_rings,
+                  "refinement: least growth of each component, and most rings added beyond it")
+      ->capture_default_str();
+  cmd->add_option("--wall-angle", o.seg.wall_angle_deg,
+                  "refinement: faces steeper than this (degrees) keep their feet as features")
+      ->capture_default_str();
   cmd->add_flag("--require-disk", o.seg.require_disk,
                 "refuse a patch that is not a single-boundary disk");
   cmd->add_option("--solver", o.seg.solver, "linear solver: cholmod|ldlt|cg")
@@ -71,6 +83,7 @@ SegmentOptions finish(const SegmentCliOptions& o) {
   s.fill_holes = !o.no_fill;
   s.force_boundary_smooth = !o.keep_boundary;
   s.fix_boundary = !o.free_boundary;
+  if (o.no_refine) s.refine = false;
   s.combine = o.combine == "mean" ? ScoreCombination::Mean : ScoreCombination::Max;
   s.rotation = o.rotation == "vertex" ? RotationMeasure::VertexNormals : RotationMeasure::FaceMin;
   return s;
@@ -90,6 +103,11 @@ nlohmann::json options_json(const SegmentOptions& s) {
           {"force_boundary_smooth", s.force_boundary_smooth},
           {"fix_boundary", s.fix_boundary},
           {"require_disk", s.require_disk},
+          {"refine", s.refine},
+          {"refine_fraction", s.refine_fraction},
+          {"refine_rings", s.refine_rings},
+          {"refine_growth", s.refine_growth},
+          {"wall_angle_deg", s.wall_angle_deg},
           {"solver", s.solver}};
 }
 
@@ -123,6 +141,10 @@ nlohmann::json segment_json(const SegmentResult& r) {
           {"removed_erosion", d.removed_erosion},
           {"added_dilation", d.added_dilation},
           {"removed_boundary", d.removed_boundary},
+          {"refined", d.refined},
+          {"refine_added", d.refine_added},
+          {"refine_removed", d.refine_removed},
+          {"refine_wall_feet", d.refine_wall_feet},
           {"mesh_components", d.mesh_components},
           {"boundary_loops", d.boundary_loops},
           {"smoothing_relative_residual", d.smoothing_solve.relative_residual},

@@ -58,6 +58,32 @@ TEST_F(CliPipeline, SegmentWritesScoresAndLabelsAndAReport) {
             33 * 33);
 }
 
+TEST_F(CliPipeline, SegmentRefinementCanBeSwitchedOffAndIsChecked) {
+  const auto on = run_blend("-q segment --patch " + path("demo/patch.ply") + " --out " +
+                            path("seg-on.ply") + " --report " + path("seg-on.json"));
+  ASSERT_EQ(on.code, 0) << on.output;
+  const auto off = run_blend("-q segment --no-refine --patch " + path("demo/patch.ply") +
+                             " --out " + path("seg-off.ply") + " --report " + path("seg-off.json"));
+  ASSERT_EQ(off.code, 0) << off.output;
+  const auto jon = read(path("seg-on.json")), joff = read(path("seg-off.json"));
+  EXPECT_TRUE(jon["options"]["refine"].get<bool>());
+  EXPECT_TRUE(jon["segmentation"]["refined"].get<bool>());
+  EXPECT_FALSE(joff["options"]["refine"].get<bool>());
+  EXPECT_FALSE(joff["segmentation"]["refined"].get<bool>());
+  EXPECT_EQ(joff["segmentation"]["refine_added"].get<int>(), 0);
+  EXPECT_EQ(joff["segmentation"]["refine_removed"].get<int>(), 0);
+  // Both find one component per generated bump.
+  const auto truth = read(path("demo/patch-truth.json"));
+  EXPECT_EQ(joff["segmentation"]["component_count"], truth["features"].size());
+
+  const std::string bad = path("seg-bad.ply");
+  const auto r = run_blend("segment --refine-fraction 1.5 --patch " + path("demo/patch.ply") +
+                           " --out " + bad);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("refine_fraction"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(bad));
+}
+
 TEST_F(CliPipeline, ThresholdAboveEveryScoreIsInvalidInputWithQuantiles) {
   const auto r = run_blend("segment --patch " + path("demo/patch.ply") + " --threshold 0.999 --out " +
                            path("none.ply"));
