@@ -37,18 +37,6 @@ std::string num(double x) {
 
 Eigen::Vector3d to_eigen(const Mesh::Point& p) { return {p[0], p[1], p[2]}; }
 
-// Barycentric weights of q in the UV triangle (a, b, c); all NaN when it is
-// degenerate.
-Eigen::Vector3d barycentric(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
-                            const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
-  const Eigen::Vector2d v0 = b - a, v1 = c - a, v2 = q - a;
-  const double den = v0.x() * v1.y() - v1.x() * v0.y();
-  if (den == 0.0) return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  const double l1 = (v2.x() * v1.y() - v1.x() * v2.y()) / den;
-  const double l2 = (v0.x() * v2.y() - v2.x() * v0.y()) / den;
-  return {1.0 - l1 - l2, l1, l2};
-}
-
 // Checks that `transfer` is a complete result computed on `base`.
 void check_transfer(const Mesh& base, const TransferResult& t) {
   const Mesh& P = t.blended;
@@ -239,7 +227,7 @@ class Morpher {
           Eigen::Vector2d u[3];
           int k = 0;
           for (auto v : mesh_.fv_range(f)) u[k++] = uv_[static_cast<size_t>(v.idx())];
-          const Eigen::Vector3d w = barycentric(q, u[0], u[1], u[2]);
+          const Eigen::Vector3d w = barycentric_2d(q, u[0], u[1], u[2]);
           if (w.allFinite() && w.minCoeff() > best_w) {
             best_w = w.minCoeff();
             best = f;

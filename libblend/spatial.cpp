@@ -101,11 +101,8 @@ void TriangleLocator2::cell_range(const Eigen::Vector2d& a, const Eigen::Vector2
   j1 = cj(b.y());
 }
 
-namespace {
-
-// Barycentric coordinates of q in triangle (a, b, c); NaN for a degenerate one.
-Eigen::Vector3d barycentric(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
-                            const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+Eigen::Vector3d barycentric_2d(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
+                               const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
   const Eigen::Vector2d v0 = b - a, v1 = c - a, v2 = q - a;
   const double den = v0.x() * v1.y() - v1.x() * v0.y();
   if (den == 0.0) return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
@@ -113,6 +110,8 @@ Eigen::Vector3d barycentric(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
   const double l2 = (v0.x() * v2.y() - v2.x() * v0.y()) / den;
   return {1.0 - l1 - l2, l1, l2};
 }
+
+namespace {
 
 // Closest point of segment [a, b] to q.
 Eigen::Vector2d closest_on_segment(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
@@ -140,7 +139,7 @@ TriangleLocator2::Location TriangleLocator2::locate(const Eigen::Vector2d& q,
         const int f = items_[k];
         const Eigen::Vector2d a = uv_.row(F_(f, 0)).transpose(), b = uv_.row(F_(f, 1)).transpose(),
                               cc = uv_.row(F_(f, 2)).transpose();
-        const Eigen::Vector3d w = barycentric(q, a, b, cc);
+        const Eigen::Vector3d w = barycentric_2d(q, a, b, cc);
         if (!w.allFinite()) continue;
         if (w.minCoeff() >= 0.0) return Location{f, w, 0.0};
         // Outside: distance to the triangle's boundary.
@@ -156,7 +155,7 @@ TriangleLocator2::Location TriangleLocator2::locate(const Eigen::Vector2d& q,
         }
         if (d <= tolerance && d < best.distance) {
           best.face = f;
-          best.bary = barycentric(p, a, b, cc).cwiseMax(0.0);
+          best.bary = barycentric_2d(p, a, b, cc).cwiseMax(0.0);
           best.bary /= best.bary.sum();
           best.distance = d;
         }

@@ -33,6 +33,11 @@ class PointTree {
 };
 
 /// 2-D point location in a triangulation (uniform grid of triangle bins).
+/// Barycentric coordinates of q in the 2-D triangle (a, b, c) (they sum to
+/// 1; negative outside); all NaN for a degenerate triangle.
+Eigen::Vector3d barycentric_2d(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
+                               const Eigen::Vector2d& b, const Eigen::Vector2d& c);
+
 class TriangleLocator2 {
  public:
   using MatX2 = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
