@@ -1,10 +1,5 @@
 #include "libblend/merge_morph.h"
 
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
-#include <CGAL/Simple_cartesian.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +10,7 @@
 
 #include "libblend/errors.h"
 #include "libblend/geometry.h"
+#include "libblend/quality.h"
 #include "libblend/spatial.h"
 
 namespace blend {
@@ -321,39 +317,6 @@ class Morpher {
   int vertices_added_ = 0;
 };
 
-// ---- distances (CGAL AABB trees over triangles) ----
-
-using K = CGAL::Simple_cartesian<double>;
-using Tri = K::Triangle_3;
-using Pt = K::Point_3;
-using Prim = CGAL::AABB_triangle_primitive<K, std::vector<Tri>::const_iterator>;
-using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Prim>>;
-
-Pt cgal(const Eigen::Vector3d& x) { return {x.x(), x.y(), x.z()}; }
-
-// Non-degenerate triangles of `mesh` (optionally only those with a corner in
-// the box lo..hi).
-std::vector<Tri> triangles(const Mesh& mesh, const Eigen::Vector3d* lo = nullptr,
-                           const Eigen::Vector3d* hi = nullptr) {
-  std::vector<Tri> out;
-  out.reserve(mesh.n_faces());
-  for (auto f : mesh.faces()) {
-    Eigen::Vector3d x[3];
-    int k = 0;
-    bool near = lo == nullptr;
-    for (auto v : mesh.fv_range(f)) {
-      x[k] = to_eigen(mesh.point(v));
-      if (!near)
-        near = (x[k].array() >= lo->array()).all() && (x[k].array() <= hi->array()).all();
-      ++k;
-    }
-    if (!near) continue;
-    if ((x[1] - x[0]).cross(x[2] - x[0]).squaredNorm() <= 0.0) continue;
-    out.emplace_back(cgal(x[0]), cgal(x[1]), cgal(x[2]));
-  }
-  return out;
-}
-
 // Sample points of the given faces: vertices, edge midpoints, centroids.
 template <typename FaceFilter>
 std::vector<Eigen::Vector3d> samples(const Mesh& mesh, FaceFilter&& keep) {
@@ -437,24 +400,20 @@ MorphDeviation morph_deviation(const Mesh& base, const TransferResult& transfer,
   const Eigen::Vector3d hi = X.colwise().maxCoeff().transpose().array() + diag;
 
   MorphDeviation d;
-  const std::vector<Tri> tm = triangles(morphed.mesh, &lo, &hi), tp = triangles(P),
-                         tb = triangles(base, &lo, &hi);
-  if (tm.empty() || tp.empty() || tb.empty())
-    throw InvalidInput("morph: the morphed mesh or the base has no face near the patch");
-  const Tree morph_tree(tm.begin(), tm.end()), patch_tree(tp.begin(), tp.end()),
-      base_tree(tb.begin(), tb.end());
+  const SurfaceLocator morph_surface(morphed.mesh, lo, hi, "morphed"), patch_surface(P, "blended patch"),
+      base_surface(base, lo, hi, "base");
 
   const auto ps = samples(P, [](FH) { return true; });
   double sum2 = 0.0;
   for (const auto& x : ps) {
-    const double d2 = morph_tree.squared_distance(cgal(x));
+    const double d2 = morph_surface.squared_distance(x);
     d.patch_to_mesh = std::max(d.patch_to_mesh, std::sqrt(d2));
     sum2 += d2;
   }
   d.rms = std::sqrt(sum2 / static_cast<double>(ps.size()));
   for (auto v : P.vertices())
     d.feature_height =
-        std::max(d.feature_height, std::sqrt(base_tree.squared_distance(cgal(to_eigen(P.point(v))))));
+        std::max(d.feature_height, base_surface.distance(to_eigen(P.point(v))));
 
   std::vector<char> moved(morphed.mesh.n_vertices(), 0);
   for (int v : morphed.moved)
@@ -465,7 +424,7 @@ MorphDeviation morph_deviation(const Mesh& base, const TransferResult& transfer,
     return true;
   });
   for (const auto& x : ms)
-    d.mesh_to_patch = std::max(d.mesh_to_patch, std::sqrt(patch_tree.squared_distance(cgal(x))));
+    d.mesh_to_patch = std::max(d.mesh_to_patch, patch_surface.distance(x));
   d.hausdorff = std::max(d.patch_to_mesh, d.mesh_to_patch);
   return d;
 }

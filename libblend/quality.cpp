@@ -153,25 +153,32 @@ using TriangleIterator = std::vector<Triangle>::const_iterator;
 using Primitive = CGAL::AABB_triangle_primitive<K, TriangleIterator>;
 using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
 
-// The non-degenerate triangles of a mesh, checked.
-std::vector<Triangle> triangles_of(const Mesh& m, const char* name) {
-  if (m.n_faces() == 0)
-    throw InvalidInput(std::string("surface distance: the ") + name + " mesh has no faces");
+// The non-degenerate triangles of a mesh (with a box: those with a corner in
+// it), checked.
+std::vector<Triangle> triangles_of(const Mesh& m, const std::string& name,
+                                   const Eigen::Vector3d* lo = nullptr,
+                                   const Eigen::Vector3d* hi = nullptr) {
+  if (m.n_faces() == 0) throw InvalidInput("surface distance: the " + name + " mesh has no faces");
   if (!points(m).allFinite())
-    throw InvalidInput(std::string("surface distance: the ") + name +
-                       " mesh has non-finite vertex coordinates");
+    throw InvalidInput("surface distance: the " + name + " mesh has non-finite vertex coordinates");
   std::vector<Triangle> t;
   const MatX3i F = faces(m);
   const auto X = points(m);
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     Point3 p[3];
-    for (int k = 0; k < 3; ++k) p[k] = Point3(X(F(f, k), 0), X(F(f, k), 1), X(F(f, k), 2));
+    bool inside = lo == nullptr;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d x = X.row(F(f, k)).transpose();
+      p[k] = Point3(x.x(), x.y(), x.z());
+      if (!inside) inside = (x.array() >= lo->array()).all() && (x.array() <= hi->array()).all();
+    }
+    if (!inside) continue;
     const Triangle tri(p[0], p[1], p[2]);
     if (!tri.is_degenerate()) t.push_back(tri);
   }
   if (t.empty())
-    throw InvalidInput(std::string("surface distance: every face of the ") + name +
-                       " mesh is degenerate");
+    throw InvalidInput("surface distance: no non-degenerate face of the " + name + " mesh" +
+                       (lo ? " lies near the query region" : ""));
   return t;
 }
 
@@ -202,6 +209,31 @@ Point3 point_of(const Mesh& m, VH v) {
 }
 
 }  // namespace
+
+struct SurfaceLocator::Impl {
+  std::vector<Triangle> triangles;
+  Tree tree;
+  explicit Impl(std::vector<Triangle> t) : triangles(std::move(t)) {
+    tree.insert(triangles.begin(), triangles.end());
+    tree.accelerate_distance_queries();
+  }
+};
+
+SurfaceLocator::SurfaceLocator(const Mesh& mesh, const std::string& name)
+    : impl_(std::make_unique<Impl>(triangles_of(mesh, name))) {}
+SurfaceLocator::SurfaceLocator(const Mesh& mesh, const Eigen::Vector3d& lo,
+                               const Eigen::Vector3d& hi, const std::string& name)
+    : impl_(std::make_unique<Impl>(triangles_of(mesh, name, &lo, &hi))) {}
+SurfaceLocator::~SurfaceLocator() = default;
+SurfaceLocator::SurfaceLocator(SurfaceLocator&&) noexcept = default;
+SurfaceLocator& SurfaceLocator::operator=(SurfaceLocator&&) noexcept = default;
+
+double SurfaceLocator::squared_distance(const Eigen::Vector3d& x) const {
+  return impl_->tree.squared_distance(Point3(x.x(), x.y(), x.z()));
+}
+double SurfaceLocator::distance(const Eigen::Vector3d& x) const {
+  return std::sqrt(squared_distance(x));
+}
 
 SurfaceDistance surface_distance(const Mesh& a, const Mesh& b) {
   const std::vector<Triangle> ta = triangles_of(a, "first"), tb = triangles_of(b, "second");

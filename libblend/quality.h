@@ -4,6 +4,8 @@
 // components and self-intersections (CGAL's Polygon_mesh_processing), plus a
 // symmetric point-to-surface distance between two meshes. docs/quality.md
 // defines every number. JSON: experiments/quality_report.h.
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "libblend/mesh.h"
@@ -62,5 +64,27 @@ SurfaceDistance surface_distance(const Mesh& a, const Mesh& b);
 /// the detail (0 when it contains the patch exactly, as stitch does).
 /// Throws InvalidInput like surface_distance.
 SurfaceDistance region_distance(const Mesh& mesh, const Mesh& patch);
+
+/// Point-to-surface distance queries against a mesh's non-degenerate
+/// triangles (a CGAL AABB tree, built once). With a box, only the triangles
+/// with a corner inside [lo, hi] are kept. Throws InvalidInput when the
+/// mesh has non-finite points or no triangle is kept; `name` is the mesh's
+/// name in that message.
+class SurfaceLocator {
+ public:
+  explicit SurfaceLocator(const Mesh& mesh, const std::string& name = "mesh");
+  SurfaceLocator(const Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                 const std::string& name = "mesh");
+  ~SurfaceLocator();
+  SurfaceLocator(SurfaceLocator&&) noexcept;
+  SurfaceLocator& operator=(SurfaceLocator&&) noexcept;
+  /// Squared distance from x to the nearest kept triangle.
+  double squared_distance(const Eigen::Vector3d& x) const;
+  double distance(const Eigen::Vector3d& x) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace blend
