@@ -24,6 +24,19 @@ endif()
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
 
+# BLAS for CHOLMOD's supernodal kernels (and Ceres, whose package config
+# looks BLAS up through CMake's FindBLAS): prefer OpenBLAS (Debian's
+# libopenblas-serial-dev, installed by scripts/setup.sh). FindBLAS would pick
+# ATLAS first when both are installed, and Debian's generic ATLAS makes
+# CHOLMOD's factorization and back-substitution markedly slower
+# (docs/performance.md). Pass -DBLA_VENDOR=... to choose another.
+if(NOT DEFINED BLA_VENDOR)
+  find_library(BLEND_OPENBLAS_LIBRARY NAMES openblas)
+  if(BLEND_OPENBLAS_LIBRARY)
+    set(BLA_VENDOR OpenBLAS)
+  endif()
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)
 find_package(CHOLMOD REQUIRED)

@@ -148,6 +148,7 @@ void BM_Region(benchmark::State& state) {
 
 void parameterize_bench(benchmark::State& state, const Mesh& mesh, const char* what) {
   ParameterizeOptions po = FitOptions{}.parameterize;
+  if (std::string(what) == "patch") po.arap.init = FitOptions{}.patch_init;
   po.what = what;
   bb::heap::StageMeter meter;
   ParameterizeResult r;

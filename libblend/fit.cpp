@@ -112,6 +112,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   t0 = Clock::now();
   {
     ParameterizeOptions po = options.parameterize;
+    po.arap.init = options.patch_init;
     po.what = "patch";
     r.patch_uv = in_stage("parameterize (patch)", [&] { return parameterize(plate, po); });
   }

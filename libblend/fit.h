@@ -56,9 +56,16 @@ struct FitOptions {
   double footprint_margin = 0.1;
   int max_growths = 4;
   double grow_factor = 1.5;
-  /// LSCM start (exact for developable pieces, so ARAP needs few iterations;
-  /// falls back to Tutte when it flips a triangle).
+  /// Options of both flattenings. LSCM start for the base region (exact for
+  /// developable pieces, so ARAP needs few iterations; falls back to Tutte
+  /// when it flips a triangle).
   ParameterizeOptions parameterize{.arap = {.init = solvers::ArapInit::lscm}};
+  /// The thin-plate's start, replacing parameterize.arap.init for it: the
+  /// projection onto its least-squares plane (a thin-plate is nearly flat,
+  /// so this is nearly an isometry and costs no linear solve; it falls back
+  /// to LSCM, then Tutte, if a triangle flips). At 1M vertices it saves the
+  /// LSCM factorization of a 2n × 2n system (docs/fitting.md).
+  solvers::ArapInit patch_init = solvers::ArapInit::plane;
   AlignMethod align_method = AlignMethod::Procrustes;
   solvers::AlignOptions align{};
   MapOptions map{};

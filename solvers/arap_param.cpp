@@ -10,6 +10,7 @@
 #include <thread>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "solvers/quadratic.h"
@@ -217,6 +218,7 @@ std::string to_string(ArapInit init) {
     case ArapInit::tutte: return "tutte";
     case ArapInit::harmonic: return "harmonic";
     case ArapInit::lscm: return "lscm";
+    case ArapInit::plane: return "plane";
   }
   return "unknown";
 }
@@ -651,6 +653,48 @@ struct ArapParameterizer::Impl {
     return uv;
   }
 
+  /// Projection onto the area-weighted least-squares plane through the
+  /// area-weighted centroid, seen from the side of the mean normal.
+  MatX2 plane_projection() const {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero(), nsum = Eigen::Vector3d::Zero();
+    double wsum = 0.0;
+    Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+    for (Eigen::Index t = 0; t < m; ++t) {
+      const Eigen::Vector3d a = V3.row(F(t, 0)).transpose(), b = V3.row(F(t, 1)).transpose(),
+                            d = V3.row(F(t, 2)).transpose();
+      const Eigen::Vector3d nt = (b - a).cross(d - a);  // 2 A n
+      const double w = 0.5 * nt.norm();
+      nsum += nt;
+      c += w * (a + b + d) / 3.0;
+      wsum += w;
+    }
+    c /= wsum;
+    // Second moment of each triangle (exact for a uniform density):
+    // A/12 (Σ pᵢpᵢᵀ + (Σ pᵢ)(Σ pᵢ)ᵀ), centred at c.
+    for (Eigen::Index t = 0; t < m; ++t) {
+      const Eigen::Vector3d a = V3.row(F(t, 0)).transpose() - c,
+                            b = V3.row(F(t, 1)).transpose() - c,
+                            d = V3.row(F(t, 2)).transpose() - c;
+      const double w = 0.5 * (b - a).cross(d - a).norm();
+      const Eigen::Vector3d sum = a + b + d;
+      S += (w / 12.0) * (a * a.transpose() + b * b.transpose() + d * d.transpose() +
+                         sum * sum.transpose());
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+    Eigen::Vector3d N = es.eigenvectors().col(0);  // smallest spread
+    if (N.dot(nsum) < 0.0) N = -N;
+    Eigen::Vector3d e1 = es.eigenvectors().col(2);  // largest spread
+    e1 = (e1 - e1.dot(N) * N).normalized();
+    const Eigen::Vector3d e2 = N.cross(e1);  // (e1, e2, N) right-handed
+    MatX2 uv(n, 2);
+    for (Eigen::Index v = 0; v < n; ++v) {
+      const Eigen::Vector3d p = V3.row(v).transpose() - c;
+      uv(v, 0) = p.dot(e1);
+      uv(v, 1) = p.dot(e2);
+    }
+    return uv;
+  }
+
   int count_flipped(const MatX2& uv) const {
     const Eigen::VectorXd a = signed_uv_areas(F, uv);
     return static_cast<int>((a.array() <= 0.0).count());
@@ -802,10 +846,16 @@ MatX2 ArapParameterizer::initialize() {
     case ArapInit::tutte: uv = im.tutte(); break;
     case ArapInit::harmonic: uv = im.fixed_boundary_map(im.K); break;
     case ArapInit::lscm: uv = im.lscm(); break;
+    case ArapInit::plane: uv = im.plane_projection(); break;
   }
   im.init_flipped = im.count_flipped(uv);
   im.init_used = want;
-  if (want != ArapInit::tutte && im.init_flipped > 0) {
+  if (want == ArapInit::plane && im.init_flipped > 0) {
+    uv = im.lscm();
+    im.init_used = ArapInit::lscm;
+  }
+  const int flipped_now = im.init_used == want ? im.init_flipped : im.count_flipped(uv);
+  if (im.init_used != ArapInit::tutte && flipped_now > 0) {
     uv = im.tutte();
     im.init_used = ArapInit::tutte;
   }

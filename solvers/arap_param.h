@@ -93,9 +93,17 @@ enum class ArapInit {
   /// boundary vertices pinned at their 3-D distance. Usually injective but
   /// not guaranteed: with a flip, Tutte is used instead (reported).
   lscm,
+  /// Orthogonal projection onto the area-weighted least-squares plane,
+  /// viewed from the side the mean normal points to (so the map keeps the
+  /// orientation of the normals). O(n + m), no linear solve: the start of
+  /// choice for nearly flat patches (a thin-plate), where it is close to an
+  /// isometry and the iterations converge in few steps. Any flipped
+  /// triangle (the surface folds over the plane) falls back to LSCM, then
+  /// to Tutte (reported).
+  plane,
 };
 
-/// "tutte", "harmonic", "lscm".
+/// "tutte", "harmonic", "lscm", "plane".
 std::string to_string(ArapInit init);
 
 /// The distortion energy minimised by the iterations.
@@ -170,7 +178,7 @@ std::string to_string(ArapStop stop);
 /// Diagnostics of initialize() + solve().
 struct ArapParamReport {
   ArapInit init_requested = ArapInit::tutte;
-  ArapInit init_used = ArapInit::tutte;  ///< differs after a fallback to Tutte
+  ArapInit init_used = ArapInit::tutte;  ///< differs after a fallback (LSCM or Tutte)
   int init_flipped = 0;  ///< flipped triangles of the requested initial map
   int iterations = 0;
   bool converged = false;

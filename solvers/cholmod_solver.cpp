@@ -1,7 +1,12 @@
 #include "solvers/cholmod_solver.h"
 
 #include <cholmod.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
+#include <cstdint>
+#include <cstdlib>
+#include <mutex>
 #include <string>
 
 namespace blend::solvers {
@@ -24,6 +29,58 @@ std::string status_text(int status) {
 
 std::string status_note(int status) {
   return "CHOLMOD status " + std::to_string(status) + ", " + status_text(status);
+}
+
+// ---- transparent huge pages for CHOLMOD's large blocks ----------------------
+// A factor of a few hundred thousand unknowns is ~100 MB. With 4 KiB pages,
+// first touching it costs one page fault per page (about 0.4 s at 181k
+// unknowns on a virtual machine) and the back-substitution is TLB-bound.
+// Advising the kernel to back large blocks with 2 MiB pages (where
+// transparent huge pages are in `madvise` mode, Debian's default) makes the
+// first factorization up to ~35 % and each solve ~30 % faster
+// (docs/performance.md). The hooks only add advice to the C allocator's
+// blocks, so memory is still released with free().
+
+constexpr std::size_t kHugeAdviceBytes = std::size_t{8} << 20;  // 8 MiB
+constexpr std::uintptr_t kHugePage = std::uintptr_t{2} << 20;
+
+void advise_huge(void* p, std::size_t bytes) {
+#ifdef MADV_HUGEPAGE
+  if (p == nullptr || bytes < kHugeAdviceBytes) return;
+  const auto begin = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t lo = (begin + kHugePage - 1) & ~(kHugePage - 1);
+  const std::uintptr_t hi = (begin + bytes) & ~(kHugePage - 1);
+  if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);  // advice only
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+
+void* huge_malloc(std::size_t bytes) {
+  void* p = std::malloc(bytes);
+  advise_huge(p, bytes);
+  return p;
+}
+void* huge_calloc(std::size_t count, std::size_t size) {
+  void* p = std::calloc(count, size);
+  if (size != 0 && count <= SIZE_MAX / size) advise_huge(p, count * size);
+  return p;
+}
+void* huge_realloc(void* old, std::size_t bytes) {
+  void* p = std::realloc(old, bytes);
+  advise_huge(p, bytes);
+  return p;
+}
+
+void install_allocator_hooks() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    SuiteSparse_config.malloc_func = huge_malloc;
+    SuiteSparse_config.calloc_func = huge_calloc;
+    SuiteSparse_config.realloc_func = huge_realloc;
+    SuiteSparse_config.free_func = std::free;
+  });
 }
 
 /// Non-owning CHOLMOD view of a lower-triangle Eigen matrix (stype = -1).
@@ -53,12 +110,20 @@ struct CholmodSolver::Impl {
   cholmod_factor* factor = nullptr;
 
   Impl() {
+    install_allocator_hooks();
     cholmod_start(&common);
     common.print = 0;                // errors come back as SolverError
     common.error_handler = nullptr;
     common.supernodal = CHOLMOD_SUPERNODAL;
     common.final_ll = 1;
     common.quick_return_if_not_posdef = 1;
+    // AMD only. CHOLMOD's default also tries METIS when AMD's fill is high
+    // (it is on large meshes): at 727k unknowns that takes the analysis from
+    // 0.7 s to 6.3 s to save 0.9 s of factorization and ~20 % per solve, a
+    // loss for every stage here (docs/performance.md).
+    common.nmethods = 1;
+    common.method[0].ordering = CHOLMOD_AMD;
+    common.postorder = 1;
   }
   ~Impl() {
     free_factor();

@@ -95,7 +95,7 @@ TEST(ArapParam, SymmetricDirichletAlsoFindsTheIsometryMonotonically) {
 
 TEST(ArapParam, FlatDiskFromEveryInitIsAnIsometry) {
   const VF m = support(blend::synth::SupportKind::flat, 15, 1.0, blend::synth::PatchShape::disk);
-  for (ArapInit init : {ArapInit::tutte, ArapInit::harmonic, ArapInit::lscm}) {
+  for (ArapInit init : {ArapInit::tutte, ArapInit::harmonic, ArapInit::lscm, ArapInit::plane}) {
     const auto r = arap_parameterize(m.V, m.F,
                                      {.init = init, .max_iterations = 20000,
                                       .relative_tolerance = 0.0, .energy_tolerance = 1e-20});
@@ -105,6 +105,37 @@ TEST(ArapParam, FlatDiskFromEveryInitIsAnIsometry) {
     EXPECT_LE(d.edge_length_error_max, 1e-6) << to_string(init);
     EXPECT_EQ(d.flipped, 0);
   }
+}
+
+TEST(ArapParam, PlaneStartOfATiltedFlatPatchIsAnIsometryThatKeepsOrientation) {
+  VF m = support(blend::synth::SupportKind::flat, 21);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, -2.0, 0.5).normalized()).toRotationMatrix();
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v)
+    m.V.row(v) = (R * m.V.row(v).transpose() + Eigen::Vector3d(3.0, -1.0, 2.0)).transpose();
+  for (bool reversed : {false, true}) {
+    MatX3int F = m.F;
+    if (reversed) F.col(1).swap(F.col(2));
+    const auto r = arap_parameterize(m.V, F, {.init = ArapInit::plane, .max_iterations = 0});
+    EXPECT_EQ(r.report.init_used, ArapInit::plane) << reversed;
+    EXPECT_EQ(r.report.init_flipped, 0) << reversed;
+    EXPECT_GT(min_signed_area(F, r.uv), 0.0) << reversed;  // no mirror image
+    const auto d = blend::solvers::uv_distortion(m.V, F, r.uv);
+    EXPECT_LE(d.edge_length_error_max, 1e-12) << reversed;  // a plane projects exactly
+    EXPECT_NEAR(r.report.initial_energy, 0.0, 1e-20) << reversed;
+  }
+}
+
+TEST(ArapParam, PlaneStartFallsBackToLscmWhenTheSurfaceFoldsOverItsPlane) {
+  // A cylinder piece wrapped over 1/0.22 rad ≈ 260°: its projection onto
+  // the least-squares plane folds over, LSCM (exact here) does not.
+  const VF m = support(blend::synth::SupportKind::cylinder, 25, 0.22);
+  const auto r = arap_parameterize(m.V, m.F, {.init = ArapInit::plane, .max_iterations = 300});
+  EXPECT_GT(r.report.init_flipped, 0);
+  EXPECT_EQ(r.report.init_requested, ArapInit::plane);
+  EXPECT_EQ(r.report.init_used, ArapInit::lscm);
+  EXPECT_GT(min_signed_area(m.F, r.uv), 0.0);
+  EXPECT_LE(blend::solvers::uv_distortion(m.V, m.F, r.uv).edge_length_error_max, 1e-6);
 }
 
 TEST(ArapParam, OrientationFollowsTheNormalsAndMirroredInputStaysPositive) {
