@@ -26,7 +26,9 @@ include(GNUInstallDirs)
 
 # BLAS for CHOLMOD's supernodal kernels (and Ceres, whose package config
 # looks BLAS up through CMake's FindBLAS): prefer OpenBLAS (Debian's
-# libopenblas-serial-dev, installed by scripts/setup.sh). FindBLAS would pick
+# libopenblas-pthread-dev, installed by scripts/setup.sh; its threaded build
+# is safe to call from several threads at once, which the serial build is
+# not: two concurrent CHOLMOD factorizations then fail). FindBLAS would pick
 # ATLAS first when both are installed, and Debian's generic ATLAS makes
 # CHOLMOD's factorization and back-substitution markedly slower
 # (docs/performance.md). Pass -DBLA_VENDOR=... to choose another.

@@ -43,25 +43,49 @@ void set_counters(benchmark::State& state, const Input& in) {
   state.counters["threads"] = static_cast<double>(state.range(1));
 }
 
-// Precompute: validation, frames, cotangent stiffness, CHOLMOD analysis and
-// factorization of the pinned (n−1)×(n−1) system.
+// Precompute alone: validation, frames, cotangent stiffness, CHOLMOD
+// analysis and factorization of the pinned (n−1)×(n−1) system. Plane start,
+// so no initial map is computed alongside.
 void BM_Precompute(benchmark::State& state) {
   const Input& in = input(static_cast<int>(state.range(0)));
   for (auto _ : state) {
     ArapParameterizer p;
-    p.precompute(in.V, in.F, {.threads = static_cast<int>(state.range(1))});
+    p.precompute(in.V, in.F,
+                 {.init = blend::solvers::ArapInit::plane,
+                  .threads = static_cast<int>(state.range(1))});
     benchmark::DoNotOptimize(p.ready());
   }
   set_counters(state, in);
 }
 
-// Initialisation: Tutte embedding (uniform weights, boundary on a circle),
-// its own analysis + factorization + solve.
+// Initialisation alone: Tutte embedding (uniform weights, boundary on a
+// circle), its own analysis + factorization + solve, computed by
+// initialize() (the object was precomputed with the plane start, so nothing
+// was started in advance).
 void BM_TutteInit(benchmark::State& state) {
   const Input& in = input(static_cast<int>(state.range(0)));
-  ArapParameterizer p;
-  p.precompute(in.V, in.F, {.threads = static_cast<int>(state.range(1))});
+  ArapParameterizer q;
   for (auto _ : state) {
+    state.PauseTiming();
+    q = ArapParameterizer();
+    // threads = 1: nothing started in advance, Tutte computed on demand.
+    q.precompute(in.V, in.F, {.threads = 1});
+    state.ResumeTiming();
+    MatX2 uv = q.initialize();
+    benchmark::DoNotOptimize(uv.data());
+  }
+  set_counters(state, in);
+}
+
+// What a caller waits for before the first iteration: precompute() +
+// initialize() with the default Tutte start. With 2 threads the Tutte
+// factorization runs alongside the global system's (issue 4's "precompute +
+// initialisation"; anchor libigl 2.5 s + 3.9 s = 6.4 s on 181,745 vertices).
+void BM_PrecomputeAndInit(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    ArapParameterizer p;
+    p.precompute(in.V, in.F, {.threads = static_cast<int>(state.range(1))});
     MatX2 uv = p.initialize();
     benchmark::DoNotOptimize(uv.data());
   }
@@ -108,6 +132,7 @@ void args(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Precompute)->Apply(args);
 BENCHMARK(BM_TutteInit)->Apply(args);
+BENCHMARK(BM_PrecomputeAndInit)->Apply(args);
 BENCHMARK(BM_Iteration)->Apply(args);
 
 }  // namespace

@@ -9,7 +9,7 @@ PACKAGES=(
   libopenmesh-dev libeigen3-dev libsuitesparse-dev libceres-dev libopenexr-dev
   libgtest-dev libgmock-dev libbenchmark-dev libbenchmark-tools
   libnanoflann-dev nlohmann-json3-dev libcli11-dev libssl-dev
-  libcgal-dev libpng-dev libopenblas-serial-dev
+  libcgal-dev libpng-dev libopenblas-pthread-dev
 )
 
 missing=()

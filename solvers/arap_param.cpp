@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -700,7 +701,46 @@ struct ArapParameterizer::Impl {
     return static_cast<int>((a.array() <= 0.0).count());
   }
 
+  /// The requested initial map with its fallbacks: plane → LSCM → Tutte,
+  /// harmonic or LSCM → Tutte.
+  struct InitialMap {
+    MatX2 uv;
+    ArapInit used = ArapInit::tutte;
+    int flipped = 0;  ///< flipped triangles of the requested map
+    double seconds = 0.0;
+  };
+  InitialMap initial_map() const {
+    const auto t0 = Clock::now();
+    InitialMap r;
+    const ArapInit want = opt.init;
+    switch (want) {
+      case ArapInit::tutte: r.uv = tutte(); break;
+      case ArapInit::harmonic: r.uv = fixed_boundary_map(K); break;
+      case ArapInit::lscm: r.uv = lscm(); break;
+      case ArapInit::plane: r.uv = plane_projection(); break;
+    }
+    r.flipped = count_flipped(r.uv);
+    r.used = want;
+    int flipped_now = r.flipped;
+    if (want == ArapInit::plane && flipped_now > 0) {
+      r.uv = lscm();
+      r.used = ArapInit::lscm;
+      flipped_now = count_flipped(r.uv);
+    }
+    if (r.used != ArapInit::tutte && flipped_now > 0) {
+      r.uv = tutte();
+      r.used = ArapInit::tutte;
+    }
+    r.seconds = seconds_since(t0);
+    return r;
+  }
+
   MatX3d V3;  // kept for LSCM pins
+  /// With threads ≥ 2, precompute() computes the initial map on a second
+  /// thread while it factors the global system (both are single-threaded
+  /// sparse factorizations); initialize() collects it. Declared last: it is
+  /// destroyed (waited for) before the members the task reads.
+  std::future<InitialMap> pending_init;
 };
 
 ArapParameterizer::ArapParameterizer() = default;
@@ -804,6 +844,14 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
     }
   }
 
+  // The initial map needs its own factorization (all but the plane start):
+  // run it alongside the global system's when a second thread is allowed.
+  // Same computation either way, so the result does not depend on threads.
+  if (im->threads >= 2 && options.init != ArapInit::plane) {
+    const Impl* self = im.get();
+    im->pending_init = std::async(std::launch::async, [self] { return self->initial_map(); });
+  }
+
   // Pinned global system: vertex 0 fixed.
   const SpMat Kff = im->K.bottomRightCorner(n - 1, n - 1);
   for (SpMat::InnerIterator it(im->K, 0); it; ++it) {
@@ -840,28 +888,13 @@ MatX2 ArapParameterizer::initialize() {
   if (!ready()) fail("initialize() before a successful precompute()");
   Impl& im = *impl_;
   const auto t0 = Clock::now();
-  MatX2 uv;
-  const ArapInit want = im.opt.init;
-  switch (want) {
-    case ArapInit::tutte: uv = im.tutte(); break;
-    case ArapInit::harmonic: uv = im.fixed_boundary_map(im.K); break;
-    case ArapInit::lscm: uv = im.lscm(); break;
-    case ArapInit::plane: uv = im.plane_projection(); break;
-  }
-  im.init_flipped = im.count_flipped(uv);
-  im.init_used = want;
-  if (want == ArapInit::plane && im.init_flipped > 0) {
-    uv = im.lscm();
-    im.init_used = ArapInit::lscm;
-  }
-  const int flipped_now = im.init_used == want ? im.init_flipped : im.count_flipped(uv);
-  if (im.init_used != ArapInit::tutte && flipped_now > 0) {
-    uv = im.tutte();
-    im.init_used = ArapInit::tutte;
-  }
-  im.init_seconds = seconds_since(t0);
+  // The start precompute() began on a second thread, else computed here.
+  Impl::InitialMap init = im.pending_init.valid() ? im.pending_init.get() : im.initial_map();
+  im.init_flipped = init.flipped;
+  im.init_used = init.used;
+  im.init_seconds = init.seconds + seconds_since(t0);
   im.initialized = true;
-  return uv;
+  return std::move(init.uv);
 }
 
 ArapParamReport ArapParameterizer::solve(MatX2& uv) {
