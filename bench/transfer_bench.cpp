@@ -61,6 +61,7 @@ void BM_Transfer(benchmark::State& state, const std::string& method) {
     sum["s_fit_align"] += s.fit_stages.align;
     sum["s_fit_map"] += s.fit_stages.map;
     sum["s_reconstruct"] += s.reconstruct;
+    sum["s_rec_prepare"] += s.reconstruct_prepare;
     sum["s_total"] += s.total;
     sum["rec_precompute"] += r.reconstruction.seconds_precompute;
     sum["rec_solve"] += r.reconstruction.seconds_solve;

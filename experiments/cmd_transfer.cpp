@@ -193,6 +193,7 @@ nlohmann::json transfer_seconds_json(const TransferResult& r) {
           {"reconstruct_precompute", r.reconstruction.seconds_precompute},
           {"reconstruct_solve", r.reconstruction.seconds_solve},
           {"reconstruct_blend", r.reconstruction.seconds_blend},
+          {"reconstruct_prepare", s.reconstruct_prepare},
           {"total", s.total}};
 }
 

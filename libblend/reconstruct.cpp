@@ -34,15 +34,48 @@ solvers::BiharmonicOptions biharmonic_options(const ReconstructOptions& o) {
 
 // ---- built-in methods --------------------------------------------------------
 
+/// The constrained deformers of one (patch, smooth set, options), built by
+/// prepare() or on first use; deform() reuses them when its problem matches.
+class PreparedDeformers {
+ public:
+  bool matches(const Mesh& patch, const std::vector<int>& smooth, const ReconstructOptions& o) const {
+    return patch_ == &patch && n_ == patch.n_vertices() && smooth_ == smooth &&
+           solver_ == o.solver && threads_ == o.num_threads;
+  }
+  void remember(const Mesh& patch, const std::vector<int>& smooth, const ReconstructOptions& o) {
+    patch_ = &patch;
+    n_ = patch.n_vertices();
+    smooth_ = smooth;
+    solver_ = o.solver;
+    threads_ = o.num_threads;
+  }
+
+  solvers::BiharmonicDeformer biharmonic;
+  bool has_biharmonic = false;
+  solvers::ArapDeformer arap;
+  bool has_arap = false;
+
+ private:
+  const Mesh* patch_ = nullptr;
+  std::size_t n_ = 0;
+  std::vector<int> smooth_;
+  std::string solver_;
+  int threads_ = 0;
+};
+
 class BiharmonicMethod final : public ReconstructionMethod {
  public:
   std::string name() const override { return "biharmonic"; }
+  void prepare(const ReconstructionSetup& s, const ReconstructOptions& o) override {
+    prepared_ = PreparedDeformers();
+    prepared_.biharmonic.precompute(points(s.patch), faces(s.patch), s.smooth, biharmonic_options(o));
+    prepared_.has_biharmonic = true;
+    prepared_.remember(s.patch, s.smooth, o);
+  }
   MethodOutput deform(const ReconstructionProblem& p, const ReconstructOptions& o) override {
-    const MatX3 V0 = points(p.patch);
-    const MatX3i F = faces(p.patch);
-    solvers::BiharmonicDeformer bh;
-    bh.precompute(V0, F, p.smooth, biharmonic_options(o));
-    const auto r = bh.solve_targets(smooth_rows(p.fitted, p.smooth));
+    if (!prepared_.matches(p.patch, p.smooth, o) || !prepared_.has_biharmonic)
+      prepare({p.patch, p.thin_plate, p.smooth}, o);
+    const auto r = prepared_.biharmonic.solve_targets(smooth_rows(p.fitted, p.smooth));
     MethodOutput out;
     out.positions = r.positions;
     out.relative_residual = r.relative_residual;
@@ -51,22 +84,36 @@ class BiharmonicMethod final : public ReconstructionMethod {
     out.metrics["refinement_steps"] = r.refinement_steps;
     return out;
   }
+
+ private:
+  PreparedDeformers prepared_;
 };
 
 class ArapMethod final : public ReconstructionMethod {
  public:
   std::string name() const override { return "arap"; }
+  void prepare(const ReconstructionSetup& s, const ReconstructOptions& o) override {
+    prepared_ = PreparedDeformers();
+    const MatX3 V0 = points(s.patch);
+    const MatX3i F = faces(s.patch);
+    if (o.arap_initial_guess == ArapInitialGuess::Biharmonic) {
+      prepared_.biharmonic.precompute(V0, F, s.smooth, biharmonic_options(o));
+      prepared_.has_biharmonic = true;
+    }
+    prepared_.arap.precompute(V0, F, s.smooth, arap_options(o));
+    prepared_.has_arap = true;
+    prepared_.remember(s.patch, s.smooth, o);
+  }
   MethodOutput deform(const ReconstructionProblem& p, const ReconstructOptions& o) override {
-    const MatX3 V0 = points(p.patch);
-    const MatX3i F = faces(p.patch);
+    if (!prepared_.matches(p.patch, p.smooth, o) || !prepared_.has_arap ||
+        (o.arap_initial_guess == ArapInitialGuess::Biharmonic && !prepared_.has_biharmonic))
+      prepare({p.patch, p.thin_plate, p.smooth}, o);
     const MatX3 targets = smooth_rows(p.fitted, p.smooth);
     MethodOutput out;
     MatX3 guess;
     switch (o.arap_initial_guess) {
       case ArapInitialGuess::Biharmonic: {
-        solvers::BiharmonicDeformer bh;
-        bh.precompute(V0, F, p.smooth, biharmonic_options(o));
-        const auto r = bh.solve_targets(targets);
+        const auto r = prepared_.biharmonic.solve_targets(targets);
         guess = r.positions;
         out.seconds_precompute += r.precompute_seconds;
         out.seconds_solve += r.solve_seconds;
@@ -75,14 +122,9 @@ class ArapMethod final : public ReconstructionMethod {
         break;
       }
       case ArapInitialGuess::Fitted: guess = p.fitted; break;
-      case ArapInitialGuess::Rest: guess = V0; break;
+      case ArapInitialGuess::Rest: guess = points(p.patch); break;
     }
-    solvers::ArapOptions ao = o.arap;
-    ao.backend = o.solver;
-    ao.num_threads = o.num_threads;
-    solvers::ArapDeformer arap;
-    arap.precompute(V0, F, p.smooth, ao);
-    const auto r = arap.solve(targets, guess);
+    const auto r = prepared_.arap.solve(targets, guess);
     out.positions = r.positions;
     out.iterations = r.iterations;
     out.converged = r.converged;
@@ -99,6 +141,15 @@ class ArapMethod final : public ReconstructionMethod {
                              " iterations without reaching the tolerance");
     return out;
   }
+
+ private:
+  static solvers::ArapOptions arap_options(const ReconstructOptions& o) {
+    solvers::ArapOptions ao = o.arap;
+    ao.backend = o.solver;
+    ao.num_threads = o.num_threads;
+    return ao;
+  }
+  PreparedDeformers prepared_;
 };
 
 class LatticeMethod final : public ReconstructionMethod {
@@ -304,11 +355,45 @@ BlendReport blend_boundary(const Mesh& patch, const Eigen::Ref<const MatX3>& fit
   return rep;
 }
 
+namespace {
+
+/// Sorted copy of the smooth set; InvalidInput when empty, repeated or out of
+/// range.
+std::vector<int> checked_smooth(const std::vector<int>& smooth_in, Eigen::Index n) {
+  std::vector<int> smooth = smooth_in;
+  std::sort(smooth.begin(), smooth.end());
+  if (smooth.empty()) throw InvalidInput("the smooth set is empty (nothing to constrain)");
+  if (std::adjacent_find(smooth.begin(), smooth.end()) != smooth.end())
+    throw InvalidInput("the smooth set repeats a vertex");
+  if (smooth.front() < 0 || smooth.back() >= n)
+    throw InvalidInput("a smooth vertex is out of range [0, " + std::to_string(n) + ")");
+  return smooth;
+}
+
+}  // namespace
+
+std::unique_ptr<ReconstructionMethod> prepare_reconstruction(const Mesh& patch,
+                                                             const Mesh& thin_plate,
+                                                             const std::vector<int>& smooth_in,
+                                                             const ReconstructOptions& options) {
+  return in_stage([&] {
+    const auto n = static_cast<Eigen::Index>(patch.n_vertices());
+    if (n == 0) throw InvalidInput("the patch is empty");
+    if (static_cast<Eigen::Index>(thin_plate.n_vertices()) != n)
+      throw InvalidInput("the thin-plate has " + std::to_string(thin_plate.n_vertices()) +
+                         " vertices, the patch " + std::to_string(n));
+    const std::vector<int> smooth = checked_smooth(smooth_in, n);
+    auto method = make_reconstruction_method(options.method);
+    method->prepare({patch, thin_plate, smooth}, options);
+    return method;
+  });
+}
+
 ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
                               const Eigen::Ref<const MatX3>& fitted_in,
                               const std::vector<int>& smooth_in, const ReconstructOptions& options,
                               const std::vector<FeatureComponent>* components,
-                              const MatX2& thin_plate_uv) {
+                              const MatX2& thin_plate_uv, ReconstructionMethod* prepared) {
   return in_stage([&] {
     const auto t_total = Clock::now();
     const auto n = static_cast<Eigen::Index>(patch.n_vertices());
@@ -325,13 +410,7 @@ ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
                          " rows, expected " + std::to_string(n));
     if (!(options.blend_width > 0.0) || !std::isfinite(options.blend_width))
       throw InvalidInput("blend_width must be finite and > 0");
-    std::vector<int> smooth = smooth_in;
-    std::sort(smooth.begin(), smooth.end());
-    if (smooth.empty()) throw InvalidInput("the smooth set is empty (nothing to constrain)");
-    if (std::adjacent_find(smooth.begin(), smooth.end()) != smooth.end())
-      throw InvalidInput("the smooth set repeats a vertex");
-    if (smooth.front() < 0 || smooth.back() >= n)
-      throw InvalidInput("a smooth vertex is out of range [0, " + std::to_string(n) + ")");
+    const std::vector<int> smooth = checked_smooth(smooth_in, n);
     std::vector<std::uint8_t> is_smooth(static_cast<size_t>(n), 0);
     for (int i : smooth) is_smooth[static_cast<size_t>(i)] = 1;
     std::vector<int> feature;
@@ -339,7 +418,15 @@ ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
       if (!is_smooth[static_cast<size_t>(i)]) feature.push_back(static_cast<int>(i));
     const MatX3 fitted = fitted_in;
 
-    auto method = make_reconstruction_method(options.method);
+    std::unique_ptr<ReconstructionMethod> own;
+    ReconstructionMethod* method = prepared;
+    if (method == nullptr) {
+      own = make_reconstruction_method(options.method);
+      method = own.get();
+    } else if (method->name() != options.method) {
+      throw InvalidInput("the prepared method is '" + method->name() + "', the options ask for '" +
+                         options.method + "'");
+    }
     const ReconstructionProblem problem{patch, thin_plate, fitted, smooth, feature, thin_plate_uv};
     MethodOutput out = method->deform(problem, options);
     if (out.positions.rows() != n)

@@ -125,11 +125,30 @@ struct MethodOutput {
   std::vector<std::string> warnings;
 };
 
+/// What a method may precompute before 𝒫′ is known: everything here is
+/// available once the thin-plate exists, before the fit.
+struct ReconstructionSetup {
+  const Mesh& patch;               ///< P
+  const Mesh& thin_plate;          ///< 𝒫
+  const std::vector<int>& smooth;  ///< I_smooth, sorted, unique
+};
+
 /// Interface of a reconstruction method (issue 5 item 6).
 class ReconstructionMethod {
  public:
   virtual ~ReconstructionMethod() = default;
   virtual std::string name() const = 0;
+  /// Optional: work that needs only P, 𝒫 and I_smooth (typically the
+  /// factorizations of the constrained systems), so that one prepared method
+  /// serves any number of fitted targets (prepare_reconstruction(), then
+  /// reconstruct(…, prepared)). deform() must give the same result
+  /// whether or not prepare() was called; it is called with the same
+  /// options and the same meshes and smooth set (a method may check this and
+  /// recompute otherwise). Default: nothing.
+  virtual void prepare(const ReconstructionSetup& setup, const ReconstructOptions& options) {
+    (void)setup;
+    (void)options;
+  }
   /// Computes P′ for the problem. May throw InvalidInput / SolverError (the
   /// stage prefixes the message).
   virtual MethodOutput deform(const ReconstructionProblem& problem,
@@ -181,11 +200,23 @@ struct ReconstructResult {
 /// Runs the stage (see the header comment). `components` (optional, e.g.
 /// SegmentResult::components) drives BoundaryBlend::Auto and names the
 /// faded components; without it Auto does nothing.
+/// `prepared` (optional): a method made by prepare_reconstruction() for the
+/// same patch, thin-plate, smooth set and options; it is used instead of a
+/// fresh one (and left prepared).
 ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
                               const Eigen::Ref<const MatX3>& fitted,
                               const std::vector<int>& smooth, const ReconstructOptions& options = {},
                               const std::vector<FeatureComponent>* components = nullptr,
-                              const MatX2& thin_plate_uv = MatX2());
+                              const MatX2& thin_plate_uv = MatX2(),
+                              ReconstructionMethod* prepared = nullptr);
+
+/// Makes options.method and runs its prepare() (see ReconstructionMethod).
+/// Throws like reconstruct() (messages prefixed "reconstruct: ") for an
+/// unknown method, an invalid smooth set or a failed factorization.
+std::unique_ptr<ReconstructionMethod> prepare_reconstruction(const Mesh& patch,
+                                                             const Mesh& thin_plate,
+                                                             const std::vector<int>& smooth,
+                                                             const ReconstructOptions& options = {});
 
 /// Fades the detail of `positions` relative to `fitted` near the boundary
 /// of `patch` (the stage's blending step, exposed for reuse). Returns the

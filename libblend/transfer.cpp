@@ -85,8 +85,17 @@ TransferResult transfer(const Mesh& patch, const Mesh& base, std::vector<Referen
 
   say("reconstruct: method " + o.reconstruct.method);
   t0 = Clock::now();
+  // The method's factorizations (they need only P, 𝒫 and I_smooth), timed
+  // apart. Running them on a second thread alongside the fit was measured
+  // slower at 1M vertices on 2 cores (docs/transfer.md): both stages are
+  // bound by sparse factorizations and solves competing for memory.
+  const auto tp = Clock::now();
+  auto prepared =
+      prepare_reconstruction(patch, r.thin_plate.mesh, r.segmentation.smooth, o.reconstruct);
+  r.seconds.reconstruct_prepare = since(tp);
   r.reconstruction = reconstruct(patch, r.thin_plate.mesh, points(r.fit.fitted), r.segmentation.smooth,
-                                 o.reconstruct, &r.segmentation.components, r.fit.patch_uv.uv);
+                                 o.reconstruct, &r.segmentation.components, r.fit.patch_uv.uv,
+                                 prepared.get());
   r.seconds.reconstruct = since(t0);
   for (const auto& w : r.reconstruction.warnings) r.warnings.push_back("reconstruct: " + w);
   say("reconstruct: " + std::to_string(r.reconstruction.iterations) + " iterations, " +

@@ -47,6 +47,9 @@ struct TransferOptions {
 
 struct TransferTimings {
   double validate = 0, segment = 0, thin_plate = 0, fit = 0, reconstruct = 0, total = 0;
+  /// Part of `reconstruct`: the method's prepare() (its factorizations,
+  /// which need only P, 𝒫 and I_smooth).
+  double reconstruct_prepare = 0;
   FitTimings fit_stages;  ///< placement, region, parameterize, align, map
 };
 

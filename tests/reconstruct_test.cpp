@@ -101,6 +101,40 @@ TEST(Reconstruct, PluginReproducesATranslationAndTakesItsParameter) {
   EXPECT_LT(flat.max_detail, 0.2 * r.max_detail);
 }
 
+TEST(Reconstruct, PreparedMethodGivesTheSameResultAndIsCheckedAgainstTheOptions) {
+  const Case s = setup(2, 0.8);
+  for (const char* m : {"arap", "biharmonic", "laplacian-coords"}) {
+    ReconstructOptions o;
+    o.method = m;
+    const auto fresh = reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o);
+    auto prepared = prepare_reconstruction(s.patch, s.tp.mesh, s.seg.smooth, o);
+    ASSERT_EQ(prepared->name(), m);
+    const auto r = reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o, nullptr, MatX2(),
+                               prepared.get());
+    EXPECT_EQ(r.positions, fresh.positions) << m;  // bit for bit
+    EXPECT_EQ(r.iterations, fresh.iterations) << m;
+    // Reused for new targets: still the fresh answer for those.
+    const MatX3 moved = s.fitted.array() + 0.25;
+    EXPECT_EQ(reconstruct(s.patch, s.tp.mesh, moved, s.seg.smooth, o, nullptr, MatX2(),
+                          prepared.get()).positions,
+              reconstruct(s.patch, s.tp.mesh, moved, s.seg.smooth, o).positions) << m;
+  }
+  // Prepared for another smooth set: recomputed, not silently reused.
+  ReconstructOptions o;
+  std::vector<int> fewer(s.seg.smooth.begin() + 5, s.seg.smooth.end());
+  auto other = prepare_reconstruction(s.patch, s.tp.mesh, fewer, o);
+  EXPECT_EQ(reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o, nullptr, MatX2(),
+                        other.get()).positions,
+            reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o).positions);
+  // A prepared method other than the options' is refused.
+  ReconstructOptions bh;
+  bh.method = "biharmonic";
+  EXPECT_THROW(reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, bh, nullptr, MatX2(),
+                           other.get()),
+               InvalidInput);
+  EXPECT_THROW(prepare_reconstruction(s.patch, s.tp.mesh, {}, o), InvalidInput);
+}
+
 TEST(Reconstruct, ArapInitialGuessesAgree) {
   const Case s = setup(2, 0.6);
   std::vector<MatX3> results;

@@ -123,6 +123,25 @@ TEST(Transfer, FlatPatchOntoAPlaneIsRigidForEveryMethod) {
   }
 }
 
+// With two threads the parallel local steps split their work and the
+// parameterizations compute their starts alongside their global systems:
+// the same computations, so the same bits as one thread.
+TEST(Transfer, ResultDoesNotDependOnTheThreadCount) {
+  const Mesh base = synth::cylinder({.radius = 1.0, .height = 3.0, .n_around = 128, .n_along = 64});
+  synth::Patch p = flat_bumps(25);
+  place(p.mesh, {1.0, 0.0, 1.5}, {1, 0, 0}, {0, 1, 0}, 0.01);
+  TransferOptions one, two;
+  one.num_threads = 1;
+  two.num_threads = 2;
+  const TransferResult a = transfer(p.mesh, base, {}, one);
+  const TransferResult b = transfer(p.mesh, base, {}, two);
+  EXPECT_GT(b.seconds.reconstruct_prepare, 0.0);
+  EXPECT_LE(b.seconds.reconstruct_prepare, b.seconds.reconstruct);
+  EXPECT_EQ(MatX3(points(a.fit.fitted)), MatX3(points(b.fit.fitted)));
+  EXPECT_EQ(MatX3(points(a.blended)), MatX3(points(b.blended)));
+  EXPECT_EQ(a.reconstruction.iterations, b.reconstruction.iterations);
+}
+
 // Flat bump patch → cylinder (radius ≈ 6.7× the bump radius): ARAP keeps each
 // bump's axis along the cylinder's normal; biharmonic tilts it (figure 14).
 TEST(Transfer, BumpAxesFollowTheCylinderNormalWithArap) {
