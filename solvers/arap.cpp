@@ -127,7 +127,9 @@ inline void jacobi_eigen(double S[3][3], double V[3][3]) {
 
 /// Givens rotation zeroing b against a: [c s; −s c]·[a; b] = [r; 0], r ≥ 0.
 inline void givens(double a, double b, double& c, double& s) {
-  const double r = std::hypot(a, b);
+  // sqrt(a² + b²), not std::hypot (several times slower): the entries are
+  // products of edge vectors and weights, far from overflow or underflow.
+  const double r = std::sqrt(a * a + b * b);
   if (r == 0.0) {
     c = 1.0;
     s = 0.0;

@@ -95,7 +95,7 @@ bool make_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen:
 /// Closest rotation (c, s) to J = [[a, b], [c_, d]] in Frobenius norm.
 inline void closest_rotation(double a, double b, double c, double d, double& cs, double& sn) {
   const double p = a + d, q = c - b;
-  const double h = std::hypot(p, q);
+  const double h = std::sqrt(p * p + q * q);  // not std::hypot: several times slower
   if (h > 0.0) {
     cs = p / h;
     sn = q / h;
