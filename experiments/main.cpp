@@ -1,13 +1,23 @@
 // The blend program: libblend's command-line front end.
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <iostream>
 
 #include "experiments/cli.h"
 #include "libblend/errors.h"
 
+// OpenBLAS (CHOLMOD's BLAS when libblend is built against it) starts one
+// thread per core. Its idle threads spin and compete with libblend's own
+// parallel steps on small machines, and every timing in docs/ was measured
+// with one BLAS thread (docs/performance.md). So the program uses one unless
+// the user chose (OPENBLAS_NUM_THREADS). Weak: absent with another BLAS.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
 int main(int argc, char** argv) {
   using namespace blend::cli;
+  if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
+    openblas_set_num_threads(1);
   CLI::App app{"blend: transfer localized surface detail from a patch onto a base mesh"};
   app.require_subcommand(1);
   app.set_version_flag("--version", version());
