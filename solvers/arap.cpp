@@ -139,19 +139,13 @@ inline void givens(double a, double b, double& c, double& s) {
   }
 }
 
-/// R (row-major 3×3) = closest rotation to C (row-major 3×3).
-inline void closest_rotation_raw(const double C[9], double R[9]) {
-  double S[3][3];
-  for (int r = 0; r < 3; ++r)
-    for (int c = r; c < 3; ++c) {
-      S[r][c] = C[r] * C[c] + C[3 + r] * C[3 + c] + C[6 + r] * C[6 + c];
-      S[c][r] = S[r][c];
-    }
-  double V[3][3];
-  jacobi_eigen(S, V);
+/// From the eigen-decomposition S = CᵀC = V diag(lam) Vᵀ (V orthonormal,
+/// any order and sign): sorts the pairs by decreasing eigenvalue with
+/// det V = +1 (V and lam updated in place) and writes the closest rotation
+/// R = U Vᵀ (row-major) from the Givens QR of C V.
+inline void rotation_from_eigen(const double C[9], double V[3][3], double lam[3], double R[9]) {
   // Sort eigen-pairs by decreasing eigenvalue; each swap negates a column to
   // keep det V = +1.
-  double lam[3] = {S[0][0], S[1][1], S[2][2]};
   auto swap_cols = [&](int a, int b) {
     std::swap(lam[a], lam[b]);
     for (int k = 0; k < 3; ++k) {
@@ -187,6 +181,53 @@ inline void closest_rotation_raw(const double C[9], double R[9]) {
   // Rotation = U Vᵀ.
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) R[3 * r + c] = U[r][0] * V[c][0] + U[r][1] * V[c][1] + U[r][2] * V[c][2];
+}
+
+/// S = CᵀC (symmetric, full).
+inline void gram(const double C[9], double S[3][3]) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = r; c < 3; ++c) {
+      S[r][c] = C[r] * C[c] + C[3 + r] * C[3 + c] + C[6 + r] * C[6 + c];
+      S[c][r] = S[r][c];
+    }
+}
+
+/// R (row-major 3×3) = closest rotation to C (row-major 3×3).
+inline void closest_rotation_raw(const double C[9], double R[9]) {
+  double S[3][3];
+  gram(C, S);
+  double V[3][3];
+  jacobi_eigen(S, V);
+  double lam[3] = {S[0][0], S[1][1], S[2][2]};
+  rotation_from_eigen(C, V, lam, R);
+}
+
+/// The same, warm-started: W (row-major 3×3, in/out) holds the eigenvectors
+/// of the previous call for this cell (start: the identity). Jacobi then
+/// runs on WᵀSW, which is nearly diagonal when C changed little, and takes
+/// fewer sweeps; the result is the same rotation to rounding.
+inline void closest_rotation_warm(const double C[9], double R[9], double W[9]) {
+  double S[3][3];
+  gram(C, S);
+  double T[3][3];  // S W
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) T[r][c] = S[r][0] * W[c] + S[r][1] * W[3 + c] + S[r][2] * W[6 + c];
+  double Sp[3][3];  // Wᵀ S W
+  for (int r = 0; r < 3; ++r)
+    for (int c = r; c < 3; ++c) {
+      Sp[r][c] = W[r] * T[0][c] + W[3 + r] * T[1][c] + W[6 + r] * T[2][c];
+      Sp[c][r] = Sp[r][c];
+    }
+  double Vp[3][3];
+  jacobi_eigen(Sp, Vp);
+  double V[3][3];  // W Vp
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      V[r][c] = W[3 * r] * Vp[0][c] + W[3 * r + 1] * Vp[1][c] + W[3 * r + 2] * Vp[2][c];
+  double lam[3] = {Sp[0][0], Sp[1][1], Sp[2][2]};
+  rotation_from_eigen(C, V, lam, R);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) W[3 * r + c] = V[r][c];
 }
 
 }  // namespace
@@ -232,6 +273,10 @@ struct ArapDeformer::Impl {
 
   // --- per-solve scratch, kept between solves to avoid re-allocation ---
   std::vector<Eigen::Matrix3d> R;
+  /// Per cell, the eigenvectors of CᵀC from its last rotation fit (row-major
+  /// 3×3), the warm start of the next; reset to the identity by solve(), so
+  /// a solve's result does not depend on earlier solves.
+  std::vector<double> eig_v;
   std::vector<double> block_energy;
   Eigen::MatrixXd rhs;
 
@@ -454,7 +499,7 @@ double ArapDeformer::Impl::local_step(const RowMatX3& P, const std::vector<int>&
           for (int s = 0; s < 3; ++s) C[3 * r + s] += cd[r] * e->e[s];
       }
       double Rm[9];
-      closest_rotation_raw(C, Rm);
+      closest_rotation_warm(C, Rm, eig_v.data() + 9 * static_cast<std::size_t>(i));
       Eigen::Matrix3d& Ri = R[static_cast<std::size_t>(i)];
       for (int r = 0; r < 3; ++r)
         for (int s = 0; s < 3; ++s) Ri(r, s) = Rm[3 * r + s];
@@ -599,6 +644,9 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
   }
   const Eigen::MatrixXd KfkY = d.Kfk * Y;
   d.R.resize(static_cast<std::size_t>(d.n));
+  d.eig_v.assign(9 * static_cast<std::size_t>(d.n), 0.0);
+  for (Eigen::Index v = 0; v < d.n; ++v)
+    for (int k = 0; k < 3; ++k) d.eig_v[9 * static_cast<std::size_t>(v) + 4 * k] = 1.0;
   d.rhs.resize(static_cast<Eigen::Index>(d.free_vertices.size()), 3);
 
   // Rounding floor of the energy: residuals of size 64·ε·(edge + position scale).
