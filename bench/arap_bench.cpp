@@ -30,38 +30,8 @@ namespace {
 using blend::solvers::RowMatX3;
 using blend::solvers::RowMatX3i;
 
-struct Problem {
-  RowMatX3 V;
-  RowMatX3i F;
-  std::vector<int> pinned;
-  RowMatX3 targets;
-};
-
-const Problem& problem(int levels) {
-  static std::map<int, Problem> cache;
-  auto it = cache.find(levels);
-  if (it != cache.end()) return it->second;
-  const auto& mesh = blend::bench::camelhead(levels);
-  Problem p;
-  p.V = blend::points(mesh);
-  p.F = blend::faces(mesh);
-  for (Eigen::Index i = 0; i < p.V.rows(); i += 10) p.pinned.push_back(static_cast<int>(i));
-  // Twist about the bounding box's longest axis, up to 40° across the mesh.
-  const Eigen::RowVector3d lo = p.V.colwise().minCoeff(), hi = p.V.colwise().maxCoeff();
-  Eigen::Index axis = 0;
-  (hi - lo).maxCoeff(&axis);
-  const Eigen::RowVector3d centre = 0.5 * (lo + hi);
-  Eigen::Vector3d dir = Eigen::Vector3d::Zero();
-  dir[axis] = 1.0;
-  p.targets.resize(static_cast<Eigen::Index>(p.pinned.size()), 3);
-  for (std::size_t k = 0; k < p.pinned.size(); ++k) {
-    const Eigen::RowVector3d x = p.V.row(p.pinned[k]) - centre;
-    const double s = (x[axis]) / (hi[axis] - lo[axis]);  // in [−½, ½]
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7 * s, dir).toRotationMatrix();
-    p.targets.row(static_cast<Eigen::Index>(k)) = (R * x.transpose()).transpose() + centre;
-  }
-  return cache.emplace(levels, std::move(p)).first->second;
-}
+using Problem = blend::bench::TwistProblem;
+const Problem& problem(int levels) { return blend::bench::camelhead_twist(levels); }
 
 void add_size_counters(benchmark::State& state, const Problem& p) {
   state.counters["vertices"] = static_cast<double>(p.V.rows());

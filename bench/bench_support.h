@@ -13,6 +13,7 @@
 //   BLEND_BENCH_LARGE=1   add the large sizes (727k camelhead, 1M pipeline)
 //   BLEND_BENCH_QUICK=1   smoke run: only the smallest size of each list
 //   BLEND_BENCH_CACHE=dir cache folder (default: <build>/bench-cache)
+#include <Eigen/Geometry>
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 
@@ -102,6 +103,40 @@ inline const Mesh& camelhead(int levels) {
     slot = std::move(m);
   }
   return *slot;
+}
+
+/// The ARAP deformation problem of the benchmarks (issue 5's anchor setup):
+/// camelhead(levels), every 10th vertex pinned, the pinned vertices twisted
+/// about the bounding box's longest axis, up to 40° (0.7 rad) across the
+/// mesh. Cached per process.
+struct TwistProblem {
+  MatX3 V;
+  MatX3i F;
+  std::vector<int> pinned;
+  MatX3 targets;  ///< one row per pinned vertex
+};
+inline const TwistProblem& camelhead_twist(int levels) {
+  static std::map<int, TwistProblem> cache;
+  if (auto it = cache.find(levels); it != cache.end()) return it->second;
+  const Mesh& mesh = camelhead(levels);
+  TwistProblem p;
+  p.V = points(mesh);
+  p.F = faces(mesh);
+  for (Eigen::Index i = 0; i < p.V.rows(); i += 10) p.pinned.push_back(static_cast<int>(i));
+  const Eigen::RowVector3d lo = p.V.colwise().minCoeff(), hi = p.V.colwise().maxCoeff();
+  Eigen::Index axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  const Eigen::RowVector3d centre = 0.5 * (lo + hi);
+  Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+  dir[axis] = 1.0;
+  p.targets.resize(static_cast<Eigen::Index>(p.pinned.size()), 3);
+  for (std::size_t k = 0; k < p.pinned.size(); ++k) {
+    const Eigen::RowVector3d x = p.V.row(p.pinned[k]) - centre;
+    const double s = x[axis] / (hi[axis] - lo[axis]);  // in [−½, ½]
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7 * s, dir).toRotationMatrix();
+    p.targets.row(static_cast<Eigen::Index>(k)) = (R * x.transpose()).transpose() + centre;
+  }
+  return cache.emplace(levels, std::move(p)).first->second;
 }
 
 // ---- on-disk cache -----------------------------------------------------------

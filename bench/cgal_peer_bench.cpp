@@ -191,24 +191,12 @@ const DeformProblem& reconstruct_problem(int res) {
 const DeformProblem& twist_problem(int level) {
   static std::map<int, DeformProblem> cache;
   if (auto it = cache.find(level); it != cache.end()) return it->second;
-  const auto& mesh = bb::camelhead(level);
+  const auto& t = bb::camelhead_twist(level);
   DeformProblem p;
-  p.V = blend::points(mesh);
-  p.F = blend::faces(mesh);
-  for (Eigen::Index i = 0; i < p.V.rows(); i += 10) p.constrained.push_back(static_cast<int>(i));
-  const Eigen::RowVector3d lo = p.V.colwise().minCoeff(), hi = p.V.colwise().maxCoeff();
-  Eigen::Index axis = 0;
-  (hi - lo).maxCoeff(&axis);
-  const Eigen::RowVector3d centre = 0.5 * (lo + hi);
-  Eigen::Vector3d dir = Eigen::Vector3d::Zero();
-  dir[axis] = 1.0;
-  p.targets.resize(static_cast<Eigen::Index>(p.constrained.size()), 3);
-  for (std::size_t k = 0; k < p.constrained.size(); ++k) {
-    const Eigen::RowVector3d x = p.V.row(p.constrained[k]) - centre;
-    const double s = x[axis] / (hi[axis] - lo[axis]);
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7 * s, dir).toRotationMatrix();
-    p.targets.row(static_cast<Eigen::Index>(k)) = (R * x.transpose()).transpose() + centre;
-  }
+  p.V = t.V;
+  p.F = t.F;
+  p.constrained = t.pinned;
+  p.targets = t.targets;
   p.sm = to_surface_mesh(p.V, p.F);
   return cache.emplace(level, std::move(p)).first->second;
 }

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_support.h"
 #include "libblend/merge_morph.h"
 #include "libblend/merge_stitch.h"
 #include "libblend/synth.h"
@@ -54,14 +55,7 @@ const Inputs& inputs(int resolution) {
   const int n_along = std::max(8, static_cast<int>(std::lround(resolution / std::sqrt(2.0))));
   const int n_around = std::max(8, resolution * resolution / n_along);
   in.base = synth::cylinder({.radius = 1.0, .height = 3.0, .n_around = n_around, .n_along = n_along});
-  synth::BumpOptions o;
-  o.patch.resolution = resolution;
-  o.patch.size = 1.0;
-  o.patch.seed = 4;
-  o.count = 6;
-  o.amplitude = 0.04;
-  o.sigma = 0.035;
-  synth::Patch p = synth::bump_patch(o);
+  synth::Patch p = synth::bump_patch(blend::bench::pipeline_patch_options(resolution));
   // Tangent to the cylinder (axis z) at (1, 0, 1.5), normal +x.
   auto X = points(p.mesh);
   const MatX3 flat = X;

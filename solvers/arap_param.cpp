@@ -887,12 +887,12 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
 MatX2 ArapParameterizer::initialize() {
   if (!ready()) fail("initialize() before a successful precompute()");
   Impl& im = *impl_;
-  const auto t0 = Clock::now();
-  // The start precompute() began on a second thread, else computed here.
+  // The start precompute() began on a second thread, else computed here;
+  // init_seconds is the computation's own time either way.
   Impl::InitialMap init = im.pending_init.valid() ? im.pending_init.get() : im.initial_map();
   im.init_flipped = init.flipped;
   im.init_used = init.used;
-  im.init_seconds = init.seconds + seconds_since(t0);
+  im.init_seconds = init.seconds;
   im.initialized = true;
   return std::move(init.uv);
 }

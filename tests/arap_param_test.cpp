@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 
 #include "libblend/mesh.h"
@@ -198,6 +199,27 @@ TEST(ArapParam, ResultDoesNotDependOnThreadCount) {
   EXPECT_EQ(r1.report.iterations, r2.report.iterations);
   EXPECT_EQ(r1.report.energy_history, r2.report.energy_history);  // bit-identical
   EXPECT_EQ((r1.uv - r2.uv).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(ArapParam, StartComputedAlongsidePrecomputeIsTheSameAndTimedOnce) {
+  const VF m = bumpy_sphere_patch(25);
+  for (ArapInit init : {ArapInit::tutte, ArapInit::lscm}) {
+    ArapParameterizer on_demand, alongside;
+    on_demand.precompute(m.V, m.F, {.init = init, .max_iterations = 0, .threads = 1});
+    alongside.precompute(m.V, m.F, {.init = init, .max_iterations = 0, .threads = 2});
+    const auto t0 = std::chrono::steady_clock::now();
+    MatX2 a = on_demand.initialize();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    MatX2 b = alongside.initialize();
+    EXPECT_EQ(a, b) << to_string(init);  // bit for bit
+    const auto ra = on_demand.solve(a), rb = alongside.solve(b);
+    EXPECT_EQ(ra.init_used, rb.init_used);
+    EXPECT_EQ(ra.init_flipped, rb.init_flipped);
+    // The start's own time, counted once: within the call that computed it.
+    EXPECT_GT(ra.init_seconds, 0.0);
+    EXPECT_LE(ra.init_seconds, wall) << to_string(init);
+  }
 }
 
 TEST(ArapParam, StatefulTierReusesTheFactorization) {

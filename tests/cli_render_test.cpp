@@ -16,20 +16,13 @@ using blend::io::Rgb;
 
 namespace {
 
-class CliRender : public ::testing::Test {
+class CliRender : public blend::test::TempDirTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("blend-cli-render-" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    TempDirTest::SetUp();
     blend::io::write_mesh(blend::test::icosphere(2), dir_ / "s.off");
     blend::io::write_mesh(blend::test::grid(4, 4), dir_ / "g.obj");
   }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
 };
 
 long long non_white(const Image& img) {

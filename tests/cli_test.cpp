@@ -15,18 +15,7 @@ namespace {
 using Result = blend::test::ProgramResult;
 Result blend_run(const std::string& args) { return blend::test::run_blend(args); }
 
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("blend-cli-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+class Cli : public blend::test::TempDirTest {};
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 
 #include "io/exr.h"
 #include "libblend/errors.h"
+#include "tests/test_support.h"
 
 namespace fs = std::filesystem;
 using blend::DisplacementMap;
@@ -19,16 +20,8 @@ using namespace blend::io;
 
 namespace {
 
-class Exr : public ::testing::Test {
+class Exr : public blend::test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("blend-exr-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path path(const std::string& name) const { return dir_ / name; }
   bool only_file(const std::string& name) const {
     int n = 0;
     for (const auto& e : fs::directory_iterator(dir_)) {
@@ -37,7 +30,6 @@ class Exr : public ::testing::Test {
     }
     return n == 1;
   }
-  fs::path dir_;
 };
 
 /// A 7 × 5 map whose channels hold distinct values that are not short
@@ -259,7 +251,7 @@ TEST_F(Exr, InvalidMapIsRefusedBeforeAnythingIsWritten) {
 }
 
 TEST_F(Exr, UnwritableTargetIsAnIoErrorAndLeavesNoFile) {
-  EXPECT_THROW(write_displacement_exr(sample_map(), path("no-such-dir") / "m.exr"), IoError);
+  EXPECT_THROW(write_displacement_exr(sample_map(), dir_ / "no-such-dir" / "m.exr"), IoError);
   fs::create_directories(path("adir.exr"));
   EXPECT_THROW(write_displacement_exr(sample_map(), path("adir.exr")), IoError);
   EXPECT_TRUE(only_file("adir.exr"));

@@ -17,21 +17,10 @@
 #include "tests/test_support.h"
 
 using namespace blend;
+using blend::test::place;
 
 namespace {
 
-// Rigid frame putting a patch built in z = 0 facing +z at `at` on the base
-// (normal n), `gap` above it, its local x along `tangent`.
-void place(Mesh& patch, const Eigen::Vector3d& at, const Eigen::Vector3d& n,
-           const Eigen::Vector3d& tangent, double gap) {
-  const Eigen::Vector3d eu = (tangent - tangent.dot(n) * n).normalized();
-  Eigen::Matrix3d R;
-  R.col(0) = eu;
-  R.col(1) = n.cross(eu);
-  R.col(2) = n;
-  auto X = points(patch);
-  X = (X * R.transpose()).rowwise() + (at + gap * n).transpose();
-}
 
 Mesh bump_patch(double size, int resolution, double amplitude, double sigma, int count = 3,
                 synth::PatchShape shape = synth::PatchShape::square) {

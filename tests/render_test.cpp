@@ -74,18 +74,7 @@ Mesh square(double x0, double y0, double s, double z, int n = 2) {
   return m;
 }
 
-class RenderFiles : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("blend-render-" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
-};
+class RenderFiles : public blend::test::TempDirTest {};
 
 }  // namespace
 

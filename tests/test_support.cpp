@@ -113,4 +113,25 @@ Mesh icosphere(int subdivisions) {
   return make_mesh(VM, FM);
 }
 
+void place(Mesh& patch, const Eigen::Vector3d& at, const Eigen::Vector3d& n,
+           const Eigen::Vector3d& tangent, double gap) {
+  const Eigen::Vector3d eu = (tangent - tangent.dot(n) * n).normalized();
+  Eigen::Matrix3d R;
+  R.col(0) = eu;
+  R.col(1) = n.cross(eu);
+  R.col(2) = n;
+  auto X = points(patch);
+  X = (X * R.transpose()).rowwise() + (at + gap * n).transpose();
+}
+
+void TempDirTest::SetUp() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  dir_ = std::filesystem::temp_directory_path() /
+         ("blend-" + std::string(info->test_suite_name()) + "-" + info->name());
+  std::filesystem::remove_all(dir_);
+  std::filesystem::create_directories(dir_);
+}
+
+void TempDirTest::TearDown() { std::filesystem::remove_all(dir_); }
+
 }  // namespace blend::test

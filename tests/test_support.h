@@ -1,6 +1,10 @@
 #pragma once
 // Shared helpers for the test suites: tiny meshes built in code and the
 // location of the shared research meshes.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <filesystem>
 #include <optional>
 #include <string>
 
@@ -35,5 +39,22 @@ Mesh tetrahedron();
 
 /// Unit icosphere after `subdivisions` 1:4 splits, projected on the sphere.
 Mesh icosphere(int subdivisions);
+
+/// Moves a patch built in z = 0 facing +z so that it faces along the base
+/// normal n at `at`, `gap` above it, its local x along `tangent` (projected
+/// onto the tangent plane): a rigid motion.
+void place(Mesh& patch, const Eigen::Vector3d& at, const Eigen::Vector3d& n,
+           const Eigen::Vector3d& tangent, double gap);
+
+/// Fixture with a fresh, empty temporary directory per test
+/// (<tmp>/blend-<suite>-<test>), removed afterwards.
+class TempDirTest : public ::testing::Test {
+ protected:
+  void SetUp() override;
+  void TearDown() override;
+  /// Path of `name` inside the directory.
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::filesystem::path dir_;
+};
 
 }  // namespace blend::test

@@ -23,6 +23,7 @@
 #include "experiments/laplacian_coords_method.cpp"
 
 using namespace blend;
+using blend::test::place;
 
 namespace {
 
@@ -69,19 +70,6 @@ synth::Patch flat_bumps(int resolution, double amplitude = 0.06, double sigma = 
   }
 }
 
-// Moves a patch built in z = 0 facing +z so that it is tangent to the base
-// at `at` (normal n), `gap` above it, its local x along `tangent`.
-void place(Mesh& patch, const Eigen::Vector3d& at, const Eigen::Vector3d& n,
-           const Eigen::Vector3d& tangent, double gap) {
-  const Eigen::Vector3d eu = (tangent - tangent.dot(n) * n).normalized();
-  Eigen::Matrix3d R;
-  R.col(0) = eu;
-  R.col(1) = n.cross(eu);
-  R.col(2) = n;
-  auto X = points(patch);
-  const Eigen::RowVector3d t = (at + gap * n).transpose();
-  X = (X * R.transpose()).rowwise() + t;
-}
 
 struct BumpAxis {
   double tilt_deg = 0.0;       ///< angle(apex − base centroid, base normal)
