@@ -73,8 +73,13 @@ void add_segment_options(CLI::App* cmd, SegmentCliOptions& o) {
       ->capture_default_str();
   cmd->add_flag("--require-disk", o.seg.require_disk,
                 "refuse a patch that is not a single-boundary disk");
-  cmd->add_option("--solver", o.seg.solver, "linear solver: cholmod|ldlt|cg")
-      ->check(CLI::IsMember(solvers::linear_solver_names()))
+  cmd->add_option("--solver", o.seg.solver,
+                  "linear solver of the smoothing step: cg-jacobi|cholmod|ldlt|cg|...")
+      ->check(CLI::IsMember(solvers::available_linear_solver_names()))
+      ->capture_default_str();
+  cmd->add_option("--refine-solver", o.seg.refine_solver,
+                  "linear solver of the refinement's thin-plate: cholmod|ldlt|cg|...")
+      ->check(CLI::IsMember(solvers::available_linear_solver_names()))
       ->capture_default_str();
 }
 
@@ -108,7 +113,8 @@ nlohmann::json options_json(const SegmentOptions& s) {
           {"refine_rings", s.refine_rings},
           {"refine_growth", s.refine_growth},
           {"wall_angle_deg", s.wall_angle_deg},
-          {"solver", s.solver}};
+          {"solver", s.solver},
+          {"refine_solver", s.refine_solver}};
 }
 
 nlohmann::json segment_json(const SegmentResult& r) {

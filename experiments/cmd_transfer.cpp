@@ -168,6 +168,7 @@ nlohmann::json transfer_options_json(const TransferOptions& o) {
             {"solver", r.solver},
             {"arap_tolerance", r.arap.tolerance},
             {"arap_max_iterations", r.arap.max_iterations},
+            {"arap_anderson", r.arap.anderson},
             {"arap_initial_guess", init_name(r.arap_initial_guess)},
             {"lattice_ratio", r.lattice.ratio},
             {"lattice_min_vertices", r.lattice.min_vertices},
@@ -375,6 +376,10 @@ void add_transfer(CLI::App& app, Run& run) {
       ->capture_default_str();
   cmd->add_option("--tolerance", o->t.reconstruct.arap.tolerance,
                   "ARAP relative energy change to stop")
+      ->capture_default_str();
+  cmd->add_option("--anderson", o->t.reconstruct.arap.anderson,
+                  "ARAP Anderson acceleration history (0: plain local-global)")
+      ->check(CLI::Range(0, 50))
       ->capture_default_str();
   cmd->add_option("--arap-init", o->arap_init, "ARAP initial guess")
       ->check(CLI::IsMember({"biharmonic", "fitted", "rest"}))

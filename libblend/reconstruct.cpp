@@ -108,6 +108,13 @@ class ArapMethod final : public ReconstructionMethod {
     if (!prepared_.matches(p.patch, p.smooth, o) || !prepared_.has_arap ||
         (o.arap_initial_guess == ArapInitialGuess::Biharmonic && !prepared_.has_biharmonic))
       prepare({p.patch, p.thin_plate, p.smooth}, o);
+    try {
+      // Iteration options may differ from the preparation's; the others
+      // (energy, cotangent rule) need a new factorization.
+      prepared_.arap.set_options(arap_options(o));
+    } catch (const solvers::SolverError&) {
+      prepare({p.patch, p.thin_plate, p.smooth}, o);
+    }
     const MatX3 targets = smooth_rows(p.fitted, p.smooth);
     MethodOutput out;
     MatX3 guess;
@@ -136,6 +143,7 @@ class ArapMethod final : public ReconstructionMethod {
     out.metrics["arap_solve_seconds"] = r.solve_seconds;
     out.metrics["arap_local_step_seconds"] = r.local_step_seconds;
     out.metrics["arap_global_step_seconds"] = r.global_step_seconds;
+    out.metrics["arap_anderson_rejected"] = r.anderson_rejected;
     if (!r.converged)
       out.warnings.push_back("ARAP stopped after " + std::to_string(r.iterations) +
                              " iterations without reaching the tolerance");

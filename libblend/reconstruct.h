@@ -88,7 +88,10 @@ struct ReconstructOptions {
   /// Threads of the ARAP local step and the lattice skinning (0: hardware
   /// concurrency, capped at 8). Results do not depend on it.
   int num_threads = 0;
-  solvers::ArapOptions arap{.tolerance = 1e-6, .max_iterations = 200};
+  /// ARAP iterations: Anderson-accelerated (history 5) by default, which
+  /// reaches the tolerance in a fraction of the plain iterations on large
+  /// patches (docs/deformation.md); anderson = 0 gives the plain method.
+  solvers::ArapOptions arap{.tolerance = 1e-6, .max_iterations = 200, .anderson = 5};
   ArapInitialGuess arap_initial_guess = ArapInitialGuess::Biharmonic;
   solvers::BiharmonicOptions biharmonic{};
   LatticeOptions lattice{};

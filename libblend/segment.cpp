@@ -112,7 +112,7 @@ bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
   diag.refine_region = static_cast<int>(free.size());
   if (free.empty() || static_cast<int>(free.size()) == n) return false;
   ThinPlateOptions tpo;
-  tpo.solver = o.solver;
+  tpo.solver = o.refine_solver;
   ThinPlateSolver plate;
   try {
     plate.precompute(patch, free, tpo);
@@ -221,25 +221,33 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
   diag.mean_edge_length = mean_edge_length(patch);
   diag.time_step = options.lambda * diag.mean_edge_length * diag.mean_edge_length;
   const SparseMatrix A = M - diag.time_step * L;
-  const Eigen::MatrixXd MP = M * Eigen::MatrixXd(P);
-  Eigen::MatrixXd S;
+  // Solved for the displacement E = P − S itself: (M − tL) S = M P is
+  // (M − tL) E = −t L P, with E = 0 on a held boundary. Its right-hand side
+  // is the detail's own size, so an iterative backend's relative tolerance
+  // is relative to the detail, not to the coordinates.
+  const Eigen::MatrixXd tLP = diag.time_step * (L * Eigen::MatrixXd(P));
+  Eigen::MatrixXd E;
   const std::vector<int> boundary = indices_of(on_boundary, 1);
   if (options.fix_boundary && !boundary.empty()) {
     solvers::FixedQuadratic fq;
     fq.precompute(A, boundary, options.solver);
-    Eigen::MatrixXd Y(static_cast<Eigen::Index>(boundary.size()), 3);
-    for (std::size_t k = 0; k < boundary.size(); ++k)
-      Y.row(static_cast<Eigen::Index>(k)) = P.row(boundary[k]);
-    S = fq.solve(Y, -MP);
+    const Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(boundary.size()), 3);
+    E = fq.solve(Y, tLP);  // minimises ½EᵀAE + (tLP)ᵀE: A_ff E_f = −(tLP)_f
     diag.smoothing_solve = fq.last_report();
   } else {
     auto solver = solvers::make_linear_solver(options.solver);
     solver->compute(A);
-    S = solver->solve(MP);
+    E = solver->solve(-tLP);
     diag.smoothing_solve = solver->last_report();
   }
-  if (!S.allFinite()) throw SolverError("segment: the smoothing solve produced non-finite values");
-  res.smoothed = S;
+  if (!E.allFinite()) throw SolverError("segment: the smoothing solve produced non-finite values");
+  if (!diag.smoothing_solve.converged) {
+    throw SolverError("segment: the smoothing solve (" + options.solver + ") did not converge: " +
+                      std::to_string(diag.smoothing_solve.iterations) +
+                      " iterations, relative residual " +
+                      fmt(diag.smoothing_solve.relative_residual));
+  }
+  res.smoothed = Eigen::MatrixXd(P) - E;
   diag.seconds_smoothing = seconds_since(t0);
 
   // 2–4. Displacement, normal rotation, normalised score.

@@ -125,8 +125,15 @@ struct SegmentOptions {
   /// Throw TopologyError unless the patch is one component with one
   /// boundary loop (a topological disk).
   bool require_disk = false;
-  /// Linear solver backend for the smoothing system (make_linear_solver name).
-  std::string solver = "cholmod";
+  /// Linear solver backend for the smoothing system (make_linear_solver
+  /// name). The system M − tL with t = λh̄² is close to the mass matrix
+  /// (condition number a few units on a fair mesh), so the default is
+  /// Jacobi-preconditioned CG: a handful of iterations, no factorization.
+  /// The height refinement's thin-plate uses `refine_solver`.
+  std::string solver = "cg-jacobi";
+  /// Linear solver backend for the refinement's thin-plate (a bi-Laplacian:
+  /// a direct backend).
+  std::string refine_solver = "cholmod";
 };
 
 /// One connected feature component (through mesh edges).

@@ -41,6 +41,7 @@ TransferResult transfer(const Mesh& patch, const Mesh& base, std::vector<Referen
   TransferOptions o = options_in;
   if (!o.solver.empty()) {
     o.segment.solver = o.solver;
+    o.segment.refine_solver = o.solver;
     o.thin_plate.solver = o.solver;
     o.fit.parameterize.arap.backend = o.solver;
     o.reconstruct.solver = o.solver;

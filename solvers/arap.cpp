@@ -9,6 +9,9 @@
 #include <thread>
 #include <utility>
 
+#include "solvers/anderson.h"
+#include "solvers/parallel.h"
+
 namespace blend::solvers {
 
 namespace {
@@ -39,34 +42,15 @@ int resolve_threads(int requested) {
   return static_cast<int>(std::clamp(hw, 1u, 8u));
 }
 
-/// Calls fn(b) for b in [0, num_blocks) on up to `threads` threads (the
-/// caller's included), blocks handed out dynamically. fn must not throw and
-/// must only write data owned by its block.
-template <typename Fn>
-void parallel_blocks(int threads, std::size_t num_blocks, const Fn& fn) {
-  const auto t = static_cast<std::size_t>(std::max(1, threads));
-  if (t <= 1 || num_blocks <= 1) {
-    for (std::size_t b = 0; b < num_blocks; ++b) fn(b);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  auto work = [&] {
-    for (std::size_t b; (b = next.fetch_add(1, std::memory_order_relaxed)) < num_blocks;) fn(b);
-  };
-  std::vector<std::thread> pool;
-  const std::size_t extra = std::min(t, num_blocks) - 1;
-  pool.reserve(extra);
-  for (std::size_t i = 0; i < extra; ++i) pool.emplace_back(work);
-  work();
-  for (auto& th : pool) th.join();
-}
-
 void check_iteration_options(const ArapOptions& o) {
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance)) {
     fail("options.tolerance must be finite and >= 0 (got " + std::to_string(o.tolerance) + ")");
   }
   if (o.max_iterations < 0) {
     fail("options.max_iterations must be >= 0 (got " + std::to_string(o.max_iterations) + ")");
+  }
+  if (o.anderson < 0 || o.anderson > 50) {
+    fail("options.anderson must be in [0, 50] (got " + std::to_string(o.anderson) + ")");
   }
   if (o.num_threads < 0) {
     fail("options.num_threads must be >= 0 (got " + std::to_string(o.num_threads) + ")");
@@ -601,11 +585,13 @@ void ArapDeformer::set_options(const ArapOptions& options) {
   if (!impl_) fail("set_options() called before a successful precompute()");
   check_iteration_options(options);
   if (!same_structure(options, impl_->options)) {
-    fail("set_options() can only change tolerance, max_iterations and num_threads; energy, "
+    fail("set_options() can only change tolerance, max_iterations, anderson and num_threads; "
+         "energy, "
          "backend, linear_solver and cotan need a new precompute()");
   }
   impl_->options.tolerance = options.tolerance;
   impl_->options.max_iterations = options.max_iterations;
+  impl_->options.anderson = options.anderson;
   impl_->options.num_threads = options.num_threads;
 }
 
@@ -662,19 +648,55 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
   result.energy.push_back(energy);
   result.converged = std::abs(energy) <= floor;
   const bool has_free = !d.free_vertices.empty();
+  // Anderson acceleration works on the free positions, column-major (all x,
+  // then y, then z), the layout of the global step's solution.
+  const auto nf = static_cast<Eigen::Index>(d.free_vertices.size());
+  std::unique_ptr<AndersonAccelerator> anderson;
+  Eigen::VectorXd x_cur;  // the accepted iterate's free positions
+  if (d.options.anderson > 0 && has_free && d.options.max_iterations > 0) {
+    anderson = std::make_unique<AndersonAccelerator>(3 * nf, d.options.anderson, threads);
+    x_cur.resize(3 * nf);
+    for (Eigen::Index f = 0; f < nf; ++f)
+      for (int c = 0; c < 3; ++c) x_cur[c * nf + f] = P(d.free_vertices[f], c);
+  }
+  auto scatter = [&](const double* cols) {
+    for (Eigen::Index f = 0; f < nf; ++f)
+      for (int c = 0; c < 3; ++c) P(d.free_vertices[f], c) = cols[c * nf + f];
+  };
   for (int it = 0; it < d.options.max_iterations && !result.converged && has_free; ++it) {
     const auto t_it = Clock::now();
     d.assemble_rhs(KfkY, threads);
     const Eigen::MatrixXd Xf = d.solver->solve(d.rhs);
     result.max_relative_residual =
         std::max(result.max_relative_residual, d.solver->last_report().relative_residual);
-    for (std::size_t f = 0; f < d.free_vertices.size(); ++f)
-      P.row(d.free_vertices[f]) = Xf.row(static_cast<Eigen::Index>(f));
-    result.global_step_seconds += seconds_since(t_it);
     const double previous = energy;
-    t_local = Clock::now();
-    energy = frozen_energy + d.local_step(P, d.active_cells, threads);
-    result.local_step_seconds += seconds_since(t_local);
+    if (!anderson) {
+      scatter(Xf.data());
+      result.global_step_seconds += seconds_since(t_it);
+      t_local = Clock::now();
+      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+      result.local_step_seconds += seconds_since(t_local);
+    } else {
+      const Eigen::Map<const Eigen::VectorXd> g(Xf.data(), 3 * nf);
+      const Eigen::VectorXd& proposal = anderson->step(x_cur, g);
+      const bool extrapolated = anderson->history_used() > 0;
+      scatter(proposal.data());
+      result.global_step_seconds += seconds_since(t_it);
+      t_local = Clock::now();
+      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+      result.local_step_seconds += seconds_since(t_local);
+      if (extrapolated && !(energy < previous)) {
+        // Safeguard: the plain global step never raises the energy.
+        ++result.anderson_rejected;
+        scatter(Xf.data());
+        t_local = Clock::now();
+        energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+        result.local_step_seconds += seconds_since(t_local);
+        x_cur = g;
+      } else {
+        x_cur = proposal;
+      }
+    }
     result.energy.push_back(energy);
     result.iterations = it + 1;
     result.iteration_seconds.push_back(seconds_since(t_it));

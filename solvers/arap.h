@@ -27,6 +27,8 @@
 // constrained set and x, y, z are solved in one 3-column call. Each step
 // minimises E over its variables, so E never increases (up to the accuracy
 // of the linear solve: exact for direct backends, approximate for "cg").
+// Optionally (ArapOptions::anderson) the iteration is Anderson-accelerated
+// with an energy safeguard, which keeps that guarantee.
 //
 // Conventions: V0 is #V by 3 rest positions, F is #F by 3 triangle vertex
 // indices (any orientation; non-manifold input is accepted, the energy is
@@ -72,6 +74,15 @@ struct ArapOptions {
   /// At most this many local-global iterations per solve(); ≥ 0 (0 returns
   /// the initial guess with the constraints applied, and its energy).
   int max_iterations = 100;
+  /// Anderson acceleration of the local-global fixed point (Peng et al.
+  /// 2018, "Anderson acceleration for geometry optimization and physics
+  /// simulation"): the number m of previous iterates it combines, in
+  /// [0, 50]; 0 (default) runs the plain local-global iteration. With m > 0
+  /// every iteration proposes the Anderson extrapolation of the last m + 1
+  /// global steps and keeps it only if its energy (with its best rotations)
+  /// is below the last accepted energy; otherwise it takes the plain global
+  /// step (one extra local step). So the energy still never increases.
+  int anderson = 0;
   /// Threads for the local step and the right-hand side; 0 means the
   /// hardware concurrency, capped at 8. Results do not depend on it.
   int num_threads = 0;
@@ -93,6 +104,9 @@ struct ArapResult {
   std::vector<double> energy;
   /// Local-global iterations performed (global solves).
   int iterations = 0;
+  /// Anderson extrapolations rejected by the energy test (each cost one
+  /// extra local step); 0 when options.anderson = 0.
+  int anderson_rejected = 0;
   /// True when the relative energy change fell to options.tolerance, or E
   /// fell to the rounding floor (64·ε)²·Σ|c|‖e‖² of the energy (e.g. an
   /// exactly rigid target), within max_iterations.
@@ -154,7 +168,7 @@ class ArapDeformer {
   ArapResult solve(const Eigen::Ref<const RowMatX3>& targets,
                    const Eigen::Ref<const RowMatX3>& initial_guess = RowMatX3());
 
-  /// Takes tolerance, max_iterations and num_threads from `options` for
+  /// Takes tolerance, max_iterations, anderson and num_threads from `options` for
   /// later solves (no refactorization). The other fields are fixed by
   /// precompute(): if they differ from the precomputed ones this throws
   /// SolverError (call precompute() again instead), leaving the object as it

@@ -4,7 +4,8 @@
 
 namespace blend::solvers {
 
-CgSolver::CgSolver(const LinearSolverOptions& options) : SpdSolverBase(options) {
+CgSolver::CgSolver(const LinearSolverOptions& options, CgPreconditioner preconditioner)
+    : SpdSolverBase(options), preconditioner_(preconditioner) {
   ic_cg_.setTolerance(options.tolerance);
   diag_cg_.setTolerance(options.tolerance);
   if (options.max_iterations > 0) {
@@ -15,14 +16,17 @@ CgSolver::CgSolver(const LinearSolverOptions& options) : SpdSolverBase(options) 
 
 void CgSolver::analyze_lower(const SpMat& lower) {
   full_ = lower.selfadjointView<Eigen::Lower>();
-  ic_cg_.analyzePattern(full_);
+  if (preconditioner_ == CgPreconditioner::IncompleteCholesky) ic_cg_.analyzePattern(full_);
   use_ic_ = false;
 }
 
 void CgSolver::factor_lower(const SpMat& lower) {
   full_ = lower.selfadjointView<Eigen::Lower>();  // same pattern, new values
-  ic_cg_.factorize(full_);
-  use_ic_ = ic_cg_.info() == Eigen::Success;
+  use_ic_ = false;
+  if (preconditioner_ == CgPreconditioner::IncompleteCholesky) {
+    ic_cg_.factorize(full_);
+    use_ic_ = ic_cg_.info() == Eigen::Success;
+  }
   if (!use_ic_) diag_cg_.compute(full_);
 }
 

@@ -3,6 +3,8 @@
 // (rebuilt from A's lower triangle), preconditioned by incomplete Cholesky
 // (Eigen::IncompleteCholesky, AMD ordering, with its automatic diagonal
 // shift); if that fails, by the diagonal (Jacobi).
+// "cg-jacobi" backend: the same class with the diagonal preconditioner from
+// the start (no incomplete factorization: factor() is O(nnz)).
 //
 //   analyze()  symmetric expansion + the preconditioner's ordering.
 //   factor()   the preconditioner's numeric factorization (reusing the
@@ -23,10 +25,18 @@
 
 namespace blend::solvers {
 
+enum class CgPreconditioner {
+  IncompleteCholesky,  ///< "cg" (falls back to Jacobi if the factorization fails)
+  Jacobi,              ///< "cg-jacobi"
+};
+
 class CgSolver final : public SpdSolverBase {
  public:
-  explicit CgSolver(const LinearSolverOptions& options = {});
-  std::string name() const override { return "cg"; }
+  explicit CgSolver(const LinearSolverOptions& options = {},
+                    CgPreconditioner preconditioner = CgPreconditioner::IncompleteCholesky);
+  std::string name() const override {
+    return preconditioner_ == CgPreconditioner::Jacobi ? "cg-jacobi" : "cg";
+  }
   /// True when the last factor() got an incomplete-Cholesky preconditioner,
   /// false when it fell back to the diagonal one.
   bool uses_incomplete_cholesky() const { return use_ic_; }
@@ -49,6 +59,7 @@ class CgSolver final : public SpdSolverBase {
   IcCg ic_cg_;
   DiagCg diag_cg_;
   bool use_ic_ = false;
+  CgPreconditioner preconditioner_;
 };
 
 }  // namespace blend::solvers

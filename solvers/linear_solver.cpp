@@ -24,8 +24,8 @@ Registry& registry() {
 }
 
 bool builtin(const std::string& name) {
-  return name == "cholmod" || name == "ldlt" || name == "cg" || name == "multigrid" ||
-         name == "mg-pcg";
+  return name == "cholmod" || name == "ldlt" || name == "cg" || name == "cg-jacobi" ||
+         name == "multigrid" || name == "mg-pcg";
 }
 
 }  // namespace
@@ -34,6 +34,7 @@ std::vector<std::string> linear_solver_names() { return {"cholmod", "ldlt", "cg"
 
 std::vector<std::string> available_linear_solver_names() {
   std::vector<std::string> names = linear_solver_names();
+  names.push_back("cg-jacobi");
   names.push_back("multigrid");
   names.push_back("mg-pcg");
   Registry& r = registry();
@@ -74,6 +75,7 @@ std::unique_ptr<LinearSolver> make_linear_solver(const std::string& name,
   if (name == "cholmod") return std::make_unique<CholmodSolver>(options);
   if (name == "ldlt") return std::make_unique<LdltSolver>(options);
   if (name == "cg") return std::make_unique<CgSolver>(options);
+  if (name == "cg-jacobi") return std::make_unique<CgSolver>(options, CgPreconditioner::Jacobi);
   if (name == "multigrid") return std::make_unique<MultigridSolver>(options, MultigridOptions{});
   if (name == "mg-pcg") {
     return std::make_unique<MultigridSolver>(options, MultigridOptions{.pcg = true});

@@ -7,6 +7,9 @@
 //   "ldlt"     Eigen SimplicialLDLT (fastest on small systems)
 //   "cg"       Eigen conjugate gradients, incomplete-Cholesky preconditioner;
 //              reports iterations and residual
+//   "cg-jacobi" the same with the diagonal (Jacobi) preconditioner: no
+//              factorization at all; the choice for well-conditioned systems
+//              such as a short implicit smoothing step (M − tL, t ~ h²)
 //   "multigrid" stand-alone multigrid cycles, hierarchy by smoothed
 //              aggregation from the matrix (solvers/multigrid/multigrid.h;
 //              a geometric hierarchy from a mesh: libblend/hierarchy.h)
@@ -128,7 +131,7 @@ std::unique_ptr<LinearSolver> make_linear_solver(const std::string& name,
 std::vector<std::string> linear_solver_names();
 
 /// Every name make_linear_solver accepts: the core backends, then
-/// "multigrid", "mg-pcg", then registered names in registration order.
+/// "cg-jacobi", "multigrid", "mg-pcg", then registered names in registration order.
 std::vector<std::string> available_linear_solver_names();
 
 /// Creates a solver from options (a registered backend).

@@ -251,6 +251,74 @@ TEST(Arap, OneAndTwoThreadsAreBitIdentical) {
   }
 }
 
+TEST(Arap, AndersonKeepsTheEnergyMonotoneAndGetsCloserToTheMinimum) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapDeformer arap;
+  ArapOptions o;
+  o.tolerance = 0.0;
+  o.max_iterations = 2000;
+  arap.precompute(b.mesh.V, b.mesh.F, b.constrained, o);
+  const ArapResult reference = arap.solve(b.targets);  // plain, 2000 iterations
+  const double e_min = reference.energy.back();
+  o.max_iterations = 25;
+  arap.set_options(o);
+  const ArapResult plain = arap.solve(b.targets);
+  o.anderson = 5;
+  arap.set_options(o);
+  const ArapResult accelerated = arap.solve(b.targets);
+  ASSERT_EQ(accelerated.iterations, 25);
+  ASSERT_EQ(accelerated.energy.size(), 26u);
+  for (std::size_t k = 1; k < accelerated.energy.size(); ++k)
+    EXPECT_LE(accelerated.energy[k], accelerated.energy[k - 1]) << "iteration " << k;
+  EXPECT_EQ(plain.anderson_rejected, 0);
+  EXPECT_LT(accelerated.anderson_rejected, accelerated.iterations);
+  // The excess energy over the minimum shrinks much faster.
+  const double plain_gap = plain.energy.back() - e_min;
+  const double accelerated_gap = accelerated.energy.back() - e_min;
+  EXPECT_GT(plain_gap, 0.0);
+  EXPECT_LT(accelerated_gap, 0.1 * plain_gap)
+      << "plain " << plain.energy.back() << ", Anderson " << accelerated.energy.back()
+      << ", minimum " << e_min;
+  for (std::size_t k = 0; k < b.constrained.size(); ++k)
+    EXPECT_EQ(accelerated.positions.row(b.constrained[k]),
+              b.targets.row(static_cast<Eigen::Index>(k)));
+}
+
+TEST(Arap, AndersonConvergesToThePlainIterationsMinimizer) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapOptions o;
+  o.tolerance = 1e-12;
+  o.max_iterations = 3000;
+  const ArapResult plain = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  o.anderson = 5;
+  const ArapResult accelerated =
+      arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  EXPECT_TRUE(accelerated.converged);
+  EXPECT_LT(accelerated.iterations, plain.iterations / 2)
+      << "plain " << plain.iterations << ", Anderson " << accelerated.iterations;
+  EXPECT_LT((accelerated.positions - plain.positions).cwiseAbs().maxCoeff(),
+            1e-4 * diagonal(b.mesh.V));
+}
+
+TEST(Arap, AndersonIsBitIdenticalForAnyThreadCount) {
+  const BentPatch b = bent_bump_patch(65, 0.5);
+  ArapOptions o;
+  o.max_iterations = 15;
+  o.tolerance = 0.0;
+  o.anderson = 4;
+  std::vector<ArapResult> results;
+  for (int threads : {1, 2, 3}) {
+    o.num_threads = threads;
+    results.push_back(arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o));
+  }
+  for (std::size_t k = 1; k < results.size(); ++k) {
+    EXPECT_EQ(0, std::memcmp(results[k].positions.data(), results[0].positions.data(),
+                             sizeof(double) * static_cast<std::size_t>(results[0].positions.size())));
+    EXPECT_EQ(results[k].energy, results[0].energy);
+    EXPECT_EQ(results[k].anderson_rejected, results[0].anderson_rejected);
+  }
+}
+
 TEST(Arap, FactorizationIsReusedForNewTargetsAndRedoneForANewSet) {
   const BentPatch b = bent_bump_patch(33, 0.5);
   ArapDeformer arap;
@@ -360,6 +428,11 @@ TEST(Arap, InvalidInputThrowsClearErrors) {
   ArapOptions bad;
   bad.max_iterations = -1;
   expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "max_iterations");
+  bad = {};
+  bad.anderson = -1;
+  expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "anderson must be in [0, 50]");
+  bad.anderson = 51;
+  expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "anderson must be in [0, 50]");
   bad = {};
   bad.backend = "nonsense";
   expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "nonsense");

@@ -204,13 +204,32 @@ TEST(Segment, ScoresAreFiniteInUnitIntervalAndDeterministic) {
 TEST(Segment, BackendsAgree) {
   const auto p = make_patch(synth::FeatureKind::cage, 65);
   SegmentOptions o;
+  ASSERT_EQ(o.solver, "cg-jacobi");
   const auto a = segment(p.mesh, o);
-  o.solver = "ldlt";
-  const auto b = segment(p.mesh, o);
-  EXPECT_EQ(a.feature, b.feature);
-  double d = 0.0;
-  for (std::size_t i = 0; i < a.score.size(); ++i) d = std::max(d, std::abs(a.score[i] - b.score[i]));
-  EXPECT_LT(d, 1e-8);
+  for (const char* name : {"ldlt", "cholmod", "cg"}) {
+    o.solver = name;
+    const auto b = segment(p.mesh, o);
+    EXPECT_EQ(a.feature, b.feature) << name;
+    double d = 0.0, s = 0.0;
+    for (std::size_t i = 0; i < a.score.size(); ++i) d = std::max(d, std::abs(a.score[i] - b.score[i]));
+    for (Eigen::Index i = 0; i < a.smoothed.rows(); ++i)
+      s = std::max(s, (a.smoothed.row(i) - b.smoothed.row(i)).norm());
+    EXPECT_LT(d, 1e-8) << name;
+    EXPECT_LT(s, 1e-9 * a.diagnostics.mean_edge_length) << name;
+  }
+}
+
+TEST(Segment, SmoothingStepIsWellConditionedForJacobiCg) {
+  // M − tL with t = λh̄² is a small perturbation of the mass matrix: the
+  // default Jacobi-preconditioned CG needs a handful of iterations, at
+  // every resolution (so the stage needs no factorization).
+  for (int res : {33, 129}) {
+    const auto p = make_patch(synth::FeatureKind::bump, res);
+    const auto r = segment(p.mesh);
+    EXPECT_TRUE(r.diagnostics.smoothing_solve.converged);
+    EXPECT_LE(r.diagnostics.smoothing_solve.iterations, 40) << res;
+    EXPECT_LT(r.diagnostics.smoothing_solve.relative_residual, 1e-9) << res;
+  }
 }
 
 TEST(Segment, BoundaryVerticesAreSmoothAndFixedInSmoothing) {
