@@ -12,9 +12,15 @@
 //     s_fit_region + s_fit_param_patch + s_fit_param_region + s_fit_align +
 //     s_fit_map + the fit's own checks), s_reconstruct (with rec_precompute,
 //     rec_solve and the method's own m.*seconds*), s_total;
-//   plus ARAP iterations, flipped smooth faces, vertex counts, region growths
-//   and the heap counters of bench/heap_stats.h (alloc_MiB, heap_peak_MiB,
+//   plus ARAP iterations, whether it converged and its final energy
+//   (rec_energy), flipped smooth faces, vertex counts, region growths and the
+//   heap counters of bench/heap_stats.h (alloc_MiB, heap_peak_MiB,
 //   rss_peak_MiB).
+//
+//   BM_Transfer/arap-plain/<resolution>   the same with the reconstruction's
+//   plain local-global ARAP (no Anderson acceleration) and the
+//   segmentation's smoothing factored by cholmod: the configuration before
+//   those two defaults, for a same-run comparison.
 //
 // Methods: arap, biharmonic, lattice; BLEND_BENCH_METHODS=a,b,c replaces the
 // list (any registered name, e.g. a method of your own linked in here).
@@ -37,10 +43,14 @@ namespace {
 
 using namespace blend;
 
-void BM_Transfer(benchmark::State& state, const std::string& method) {
+void BM_Transfer(benchmark::State& state, const std::string& method, bool plain) {
   const auto& in = blend::bench::pipeline_input(static_cast<int>(state.range(0)));
   TransferOptions o;
   o.reconstruct.method = method;
+  if (plain) {
+    o.reconstruct.arap.anderson = 0;
+    o.segment.solver = "cholmod";
+  }
   TransferResult r;
   std::map<std::string, double> sum;
   int runs = 0;
@@ -81,19 +91,25 @@ void BM_Transfer(benchmark::State& state, const std::string& method) {
   state.counters["region_growths"] = r.fit.region_growths;
   state.counters["features"] = static_cast<double>(r.segmentation.feature.size());
   state.counters["iterations"] = r.reconstruction.iterations;
+  state.counters["converged"] = r.reconstruction.converged ? 1 : 0;
+  if (!r.reconstruction.energy.empty()) state.counters["rec_energy"] = r.reconstruction.energy.back();
   state.counters["flipped_smooth"] = r.reconstruction.flipped_smooth_faces;
-  state.SetLabel(method);
+  state.SetLabel(plain ? method + " (plain ARAP, cholmod smoothing)" : method);
 }
 
 const bool registered = [] {
   for (const auto& m : blend::bench::reconstruction_methods())
-    for (int64_t r : blend::bench::pipeline_resolutions())
-      benchmark::RegisterBenchmark(("BM_Transfer/" + m).c_str(), BM_Transfer, m)
-          ->Arg(r)
-          ->Unit(benchmark::kSecond)
-          ->Iterations(r >= 300 ? 1 : 3)
-          ->UseRealTime()
-          ->MeasureProcessCPUTime();
+    for (bool plain : {false, true}) {
+      if (plain && m != "arap") continue;
+      const std::string name = "BM_Transfer/" + m + (plain ? "-plain" : "");
+      for (int64_t r : blend::bench::pipeline_resolutions())
+        benchmark::RegisterBenchmark(name.c_str(), BM_Transfer, m, plain)
+            ->Arg(r)
+            ->Unit(benchmark::kSecond)
+            ->Iterations(r >= 300 ? 1 : 3)
+            ->UseRealTime()
+            ->MeasureProcessCPUTime();
+    }
   return true;
 }();
 
