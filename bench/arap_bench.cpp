@@ -8,6 +8,13 @@
 //   BM_ArapPrecompute/<level>          cell data + K_ff analysis + factorization
 //   BM_ArapIteration/<level>/<threads> one local-global iteration (manual time:
 //                                      the mean over 10 iterations of a solve)
+//   BM_ArapToTolerance/<level>/<m>     a whole solve from the rest pose to
+//                                      relative energy change 1e-6 (at most
+//                                      1000 iterations, 2 threads), plain
+//                                      (m = 0) or Anderson-accelerated with
+//                                      history m; counters: iterations,
+//                                      converged, final energy, rejected
+//                                      extrapolations
 //   BM_BiharmonicPrecompute/<level>, BM_BiharmonicSolve/<level>
 //
 // Run with the heap controlled (DESIGN.md §5), e.g. (one line)
@@ -72,6 +79,26 @@ void BM_ArapIteration(benchmark::State& state) {
   state.counters["global_s"] = global / iterations;
 }
 
+void BM_ArapToTolerance(benchmark::State& state) {
+  const Problem& p = problem(static_cast<int>(state.range(0)));
+  blend::solvers::ArapOptions o;
+  o.num_threads = 2;
+  o.tolerance = 1e-6;
+  o.max_iterations = 1000;
+  o.anderson = static_cast<int>(state.range(1));
+  blend::solvers::ArapDeformer arap;
+  arap.precompute(p.V, p.F, p.pinned, o);
+  blend::solvers::ArapResult r;
+  for (auto _ : state) r = arap.solve(p.targets);
+  add_size_counters(state, p);
+  state.counters["iterations"] = r.iterations;
+  state.counters["converged"] = r.converged ? 1 : 0;
+  state.counters["energy"] = r.energy.back();
+  state.counters["rejected"] = r.anderson_rejected;
+  state.counters["local_s"] = r.local_step_seconds;
+  state.counters["global_s"] = r.global_step_seconds;
+}
+
 void BM_BiharmonicPrecompute(benchmark::State& state) {
   const Problem& p = problem(static_cast<int>(state.range(0)));
   for (auto _ : state) {
@@ -106,6 +133,9 @@ void register_all() {
     for (int64_t t : {1, 2})
       benchmark::RegisterBenchmark("BM_ArapIteration", BM_ArapIteration)
           ->Args({l, t})->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(l >= 2 ? 2 : 5);
+    for (int64_t m : {0, 5})
+      benchmark::RegisterBenchmark("BM_ArapToTolerance", BM_ArapToTolerance)
+          ->Args({l, m})->Unit(benchmark::kSecond)->Iterations(1);
     benchmark::RegisterBenchmark("BM_BiharmonicPrecompute", BM_BiharmonicPrecompute)
         ->Arg(l)->Unit(benchmark::kMillisecond)->Iterations(l >= 2 ? 1 : 3);
     benchmark::RegisterBenchmark("BM_BiharmonicSolve", BM_BiharmonicSolve)
