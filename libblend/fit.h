@@ -58,8 +58,9 @@ struct FitOptions {
   double grow_factor = 1.5;
   /// Options of both flattenings. LSCM start for the base region (exact for
   /// developable pieces, so ARAP needs few iterations; falls back to Tutte
-  /// when it flips a triangle).
-  ParameterizeOptions parameterize{.arap = {.init = solvers::ArapInit::lscm}};
+  /// when it flips a triangle); Anderson-accelerated ARAP iterations
+  /// (history 5; docs/parameterization.md), anderson = 0 for the plain ones.
+  ParameterizeOptions parameterize{.arap = {.init = solvers::ArapInit::lscm, .anderson = 5}};
   /// The thin-plate's start, replacing parameterize.arap.init for it: the
   /// projection onto its least-squares plane (a thin-plate is nearly flat,
   /// so this is nearly an isometry and costs no linear solve; it falls back

@@ -14,6 +14,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "solvers/anderson.h"
 #include "solvers/quadratic.h"
 
 namespace blend::solvers {
@@ -769,6 +770,7 @@ void check_options(const ArapParamOptions& options) {
   if (!(options.step_fraction > 0.0 && options.step_fraction < 1.0))
     fail("step_fraction must be in (0, 1)");
   if (options.threads < 0) fail("threads must be >= 0 (0: hardware concurrency)");
+  if (options.anderson < 0 || options.anderson > 50) fail("anderson must be in [0, 50]");
   const auto names = linear_solver_names();
   if (std::find(names.begin(), names.end(), options.backend) == names.end())
     make_linear_solver(options.backend);  // throws, listing the known names
@@ -935,6 +937,11 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   }
   constexpr int kBlockedIterations = 5;
   int blocked_in_a_row = 0;
+  // Anderson acceleration on the flattened (row-major) UV array.
+  std::unique_ptr<AndersonAccelerator> anderson;
+  if (im.opt.anderson > 0 && !im.sd && im.opt.line_search && im.n > 0)
+    anderson = std::make_unique<AndersonAccelerator>(2 * im.n, im.opt.anderson,
+                                                     std::max(1, im.threads));
   for (int it = 0; it < im.opt.max_iterations && !rep.converged; ++it) {
     im.u_prev = uv;
     auto tg = Clock::now();
@@ -945,13 +952,38 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
     }
     rep.global_seconds += seconds_since(tg);
 
+    double E_new = E;
+    double tau = 1.0;
+    bool extrapolated = false;
+    if (anderson) {
+      auto ta = Clock::now();
+      const Eigen::Map<const Eigen::VectorXd> x(im.u_prev.data(), 2 * im.n);
+      const Eigen::Map<const Eigen::VectorXd> g(im.u_glob.data(), 2 * im.n);
+      const Eigen::VectorXd& proposal = anderson->step(x, g);
+      if (anderson->history_used() > 0) {
+        Eigen::Map<Eigen::VectorXd>(uv.data(), 2 * im.n) = proposal;
+        rep.line_search_seconds += seconds_since(ta);
+        tl = Clock::now();
+        E_new = im.local(uv, bad);
+        rep.local_seconds += seconds_since(tl);
+        extrapolated = bad == 0 && E_new < E;
+        if (extrapolated) {
+          ++rep.anderson_accepted;
+        } else {
+          ++rep.anderson_rejected;
+        }
+      } else {
+        rep.line_search_seconds += seconds_since(ta);
+      }
+    }
+    if (!extrapolated) {
     auto ts = Clock::now();
     const double tmax = im.opt.line_search ? im.max_step() : 2.0 / im.opt.step_fraction;
-    double tau = tmax > 1.0 / im.opt.step_fraction ? 1.0 : im.opt.step_fraction * tmax;
+    tau = tmax > 1.0 / im.opt.step_fraction ? 1.0 : im.opt.step_fraction * tmax;
     tau = std::min(tau, 1.0);
     rep.line_search_seconds += seconds_since(ts);
 
-    double E_new = E;
+    E_new = E;
     for (int halvings = 0;; ++halvings) {
       ts = Clock::now();
       im.blend_into(uv, tau);
@@ -970,6 +1002,7 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
       }
       tau *= 0.5;
     }
+    }  // !extrapolated
     if (tau < 1.0) ++rep.limited_steps;
     rep.min_step = std::min(rep.min_step, tau);
     std::swap(im.positive, im.positive_new);

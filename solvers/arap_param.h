@@ -153,6 +153,14 @@ struct ArapParamOptions {
   bool line_search = true;
   /// Keep the normalised energy after every iteration in the report.
   bool record_history = true;
+  /// Anderson acceleration (solvers/anderson.h) with this history, in
+  /// [0, 50]; 0 (default) is the plain iteration. ARAP energy only (ignored
+  /// for symmetric Dirichlet). Each iteration first tries the extrapolation
+  /// of the last global steps and keeps it only if no triangle flips and the
+  /// energy drops below the current one; otherwise the usual flip-free line
+  /// search runs on the plain global step, so the guarantees (no flips,
+  /// energy non-increasing) are those of the plain iteration.
+  int anderson = 0;
 };
 
 /// Throws SolverError ("ARAP parameterization: ...") for invalid options,
@@ -200,6 +208,10 @@ struct ArapParamReport {
   double local_seconds = 0.0;       ///< of which local steps (+ energy)
   double global_seconds = 0.0;      ///< of which right-hand sides + back-substitutions
   double line_search_seconds = 0.0; ///< of which line searches
+  /// Anderson extrapolations taken / refused (flip or no energy decrease);
+  /// both 0 when options.anderson = 0.
+  int anderson_accepted = 0;
+  int anderson_rejected = 0;
   double seconds_per_iteration() const {
     return iterations > 0 ? solve_seconds / iterations : 0.0;
   }

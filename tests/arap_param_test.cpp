@@ -173,6 +173,55 @@ TEST(ArapParam, EnergyNeverIncreasesAndNoTriangleFlips) {
   EXPECT_EQ(blend::solvers::uv_distortion(m.V, m.F, r.uv).flipped, 0);
 }
 
+TEST(ArapParam, AndersonConvergesInFewerIterationsWithoutFlips) {
+  for (int res : {33, 65}) {
+    const VF m = bumpy_sphere_patch(res);
+    ArapParamOptions o{.max_iterations = 500, .relative_tolerance = 1e-9};
+    const auto plain = arap_parameterize(m.V, m.F, o);
+    o.anderson = 5;
+    const auto fast = arap_parameterize(m.V, m.F, o);
+    ASSERT_TRUE(plain.report.converged);
+    ASSERT_TRUE(fast.report.converged);
+    EXPECT_EQ(plain.report.anderson_accepted + plain.report.anderson_rejected, 0);
+    EXPECT_GT(fast.report.anderson_accepted, 0);
+    EXPECT_LT(fast.report.iterations, plain.report.iterations)
+        << "plain " << plain.report.iterations << ", Anderson " << fast.report.iterations;
+    // Same minimum (the energy is flat there, so compare energies tightly
+    // and the maps loosely), no flips, energy never rises.
+    EXPECT_LE(fast.report.energy, plain.report.energy * (1.0 + 1e-5));
+    EXPECT_EQ(fast.report.flipped, 0);
+    EXPECT_GT(min_signed_area(m.F, fast.uv), 0.0);
+    const auto& h = fast.report.energy_history;
+    for (std::size_t k = 1; k < h.size(); ++k) EXPECT_LE(h[k], h[k - 1]) << "iteration " << k;
+    std::printf("res %d: plain %d iterations (E %.6g), Anderson %d (E %.6g, %d taken, %d refused)\n",
+                res, plain.report.iterations, plain.report.energy, fast.report.iterations,
+                fast.report.energy, fast.report.anderson_accepted, fast.report.anderson_rejected);
+  }
+}
+
+TEST(ArapParam, AndersonKeepsAStronglyDistortedPatchInjective) {
+  blend::synth::BumpOptions o;
+  o.patch.resolution = 21;
+  o.count = 2;
+  o.amplitude = 0.35;
+  o.sigma = 0.06;
+  const auto p = blend::synth::bump_patch(o);
+  const VF m = from_mesh(p.mesh);
+  const auto r = arap_parameterize(m.V, m.F, {.max_iterations = 300, .anderson = 5});
+  EXPECT_EQ(r.report.flipped, 0);
+  EXPECT_GT(min_signed_area(m.F, r.uv), 0.0);
+  const auto& h = r.report.energy_history;
+  for (std::size_t k = 1; k < h.size(); ++k) EXPECT_LE(h[k], h[k - 1]) << "iteration " << k;
+}
+
+TEST(ArapParam, AndersonResultDoesNotDependOnThreadCount) {
+  const VF m = bumpy_sphere_patch(65);
+  const auto r1 = arap_parameterize(m.V, m.F, {.max_iterations = 30, .threads = 1, .anderson = 4});
+  const auto r2 = arap_parameterize(m.V, m.F, {.max_iterations = 30, .threads = 2, .anderson = 4});
+  EXPECT_EQ(r1.report.energy_history, r2.report.energy_history);
+  EXPECT_EQ((r1.uv - r2.uv).cwiseAbs().maxCoeff(), 0.0);
+}
+
 TEST(ArapParam, LineSearchKeepsAStronglyDistortedPatchInjective) {
   // Tall bumps on a coarse grid: the unconstrained global step flips
   // triangles, so the line search must shorten steps.
@@ -306,6 +355,8 @@ TEST(ArapParam, RejectsInvalidInput) {
     EXPECT_THROW(arap_parameterize(V, m.F), SolverError);
   }
   EXPECT_THROW(arap_parameterize(m.V, m.F, {.step_fraction = 1.0}), SolverError);
+  EXPECT_THROW(arap_parameterize(m.V, m.F, {.anderson = -1}), SolverError);
+  EXPECT_THROW(arap_parameterize(m.V, m.F, {.anderson = 51}), SolverError);
   EXPECT_THROW(arap_parameterize(m.V, m.F, {.max_iterations = -1}), SolverError);
   EXPECT_THROW(arap_parameterize(m.V, m.F, {.backend = "nope"}), SolverError);
   // solve() refuses a start with a flipped triangle.
