@@ -2,7 +2,11 @@
 // Loop-subdivided 0–2 times (11k, 45k, 181k vertices): Tutte
 // initialisation, precompute (frames, stiffness, analysis + factorization)
 // and one local-global iteration (local step + 2-column back-substitution +
-// flip-preventing line search), timed separately, on 1 and 2 threads.
+// flip-preventing line search), timed separately, on 1 and 2 threads; and
+// BM_ToTolerance/<levels>/<m>: the whole solve from the Tutte start to the
+// default relative tolerance (1e-6), 2 threads, plain (m = 0) or
+// Anderson-accelerated with history m (iterations, energy, extrapolations
+// taken / refused as counters).
 //
 // Anchor (issue 4, same machine kind, one thread): libigl's 2-D arap on the
 // 181,745-vertex mesh: 2.5 s harmonic init, 3.9 s precompute, 0.12 s per
@@ -124,6 +128,28 @@ void BM_Iteration(benchmark::State& state) {
   state.counters["line_s_per_it"] = line / iters;
 }
 
+void BM_ToTolerance(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  ArapParameterizer p;
+  p.precompute(in.V, in.F,
+               {.threads = 2, .record_history = false, .anderson = static_cast<int>(state.range(1))});
+  const MatX2 start = p.initialize();
+  blend::solvers::ArapParamReport r;
+  for (auto _ : state) {
+    state.PauseTiming();
+    MatX2 uv = start;
+    state.ResumeTiming();
+    r = p.solve(uv);
+  }
+  state.counters["vertices"] = static_cast<double>(in.V.rows());
+  state.counters["iterations"] = r.iterations;
+  state.counters["converged"] = r.converged ? 1 : 0;
+  state.counters["energy"] = r.energy;
+  state.counters["flipped"] = r.flipped;
+  state.counters["taken"] = r.anderson_accepted;
+  state.counters["refused"] = r.anderson_rejected;
+}
+
 void args(benchmark::internal::Benchmark* b) {
   for (int64_t levels : blend::bench::levels())
     for (int threads : {1, 2}) b->Args({levels, threads});
@@ -134,6 +160,10 @@ BENCHMARK(BM_Precompute)->Apply(args);
 BENCHMARK(BM_TutteInit)->Apply(args);
 BENCHMARK(BM_PrecomputeAndInit)->Apply(args);
 BENCHMARK(BM_Iteration)->Apply(args);
+BENCHMARK(BM_ToTolerance)
+    ->ArgsProduct({{0, 1, 2}, {0, 5}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 }  // namespace
 

@@ -17,10 +17,11 @@
 //   heap counters of bench/heap_stats.h (alloc_MiB, heap_peak_MiB,
 //   rss_peak_MiB).
 //
-//   BM_Transfer/arap-plain/<resolution>   the same with the reconstruction's
-//   plain local-global ARAP (no Anderson acceleration) and the
-//   segmentation's smoothing factored by cholmod: the configuration before
-//   those two defaults, for a same-run comparison.
+//   BM_Transfer/arap-plain/<resolution>   the same with plain local-global
+//   iterations (no Anderson acceleration) in the fit's flattenings and the
+//   reconstruction's ARAP, and the segmentation's smoothing factored by
+//   cholmod: the configuration before those defaults, for a same-run
+//   comparison.
 //
 // Methods: arap, biharmonic, lattice; BLEND_BENCH_METHODS=a,b,c replaces the
 // list (any registered name, e.g. a method of your own linked in here).
@@ -49,6 +50,7 @@ void BM_Transfer(benchmark::State& state, const std::string& method, bool plain)
   o.reconstruct.method = method;
   if (plain) {
     o.reconstruct.arap.anderson = 0;
+    o.fit.parameterize.arap.anderson = 0;
     o.segment.solver = "cholmod";
   }
   TransferResult r;
@@ -94,6 +96,8 @@ void BM_Transfer(benchmark::State& state, const std::string& method, bool plain)
   state.counters["converged"] = r.reconstruction.converged ? 1 : 0;
   if (!r.reconstruction.energy.empty()) state.counters["rec_energy"] = r.reconstruction.energy.back();
   state.counters["flipped_smooth"] = r.reconstruction.flipped_smooth_faces;
+  state.counters["uv_iterations"] = r.fit.patch_uv.report.iterations;
+  state.counters["uv_energy"] = r.fit.patch_uv.report.energy;
   state.SetLabel(plain ? method + " (plain ARAP, cholmod smoothing)" : method);
 }
 

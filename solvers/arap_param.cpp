@@ -939,6 +939,8 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   int blocked_in_a_row = 0;
   // Anderson acceleration on the flattened (row-major) UV array.
   std::unique_ptr<AndersonAccelerator> anderson;
+  constexpr int kMaxRefusedInARow = 3;
+  int refused_in_a_row = 0;
   if (im.opt.anderson > 0 && !im.sd && im.opt.line_search && im.n > 0)
     anderson = std::make_unique<AndersonAccelerator>(2 * im.n, im.opt.anderson,
                                                      std::max(1, im.threads));
@@ -969,8 +971,12 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
         extrapolated = bad == 0 && E_new < E;
         if (extrapolated) {
           ++rep.anderson_accepted;
+          refused_in_a_row = 0;
         } else {
           ++rep.anderson_rejected;
+          // Against the flip barrier the extrapolation keeps failing; stop
+          // paying for it.
+          if (++refused_in_a_row >= kMaxRefusedInARow) anderson.reset();
         }
       } else {
         rep.line_search_seconds += seconds_since(ta);

@@ -159,7 +159,9 @@ struct ArapParamOptions {
   /// of the last global steps and keeps it only if no triangle flips and the
   /// energy drops below the current one; otherwise the usual flip-free line
   /// search runs on the plain global step, so the guarantees (no flips,
-  /// energy non-increasing) are those of the plain iteration.
+  /// energy non-increasing) are those of the plain iteration. After 3
+  /// refusals in a row (typically: the flip barrier limits the steps) the
+  /// rest of the solve runs plain.
   int anderson = 0;
 };
 
