@@ -207,7 +207,9 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
     } else if (bilaplacian) {
       std::optional<solvers::MultigridHierarchy> h;
       if (which == 1) h = solvers::restrict_hierarchy(hierarchy(level).prolongation, sys.free);
-      s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h));
+      solvers::SplitBiLaplacianOptions so;
+      if (const char* e = std::getenv("BLEND_MG_INNER_TOL")) so.inner_tolerance = std::atof(e);
+      s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h), so);
     } else if (which == 1) {
       s = make_geometric_multigrid(hierarchy(level), {}, tight(), {.pcg = true});
     } else {
