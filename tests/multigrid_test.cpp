@@ -456,6 +456,36 @@ TEST(Multigrid, ParallelSmootherIsDeterministic) {
   EXPECT_EQ(SpMat(P1 - P2).norm(), 0.0);
 }
 
+TEST(Multigrid, BlockSolveEqualsColumnByColumnSolves) {
+  // Columns are solved together (one pass over the matrices for all of
+  // them) but each keeps its own iteration: the block result and the
+  // per-column histories equal separate one-column solves, bit for bit.
+  const Mesh& mesh = meshes()[1].mesh;
+  const SpMat A = screened(mesh, 100.0);
+  Eigen::MatrixXd B(A.rows(), 6);
+  B.leftCols(3) = rhs3(mesh);
+  B.col(3).setZero();  // a zero column is exact at x = 0
+  B.col(4) = 2.0 * B.col(0) - B.col(2);
+  B.col(5) = B.col(1).cwiseAbs();
+  for (bool pcg : {false, true}) {
+    MultigridSolver s(tight(), {.pcg = pcg});
+    s.compute(A);
+    const Eigen::MatrixXd X = s.solve(B);
+    const auto block_history = s.residual_history();
+    const int block_iterations = s.last_report().iterations;
+    EXPECT_TRUE(s.last_report().converged);
+    int most = 0;
+    for (Eigen::Index c = 0; c < B.cols(); ++c) {
+      const Eigen::MatrixXd x = s.solve(B.col(c));
+      EXPECT_EQ((x.col(0) - X.col(c)).cwiseAbs().maxCoeff(), 0.0) << "pcg " << pcg << " column " << c;
+      EXPECT_EQ(s.residual_history()[0], block_history[static_cast<std::size_t>(c)]) << c;
+      most = std::max(most, s.last_report().iterations);
+    }
+    EXPECT_EQ(block_iterations, most);
+    EXPECT_EQ(X.col(3).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
 TEST(Multigrid, FactoryAndRegistry) {
   const std::vector<std::string> names = solvers::available_linear_solver_names();
   EXPECT_NE(std::find(names.begin(), names.end(), "multigrid"), names.end());

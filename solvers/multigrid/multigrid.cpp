@@ -344,13 +344,19 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOption
 // ---- solver ----------------------------------------------------------------------
 
 struct MultigridSolver::Impl {
+  /// A block of right-hand sides / iterates: n × k, row-major, so that one
+  /// pass over a sparse row serves all k columns.
+  using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  /// Columns solved together (blocks of B are cut to this width).
+  static constexpr int kMaxBlock = 4;
+
   struct Level {
     SpMat A;  ///< full symmetric: column j is row j
     Eigen::VectorXd inv_diag;
     double lmax = 1.0;
     SpMat P;     ///< to the next coarser level; columns = rows of Pᵀ
     RowSpMat Pr; ///< the same, row-major (rows of P)
-    Eigen::VectorXd x, b, r, d, xn;
+    Block x, b, r, d, xn;
     bool parallel = false;
   };
 
@@ -364,40 +370,73 @@ struct MultigridSolver::Impl {
   int smoothing_steps = 2;
   MultigridCycle cycle_kind = MultigridCycle::V;
 
-  /// r = b − A x on level L.
-  void residual(Level& L, const Eigen::VectorXd& x, const Eigen::VectorXd& b, Eigen::VectorXd& r) {
-    const int* outer = L.A.outerIndexPtr();
-    const int* inner = L.A.innerIndexPtr();
-    const double* val = L.A.valuePtr();
-    const double* xp = x.data();
-    const double* bp = b.data();
-    double* rp = r.data();
-    pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
-      for (Index i = s; i < e; ++i) {
-        double acc = 0.0;
-        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p]];
-        rp[i] = bp[i] - acc;
+  /// Sizes every level's work blocks for k columns.
+  void set_width(int k) {
+    for (Level& L : levels) {
+      const Index n = L.A.rows();
+      if (L.x.rows() == n && L.x.cols() == k) continue;
+      L.x.setZero(n, k);
+      L.b.setZero(n, k);
+      L.r.setZero(n, k);
+      L.d.setZero(n, k);
+      L.xn.setZero(n, k);
+    }
+  }
+
+  /// Y = S X for a sparse matrix S stored by rows (CSR arrays `outer`,
+  /// `inner`, `val`), k columns; Y += when accumulate, Y = B − S X when
+  /// bminus is given.
+  template <int K>
+  static void spmm_rows(Index s, Index e, const int* outer, const int* inner, const double* val,
+                        const double* xp, double* yp, const double* bp, bool accumulate, int k) {
+    const int kk = K > 0 ? K : k;
+    for (Index i = s; i < e; ++i) {
+      double acc[kMaxBlock] = {0.0, 0.0, 0.0, 0.0};
+      for (int p = outer[i]; p < outer[i + 1]; ++p) {
+        const double v = val[p];
+        const double* xr = xp + static_cast<Index>(inner[p]) * kk;
+        for (int c = 0; c < kk; ++c) acc[c] += v * xr[c];
       }
+      double* yr = yp + i * kk;
+      if (bp) {
+        const double* br = bp + i * kk;
+        for (int c = 0; c < kk; ++c) yr[c] = br[c] - acc[c];
+      } else if (accumulate) {
+        for (int c = 0; c < kk; ++c) yr[c] += acc[c];
+      } else {
+        for (int c = 0; c < kk; ++c) yr[c] = acc[c];
+      }
+    }
+  }
+
+  static void spmm(Index s, Index e, const int* outer, const int* inner, const double* val,
+                   const double* xp, double* yp, const double* bp, bool accumulate, int k) {
+    switch (k) {  // fixed widths unroll the column loop
+      case 1: spmm_rows<1>(s, e, outer, inner, val, xp, yp, bp, accumulate, k); break;
+      case 3: spmm_rows<3>(s, e, outer, inner, val, xp, yp, bp, accumulate, k); break;
+      default: spmm_rows<0>(s, e, outer, inner, val, xp, yp, bp, accumulate, k); break;
+    }
+  }
+
+  /// R = B − A X on level L (A symmetric: its CSC arrays are its rows).
+  void residual(Level& L, const Block& X, const Block& B, Block& R) {
+    const int k = static_cast<int>(X.cols());
+    pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+      spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), X.data(), R.data(),
+           B.data(), false, k);
     });
   }
 
-  /// y = A x.
-  void apply(Level& L, const Eigen::VectorXd& x, Eigen::VectorXd& y) {
-    const int* outer = L.A.outerIndexPtr();
-    const int* inner = L.A.innerIndexPtr();
-    const double* val = L.A.valuePtr();
-    const double* xp = x.data();
-    double* yp = y.data();
+  /// Y = A X.
+  void apply(Level& L, const Block& X, Block& Y) {
+    const int k = static_cast<int>(X.cols());
     pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
-      for (Index i = s; i < e; ++i) {
-        double acc = 0.0;
-        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p]];
-        yp[i] = acc;
-      }
+      spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), X.data(), Y.data(),
+           nullptr, false, k);
     });
   }
 
-  /// Chebyshev smoothing of A x = b on level L (x in L.x; zero_initial: x = 0).
+  /// Chebyshev smoothing of A X = B on level L (X in L.x; zero_initial: X = 0).
   void smooth(Level& L, bool zero_initial) {
     const double lmax = L.lmax;
     const double lmin = lmax / chebyshev_ratio;
@@ -405,93 +444,92 @@ struct MultigridSolver::Impl {
     const double delta = 0.5 * (lmax - lmin);
     const double sigma = theta / delta;
     double rho = 1.0 / sigma;
-    const int* outer = L.A.outerIndexPtr();
-    const int* inner = L.A.innerIndexPtr();
-    const double* val = L.A.valuePtr();
-    const double* bp = L.b.data();
+    const int k = static_cast<int>(L.x.cols());
     const double* dinv = L.inv_diag.data();
-    double* dp = L.d.data();
-    for (int k = 0; k < smoothing_steps; ++k) {
+    for (int step = 0; step < smoothing_steps; ++step) {
       double c1 = 0.0, c2 = 1.0 / theta;
-      if (k > 0) {
+      if (step > 0) {
         const double rho_new = 1.0 / (2.0 * sigma - rho);
         c1 = rho_new * rho;
         c2 = 2.0 * rho_new / delta;
         rho = rho_new;
       }
+      const double* bp = L.b.data();
       const double* xp = L.x.data();
+      double* dp = L.d.data();
       double* xn = L.xn.data();
-      if (k == 0 && zero_initial) {
+      double* rp = L.r.data();
+      if (step == 0 && zero_initial) {
         pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
-          for (Index i = s; i < e; ++i) {
-            dp[i] = c2 * dinv[i] * bp[i];
-            xn[i] = dp[i];
-          }
+          for (Index i = s; i < e; ++i)
+            for (int c = 0; c < k; ++c) {
+              const Index q = i * k + c;
+              dp[q] = c2 * dinv[i] * bp[q];
+              xn[q] = dp[q];
+            }
         });
       } else {
         pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
-          for (Index i = s; i < e; ++i) {
-            double acc = 0.0;
-            for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p]];
-            dp[i] = c1 * dp[i] + c2 * dinv[i] * (bp[i] - acc);
-            xn[i] = xp[i] + dp[i];
-          }
+          // r = b − A x for this chunk's rows, then the Chebyshev update.
+          spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), xp, rp, bp, false,
+               k);
+          for (Index i = s; i < e; ++i)
+            for (int c = 0; c < k; ++c) {
+              const Index q = i * k + c;
+              dp[q] = c1 * dp[q] + c2 * dinv[i] * rp[q];
+              xn[q] = xp[q] + dp[q];
+            }
         });
       }
       L.x.swap(L.xn);
     }
   }
 
-  /// One cycle on level l for A x = b (L.b), improving L.x.
+  /// One cycle on level l for A X = B (L.b), improving L.x.
   void cycle(std::size_t l, bool zero_initial) {
     Level& L = levels[l];
+    const int k = static_cast<int>(L.x.cols());
     if (l + 1 == levels.size()) {
-      L.x = coarse.solve(L.b);
+      const Eigen::MatrixXd rhs = L.b;  // the coarse factor solves column-major blocks
+      L.x = coarse.solve(rhs);
       return;
     }
     smooth(L, zero_initial);
     residual(L, L.x, L.b, L.r);
     Level& C = levels[l + 1];
-    {  // C.b = Pᵀ r
-      const int* outer = L.P.outerIndexPtr();
-      const int* inner = L.P.innerIndexPtr();
-      const double* val = L.P.valuePtr();
-      const double* rp = L.r.data();
-      double* bp = C.b.data();
-      pool.run(L.P.cols(), L.parallel, [&](Index s, Index e) {
-        for (Index j = s; j < e; ++j) {
-          double acc = 0.0;
-          for (int p = outer[j]; p < outer[j + 1]; ++p) acc += val[p] * rp[inner[p]];
-          bp[j] = acc;
-        }
-      });
-    }
+    // C.b = Pᵀ R (P's CSC columns are the rows of Pᵀ).
+    pool.run(L.P.cols(), L.parallel, [&](Index s, Index e) {
+      spmm(s, e, L.P.outerIndexPtr(), L.P.innerIndexPtr(), L.P.valuePtr(), L.r.data(), C.b.data(),
+           nullptr, false, k);
+    });
     C.x.setZero();
     cycle(l + 1, true);
     if (cycle_kind == MultigridCycle::W && l + 2 < levels.size()) cycle(l + 1, false);
-    {  // x += P x_c
-      const int* outer = L.Pr.outerIndexPtr();
-      const int* inner = L.Pr.innerIndexPtr();
-      const double* val = L.Pr.valuePtr();
-      const double* cp = C.x.data();
-      double* xp = L.x.data();
-      pool.run(L.Pr.rows(), L.parallel, [&](Index s, Index e) {
-        for (Index i = s; i < e; ++i) {
-          double acc = 0.0;
-          for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * cp[inner[p]];
-          xp[i] += acc;
-        }
-      });
-    }
+    // X += P X_c.
+    pool.run(L.Pr.rows(), L.parallel, [&](Index s, Index e) {
+      spmm(s, e, L.Pr.outerIndexPtr(), L.Pr.innerIndexPtr(), L.Pr.valuePtr(), C.x.data(),
+           L.x.data(), nullptr, true, k);
+    });
     smooth(L, false);
   }
 
-  /// z = C r (one cycle from zero).
-  void precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) {
-    levels[0].b = r;
+  /// Per-column dot products of two n × k blocks, summed serially in row
+  /// order (deterministic).
+  static void column_dots(const Block& A, const Block& B, double* out) {
+    const Index k = A.cols();
+    for (Index c = 0; c < k; ++c) out[c] = 0.0;
+    const double* a = A.data();
+    const double* b = B.data();
+    for (Index i = 0; i < A.rows(); ++i)
+      for (Index c = 0; c < k; ++c) out[c] += a[i * k + c] * b[i * k + c];
+  }
+
+  /// Z = C R (one cycle from zero), k columns.
+  void precondition(const Block& R, Block& Z) {
+    levels[0].b = R;
     levels[0].x.setZero();
     cycle(0, true);
-    z = levels[0].x;
+    Z = levels[0].x;
   }
 };
 
@@ -581,7 +619,6 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     L.inv_diag = d.cwiseInverse();
     L.lmax = lambda_max_jacobi(L.A, L.inv_diag);
     L.parallel = n >= mg_.parallel_min_rows;
-    L.x = L.b = L.r = L.d = L.xn = Eigen::VectorXd::Zero(n);
     bool coarsest = true;
     if (geometric_) {
       if (l < geometric_->prolongations.size()) {
@@ -617,6 +654,7 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
 
 Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   Impl& im = *impl_;
+  using Block = Impl::Block;
   const LinearSolverOptions& o = options();
   const int max_it = o.max_iterations > 0 ? o.max_iterations : mg_.default_max_iterations;
   const double tol = o.tolerance;
@@ -626,64 +664,130 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   history_.assign(static_cast<std::size_t>(B.cols()), {});
   report_.converged = true;
   report_.iterations = 0;
-  Eigen::VectorXd r(n), x(n), p(n), q(n), z(n);
-  for (Index c = 0; c < B.cols(); ++c) {
-    std::vector<double>& hist = history_[static_cast<std::size_t>(c)];
-    const Eigen::VectorXd b = B.col(c);
-    const double bn = b.norm();
-    if (bn == 0.0) continue;  // x = 0 is exact
-    bool ok = false;
-    int it = 0;
-    x.setZero();
+  // Columns with a zero right-hand side are exact at x = 0; the others are
+  // solved in blocks of up to kMaxBlock columns, each column with its own
+  // iteration (scalars, stopping) but sharing every pass over the matrices.
+  std::vector<Index> todo;
+  for (Index c = 0; c < B.cols(); ++c)
+    if (B.col(c).norm() != 0.0) todo.push_back(c);
+  for (std::size_t first = 0; first < todo.size(); first += Impl::kMaxBlock) {
+    const int k = static_cast<int>(std::min<std::size_t>(Impl::kMaxBlock, todo.size() - first));
+    im.set_width(k);
+    Block b(n, k);
+    for (int c = 0; c < k; ++c) b.col(c) = B.col(todo[first + c]);
+    double bn[Impl::kMaxBlock], rr[Impl::kMaxBlock];
+    Impl::column_dots(b, b, bn);
+    for (int c = 0; c < k; ++c) bn[c] = std::sqrt(bn[c]);
+    bool active[Impl::kMaxBlock], ok[Impl::kMaxBlock];
+    int its[Impl::kMaxBlock];
+    for (int c = 0; c < k; ++c) {
+      active[c] = true;
+      ok[c] = false;
+      its[c] = 0;
+    }
+    auto hist = [&](int c) -> std::vector<double>& {
+      return history_[static_cast<std::size_t>(todo[first + c])];
+    };
+    auto store = [&](int c, const Block& x) { X.col(todo[first + c]) = x.col(c); };
+    auto any_active = [&] {
+      for (int c = 0; c < k; ++c)
+        if (active[c]) return true;
+      return false;
+    };
+    Block r(n, k);
     if (!mg_.pcg) {
       F.b = b;
       F.x.setZero();
-      while (it < max_it) {
+      for (int it = 0; it < max_it && any_active(); ++it) {
         im.cycle(0, it == 0);
-        ++it;
         im.residual(F, F.x, F.b, r);
-        const double rel = r.norm() / bn;
-        hist.push_back(rel);
-        if (!std::isfinite(rel) || rel > 1e6) break;  // diverging: report
-        if (rel <= tol) {
-          ok = true;
-          break;
+        Impl::column_dots(r, r, rr);
+        for (int c = 0; c < k; ++c) {
+          if (!active[c]) continue;
+          const double rel = std::sqrt(rr[c]) / bn[c];
+          its[c] = it + 1;
+          hist(c).push_back(rel);
+          if (!std::isfinite(rel) || rel > 1e6) {  // diverging: report
+            active[c] = false;
+            store(c, F.x);
+          } else if (rel <= tol) {
+            active[c] = false;
+            ok[c] = true;
+            store(c, F.x);
+          }
         }
       }
-      x = F.x;
+      for (int c = 0; c < k; ++c)
+        if (active[c]) store(c, F.x);
     } else {
+      Block x = Block::Zero(n, k), p(n, k), q(n, k), z(n, k);
       r = b;
       im.precondition(r, z);
       p = z;
-      double rz = r.dot(z);
-      while (it < max_it) {
+      double rz[Impl::kMaxBlock], pq[Impl::kMaxBlock], alpha[Impl::kMaxBlock];
+      Impl::column_dots(r, z, rz);
+      for (int it = 0; it < max_it && any_active(); ++it) {
         im.apply(F, p, q);
-        const double pq = p.dot(q);
-        if (!(pq > 0.0) || !std::isfinite(rz)) break;  // not SPD (or preconditioner not)
-        const double alpha = rz / pq;
-        x.noalias() += alpha * p;
-        r.noalias() -= alpha * q;
-        ++it;
-        double rel = r.norm() / bn;
-        if (rel <= tol) {  // confirm with the true residual
-          im.residual(F, x, b, r);
-          rel = r.norm() / bn;
+        Impl::column_dots(p, q, pq);
+        for (int c = 0; c < k; ++c) {
+          alpha[c] = 0.0;
+          if (!active[c]) continue;
+          if (!(pq[c] > 0.0) || !std::isfinite(rz[c])) {  // not SPD (or preconditioner not)
+            active[c] = false;
+            continue;
+          }
+          alpha[c] = rz[c] / pq[c];
         }
-        hist.push_back(rel);
-        if (!std::isfinite(rel)) break;
-        if (rel <= tol) {
-          ok = true;
-          break;
+        for (Index i = 0; i < n; ++i)
+          for (int c = 0; c < k; ++c) {
+            x(i, c) += alpha[c] * p(i, c);
+            r(i, c) -= alpha[c] * q(i, c);
+          }
+        Impl::column_dots(r, r, rr);
+        bool recheck = false;
+        for (int c = 0; c < k; ++c)
+          if (active[c] && std::sqrt(rr[c]) / bn[c] <= tol) recheck = true;
+        if (recheck) {  // confirm with the true residual
+          Block rt(n, k);
+          im.residual(F, x, b, rt);
+          double rt2[Impl::kMaxBlock];
+          Impl::column_dots(rt, rt, rt2);
+          for (int c = 0; c < k; ++c)
+            if (active[c] && std::sqrt(rr[c]) / bn[c] <= tol) {
+              rr[c] = rt2[c];
+              r.col(c) = rt.col(c);
+            }
         }
+        for (int c = 0; c < k; ++c) {
+          if (!active[c]) continue;
+          const double rel = std::sqrt(rr[c]) / bn[c];
+          its[c] = it + 1;
+          hist(c).push_back(rel);
+          if (!std::isfinite(rel)) {
+            active[c] = false;
+          } else if (rel <= tol) {
+            active[c] = false;
+            ok[c] = true;
+          }
+        }
+        if (!any_active()) break;
         im.precondition(r, z);
-        const double rz_new = r.dot(z);
-        p = z + (rz_new / rz) * p;
-        rz = rz_new;
+        double rz_new[Impl::kMaxBlock], beta[Impl::kMaxBlock];
+        Impl::column_dots(r, z, rz_new);
+        for (int c = 0; c < k; ++c) {
+          beta[c] = active[c] ? rz_new[c] / rz[c] : 0.0;
+          if (active[c]) rz[c] = rz_new[c];
+        }
+        for (Index i = 0; i < n; ++i)
+          for (int c = 0; c < k; ++c)
+            if (active[c]) p(i, c) = z(i, c) + beta[c] * p(i, c);
       }
+      for (int c = 0; c < k; ++c) store(c, x);
     }
-    X.col(c) = x;
-    report_.converged = report_.converged && ok;
-    report_.iterations = std::max(report_.iterations, it);
+    for (int c = 0; c < k; ++c) {
+      report_.converged = report_.converged && ok[c];
+      report_.iterations = std::max(report_.iterations, its[c]);
+    }
   }
   return X;
 }
