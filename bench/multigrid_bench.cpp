@@ -12,6 +12,10 @@
 // live bytes before it, and "kept_MB" what the solver still holds after
 // solve (factor / hierarchy). Independent of glibc's trimming, unlike RSS.
 //
+// BLEND_BENCH_HUGE=1 adds the screened system at level 4 (2.9M vertices,
+// cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
+// bi-Laplacian solver's inner tolerance (default 1e-3).
+//
 // Run with the heap controlled (DESIGN.md §5):
 //   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295
 //   build-mg/bench/multigrid_bench   (same command line, tunables first)
@@ -22,6 +26,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <string>
 
 #include "bench/bench_support.h"
 #include "libblend/geometry.h"
@@ -248,6 +253,12 @@ void args_levels(benchmark::internal::Benchmark* b) {
 void args_levels_solvers(benchmark::internal::Benchmark* b) {
   for (int64_t l : levels()) {
     for (int64_t s : {0, 1, 2}) b->Args({l, s});
+  }
+  // Level 4 (2.9M vertices) on request: cholmod and algebraic only (the
+  // decimation hierarchy would take many minutes).
+  if (const char* e = std::getenv("BLEND_BENCH_HUGE"); e && std::string(e) == "1") {
+    b->Args({4, 0});
+    b->Args({4, 2});
   }
 }
 

@@ -58,6 +58,17 @@ VF bumpy_sphere_patch(int resolution) {
   return from_mesh(p.mesh);
 }
 
+/// Tall bumps on a coarse grid: the unconstrained global step flips
+/// triangles, so the line search must shorten steps.
+VF tall_bumps() {
+  blend::synth::BumpOptions o;
+  o.patch.resolution = 21;
+  o.count = 2;
+  o.amplitude = 0.35;
+  o.sigma = 0.06;
+  return from_mesh(blend::synth::bump_patch(o).mesh);
+}
+
 double min_signed_area(const MatX3int& F, const MatX2& uv) {
   return blend::solvers::signed_uv_areas(F, uv).minCoeff();
 }
@@ -200,14 +211,9 @@ TEST(ArapParam, AndersonConvergesInFewerIterationsWithoutFlips) {
 }
 
 TEST(ArapParam, AndersonKeepsAStronglyDistortedPatchInjective) {
-  blend::synth::BumpOptions o;
-  o.patch.resolution = 21;
-  o.count = 2;
-  o.amplitude = 0.35;
-  o.sigma = 0.06;
-  const auto p = blend::synth::bump_patch(o);
-  const VF m = from_mesh(p.mesh);
+  const VF m = tall_bumps();
   const auto r = arap_parameterize(m.V, m.F, {.max_iterations = 300, .anderson = 5});
+  EXPECT_GT(r.report.anderson_accepted + r.report.anderson_rejected, 0);
   EXPECT_EQ(r.report.flipped, 0);
   EXPECT_GT(min_signed_area(m.F, r.uv), 0.0);
   const auto& h = r.report.energy_history;
@@ -223,15 +229,7 @@ TEST(ArapParam, AndersonResultDoesNotDependOnThreadCount) {
 }
 
 TEST(ArapParam, LineSearchKeepsAStronglyDistortedPatchInjective) {
-  // Tall bumps on a coarse grid: the unconstrained global step flips
-  // triangles, so the line search must shorten steps.
-  blend::synth::BumpOptions o;
-  o.patch.resolution = 21;
-  o.count = 2;
-  o.amplitude = 0.35;
-  o.sigma = 0.06;
-  const auto p = blend::synth::bump_patch(o);
-  const VF m = from_mesh(p.mesh);
+  const VF m = tall_bumps();
   const auto r = arap_parameterize(m.V, m.F, {.max_iterations = 300});
   EXPECT_EQ(r.report.flipped, 0);
   EXPECT_GT(min_signed_area(m.F, r.uv), 0.0);

@@ -98,6 +98,17 @@ BentPatch bent_bump_patch(int resolution, double radius) {
   return b;
 }
 
+/// One solve per thread count, otherwise with options `o`.
+std::vector<ArapResult> solve_with_threads(const BentPatch& b, ArapOptions o,
+                                           std::initializer_list<int> threads) {
+  std::vector<ArapResult> results;
+  for (int t : threads) {
+    o.num_threads = t;
+    results.push_back(arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o));
+  }
+  return results;
+}
+
 // ---------------------------------------------------------------------------
 // Rotation fit
 // ---------------------------------------------------------------------------
@@ -238,11 +249,7 @@ TEST(Arap, OneAndTwoThreadsAreBitIdentical) {
   ArapOptions o;
   o.max_iterations = 15;
   o.tolerance = 0.0;
-  std::vector<ArapResult> results;
-  for (int threads : {1, 2, 3}) {
-    o.num_threads = threads;
-    results.push_back(arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o));
-  }
+  const std::vector<ArapResult> results = solve_with_threads(b, o, {1, 2, 3});
   for (std::size_t k = 1; k < results.size(); ++k) {
     ASSERT_EQ(results[k].positions.size(), results[0].positions.size());
     EXPECT_EQ(0, std::memcmp(results[k].positions.data(), results[0].positions.data(),
@@ -306,11 +313,7 @@ TEST(Arap, AndersonIsBitIdenticalForAnyThreadCount) {
   o.max_iterations = 15;
   o.tolerance = 0.0;
   o.anderson = 4;
-  std::vector<ArapResult> results;
-  for (int threads : {1, 2, 3}) {
-    o.num_threads = threads;
-    results.push_back(arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o));
-  }
+  const std::vector<ArapResult> results = solve_with_threads(b, o, {1, 2, 3});
   for (std::size_t k = 1; k < results.size(); ++k) {
     EXPECT_EQ(0, std::memcmp(results[k].positions.data(), results[0].positions.data(),
                              sizeof(double) * static_cast<std::size_t>(results[0].positions.size())));
