@@ -102,6 +102,47 @@ SpMat symmetric_from_lower(const SpMat& lower) {
 }
 
 /// Pᵀ A P, symmetrised exactly (lower triangle mirrored).
+/// Breadth-first (Cuthill–McKee) ordering of the graph of a symmetric A
+/// (full storage), component by component, each started from the far end
+/// of a BFS from its lowest unvisited index (a pseudo-peripheral vertex), so
+/// that neighbours get nearby indices. Returns new_of_old. O(nnz).
+std::vector<int> breadth_first_order(const SpMat& A) {
+  const Index n = A.rows();
+  const int* outer = A.outerIndexPtr();
+  const int* inner = A.innerIndexPtr();
+  std::vector<int> new_of_old(static_cast<std::size_t>(n), -1), queue;
+  std::vector<int> seen(static_cast<std::size_t>(n), -1);
+  queue.reserve(static_cast<std::size_t>(n));
+  auto bfs = [&](int start, int stamp, bool assign) {
+    std::size_t head = queue.size();
+    const std::size_t first = head;
+    queue.push_back(start);
+    seen[static_cast<std::size_t>(start)] = stamp;
+    while (head < queue.size()) {
+      const int v = queue[head++];
+      for (int p = outer[v]; p < outer[v + 1]; ++p) {
+        const int w = inner[p];
+        if (seen[static_cast<std::size_t>(w)] == stamp) continue;
+        seen[static_cast<std::size_t>(w)] = stamp;
+        queue.push_back(w);
+      }
+    }
+    const int last = queue.back();
+    if (!assign) queue.resize(first);
+    return last;
+  };
+  int next = 0;
+  for (Index s = 0; s < n; ++s) {
+    if (new_of_old[static_cast<std::size_t>(s)] >= 0) continue;
+    const std::size_t first = queue.size();
+    const int far = bfs(static_cast<int>(s), 2 * static_cast<int>(s), false);
+    bfs(far, 2 * static_cast<int>(s) + 1, true);
+    for (std::size_t q = first; q < queue.size(); ++q)
+      new_of_old[static_cast<std::size_t>(queue[q])] = next++;
+  }
+  return new_of_old;
+}
+
 SpMat galerkin(const SpMat& A, const SpMat& P) {
   const SpMat AP = A * P;
   const SpMat Pt = P.transpose();
@@ -364,6 +405,9 @@ struct MultigridSolver::Impl {
 
   Pool pool;
   std::vector<Level> levels;
+  /// Breadth-first renumbering of the finest level (new = order(old));
+  /// empty when MultigridOptions::reorder is off.
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
   Eigen::SimplicialLLT<SpMat, Eigen::Lower> coarse;
   Index coarse_nnz = 0;
   double chebyshev_ratio = 30.0;
@@ -606,6 +650,18 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
          " (for a system restricted to free unknowns use restrict_hierarchy)");
   }
   SpMat A = symmetric_from_lower(lower);
+  // Renumber the unknowns breadth-first: the kernels' accesses to x then
+  // stay local in memory (Loop-subdivided and decimated meshes number their
+  // vertices far from their neighbours).
+  im.order.resize(0);
+  if (mg_.reorder && !geometric_ && A.rows() > 1) {
+    const std::vector<int> new_of_old = breadth_first_order(A);
+    im.order.resize(A.rows());
+    for (Index i = 0; i < A.rows(); ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
+    SpMat Ap;
+    Ap = A.twistedBy(im.order);
+    A = std::move(Ap);
+  }
   const AggregationOptions& ag = mg_.aggregation;
   for (std::size_t l = 0;; ++l) {
     Impl::Level L;
@@ -664,6 +720,11 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   history_.assign(static_cast<std::size_t>(B.cols()), {});
   report_.converged = true;
   report_.iterations = 0;
+  const bool permuted = im.order.size() == n && n > 0;
+  // Solved in the breadth-first numbering, returned in the caller's.
+  auto column_of_B = [&](Index c) -> Eigen::VectorXd {
+    return permuted ? Eigen::VectorXd(im.order * B.col(c)) : Eigen::VectorXd(B.col(c));
+  };
   // Columns with a zero right-hand side are exact at x = 0; the others are
   // solved in blocks of up to kMaxBlock columns, each column with its own
   // iteration (scalars, stopping) but sharing every pass over the matrices.
@@ -674,7 +735,7 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
     const int k = static_cast<int>(std::min<std::size_t>(Impl::kMaxBlock, todo.size() - first));
     im.set_width(k);
     Block b(n, k);
-    for (int c = 0; c < k; ++c) b.col(c) = B.col(todo[first + c]);
+    for (int c = 0; c < k; ++c) b.col(c) = column_of_B(todo[first + c]);
     double bn[Impl::kMaxBlock], rr[Impl::kMaxBlock];
     Impl::column_dots(b, b, bn);
     for (int c = 0; c < k; ++c) bn[c] = std::sqrt(bn[c]);
@@ -688,7 +749,13 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
     auto hist = [&](int c) -> std::vector<double>& {
       return history_[static_cast<std::size_t>(todo[first + c])];
     };
-    auto store = [&](int c, const Block& x) { X.col(todo[first + c]) = x.col(c); };
+    auto store = [&](int c, const Block& x) {
+      if (permuted) {
+        X.col(todo[first + c]) = im.order.inverse() * Eigen::VectorXd(x.col(c));
+      } else {
+        X.col(todo[first + c]) = x.col(c);
+      }
+    };
     auto any_active = [&] {
       for (int c = 0; c < k; ++c)
         if (active[c]) return true;

@@ -125,6 +125,12 @@ struct MultigridOptions {
   int parallel_min_rows = 4096;
   /// Cycles / CG iterations when LinearSolverOptions::max_iterations is 0.
   int default_max_iterations = 200;
+  /// Algebraic hierarchies: renumber the finest level breadth-first
+  /// (Cuthill–McKee) in factor() before aggregating, for memory locality of
+  /// the kernels; solve() takes and returns the caller's numbering. Changes
+  /// the aggregation (so iteration counts), not the answer beyond the
+  /// tolerance. A geometric hierarchy keeps the caller's numbering.
+  bool reorder = true;
   /// Aggregation parameters (used only without a geometric hierarchy).
   AggregationOptions aggregation{};
 };
