@@ -41,7 +41,7 @@ namespace blend::solvers {
 
 struct SplitBiLaplacianOptions {
   /// Relative residual of each inner K⁻¹ solve (finite, in (0, 1)).
-  double inner_tolerance = 1e-3;
+  double inner_tolerance = 1e-6;
   /// Options of the inner multigrid (its pcg flag is forced on).
   MultigridOptions inner{};
   /// Outer iterations when LinearSolverOptions::max_iterations is 0.
