@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>
 
 #include "solvers/anderson.h"
+#include "solvers/parallel.h"
 #include "solvers/quadratic.h"
 
 namespace blend::solvers {
@@ -37,27 +38,6 @@ int resolve_threads(int threads) {
   if (threads > 0) return threads;
   const unsigned hw = std::thread::hardware_concurrency();
   return hw > 0 ? static_cast<int>(hw) : 1;
-}
-
-/// Runs fn(block) for block in [0, nblocks) on up to `threads` threads, each
-/// thread taking a contiguous range of blocks. fn must not throw.
-template <class Fn>
-void parallel_blocks(int nblocks, int threads, const Fn& fn) {
-  const int T = std::min(threads, nblocks);
-  if (T <= 1) {
-    for (int b = 0; b < nblocks; ++b) fn(b);
-    return;
-  }
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(T - 1));
-  auto range = [&](int k) {
-    const int b0 = static_cast<int>(static_cast<long long>(nblocks) * k / T);
-    const int b1 = static_cast<int>(static_cast<long long>(nblocks) * (k + 1) / T);
-    for (int b = b0; b < b1; ++b) fn(b);
-  };
-  for (int k = 1; k < T; ++k) pool.emplace_back(range, k);
-  range(0);
-  for (auto& th : pool) th.join();
 }
 
 inline double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
@@ -322,7 +302,8 @@ struct ArapParameterizer::Impl {
   /// (normalised SD − 4; +inf when a triangle is not positive).
   double local_step_sd(const MatX2& uv, int& newly_bad) {
     const int nb = tri_blocks();
-    parallel_blocks(nb, threads, [&](int b) {
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
       const Eigen::Index t0 = static_cast<Eigen::Index>(b) * kBlock;
       const Eigen::Index t1 = std::min<Eigen::Index>(m, t0 + kBlock);
       double e = 0.0;
@@ -468,7 +449,8 @@ struct ArapParameterizer::Impl {
   /// positive_new[t] = det J_t > 0. Returns the normalised energy.
   double local_step(const MatX2& uv, int& newly_bad) {
     const int nb = tri_blocks();
-    parallel_blocks(nb, threads, [&](int b) {
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
       const Eigen::Index t0 = static_cast<Eigen::Index>(b) * kBlock;
       const Eigen::Index t1 = std::min<Eigen::Index>(m, t0 + kBlock);
       double e = 0.0;
@@ -501,7 +483,8 @@ struct ArapParameterizer::Impl {
   /// at uv(0)).
   void global_step(const MatX2& uv, SolveReport& rep) {
     const int nb = vtx_blocks();
-    parallel_blocks(nb, threads, [&](int b) {
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
       const Eigen::Index v0 = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(b) * kBlock);
       const Eigen::Index v1 = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(b + 1) * kBlock);
       for (Eigen::Index v = v0; v < v1; ++v) {
@@ -536,7 +519,8 @@ struct ArapParameterizer::Impl {
   /// u_prev + τ (u_glob − u_prev).
   double max_step() {
     const int nb = tri_blocks();
-    parallel_blocks(nb, threads, [&](int b) {
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
       const Eigen::Index t0 = static_cast<Eigen::Index>(b) * kBlock;
       const Eigen::Index t1 = std::min<Eigen::Index>(m, t0 + kBlock);
       double best = std::numeric_limits<double>::infinity();
