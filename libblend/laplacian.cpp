@@ -1,5 +1,7 @@
 #include "libblend/laplacian.h"
 
+#include "solvers/cotan.h"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -33,81 +35,19 @@ void for_each_triangle(const Mesh& mesh, Fn&& fn) {
 
 }  // namespace
 
+// The operators themselves live in the mesh-agnostic solver layer
+// (solvers/cotan.h); these overloads pass the mesh's arrays.
+
 SparseMatrix cotan_laplacian(const Mesh& mesh, const LaplacianOptions& options) {
-  // Pass 1: per-halfedge cotangent of the angle opposite the halfedge in its
-  // face (0 for boundary halfedges and degenerate faces).
-  const auto X = points(mesh);
-  std::vector<double> cot(mesh.n_halfedges(), 0.0);
-  for (auto f : mesh.faces()) {
-    HH h[3];
-    h[0] = mesh.halfedge_handle(f);
-    h[1] = mesh.next_halfedge_handle(h[0]);
-    h[2] = mesh.next_halfedge_handle(h[1]);
-    Eigen::Vector3d p[3];  // p[k] = the vertex opposite halfedge h[k]
-    for (int k = 0; k < 3; ++k)
-      p[k] = X.row(mesh.to_vertex_handle(h[(k + 1) % 3]).idx()).transpose();
-    double longest = 0.0;
-    for (int k = 0; k < 3; ++k)
-      longest = std::max(longest, (p[(k + 1) % 3] - p[k]).squaredNorm());
-    const double dbl_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    if (!(0.5 * dbl_area > options.degenerate_area_ratio * longest)) continue;
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d e1 = p[(k + 1) % 3] - p[k];
-      const Eigen::Vector3d e2 = p[(k + 2) % 3] - p[k];
-      cot[h[k].idx()] = std::clamp(e1.dot(e2) / dbl_area, -options.max_cot, options.max_cot);
-    }
-  }
-  // Pass 2: assemble column by column (L is symmetric) straight into
-  // compressed storage; each column's entries are its vertex's one-ring,
-  // sorted by row.
-  const auto n = static_cast<Eigen::Index>(mesh.n_vertices());
-  SparseMatrix L(n, n);
-  Eigen::VectorXi column_sizes(n);
-  for (auto v : mesh.vertices()) column_sizes[v.idx()] = 1 + static_cast<int>(mesh.valence(v));
-  L.reserve(column_sizes);
-  std::vector<std::pair<int, double>> col;
-  for (auto v : mesh.vertices()) {
-    col.clear();
-    double diag = 0.0;
-    for (auto h : mesh.voh_range(v)) {
-      const double w = 0.5 * (cot[h.idx()] + cot[mesh.opposite_halfedge_handle(h).idx()]);
-      col.emplace_back(mesh.to_vertex_handle(h).idx(), w);
-      diag -= w;
-    }
-    col.emplace_back(v.idx(), diag);
-    std::sort(col.begin(), col.end());
-    for (const auto& [row, w] : col) L.insert(row, v.idx()) = w;
-  }
-  L.makeCompressed();
-  return L;
+  return solvers::cotan_laplacian(points(mesh), faces(mesh),
+                                  {.max_cot = options.max_cot,
+                                   .degenerate_area_ratio = options.degenerate_area_ratio});
 }
 
 Eigen::VectorXd mass_diagonal(const Mesh& mesh, MassType type) {
-  Eigen::VectorXd m = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(mesh.n_vertices()));
-  for_each_triangle(mesh, [&](int, const Corner& c) {
-    const double area = 0.5 * (c.p[1] - c.p[0]).cross(c.p[2] - c.p[0]).norm();
-    if (type == MassType::Barycentric || !(area > 0)) {
-      for (int k = 0; k < 3; ++k) m[c.v[k]] += area / 3.0;
-      return;
-    }
-    double dots[3];
-    for (int k = 0; k < 3; ++k)
-      dots[k] = (c.p[(k + 1) % 3] - c.p[k]).dot(c.p[(k + 2) % 3] - c.p[k]);
-    const int obtuse = dots[0] < 0 ? 0 : dots[1] < 0 ? 1 : dots[2] < 0 ? 2 : -1;
-    if (obtuse >= 0) {
-      for (int k = 0; k < 3; ++k) m[c.v[k]] += (k == obtuse ? 0.5 : 0.25) * area;
-      return;
-    }
-    // Voronoi area of corner k: ⅛ (|e_k,k+1|² cot(angle at k+2) + |e_k,k+2|² cot(angle at k+1)).
-    const double dbl = 2.0 * area;
-    for (int k = 0; k < 3; ++k) {
-      const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
-      const double cot1 = dots[k1] / dbl, cot2 = dots[k2] / dbl;
-      m[c.v[k]] += 0.125 * ((c.p[k1] - c.p[k]).squaredNorm() * cot2 +
-                            (c.p[k2] - c.p[k]).squaredNorm() * cot1);
-    }
-  });
-  return m;
+  return solvers::mass_diagonal(points(mesh), faces(mesh),
+                                type == MassType::Barycentric ? solvers::MassKind::Barycentric
+                                                              : solvers::MassKind::Voronoi);
 }
 
 SparseMatrix mass_matrix(const Mesh& mesh, MassType type) {

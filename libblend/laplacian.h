@@ -8,6 +8,11 @@
 // so L·1 = 0 and L ≈ M Δ (Δ the Laplace–Beltrami operator, M the mass
 // matrix). For positions x on a surface, −M⁻¹ L x ≈ 2 H n (H mean
 // curvature, n the outward unit normal).
+//
+// cotan_laplacian and mass_diagonal are the mesh-agnostic operators of
+// solvers/cotan.h applied to the mesh's arrays (one implementation for both
+// layers); they throw SolverError ("cotan: ...") for non-finite points or a
+// face that repeats a vertex.
 #include "libblend/mesh.h"
 
 namespace blend {
