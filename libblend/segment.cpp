@@ -38,6 +38,9 @@ std::string fmt(double v) {
 void check_options(const SegmentOptions& o) {
   if (!(std::isfinite(o.lambda) && o.lambda > 0.0))
     bad_option("lambda = " + fmt(o.lambda) + " (must be finite and > 0)");
+  if (o.smoothing_max_iterations < 0)
+    bad_option("smoothing_max_iterations = " + std::to_string(o.smoothing_max_iterations) +
+               " (must be >= 0)");
   if (!(o.threshold >= 0.0 && o.threshold < 1.0))
     bad_option("threshold = " + fmt(o.threshold) + " (must be in [0, 1))");
   if (!(o.percentile > 0.0 && o.percentile <= 1.0))
@@ -228,17 +231,33 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
   const Eigen::MatrixXd tLP = diag.time_step * (L * Eigen::MatrixXd(P));
   Eigen::MatrixXd E;
   const std::vector<int> boundary = indices_of(on_boundary, 1);
-  if (options.fix_boundary && !boundary.empty()) {
-    solvers::FixedQuadratic fq;
-    fq.precompute(A, boundary, options.solver);
-    const Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(boundary.size()), 3);
-    E = fq.solve(Y, tLP);  // minimises ½EᵀAE + (tLP)ᵀE: A_ff E_f = −(tLP)_f
-    diag.smoothing_solve = fq.last_report();
-  } else {
-    auto solver = solvers::make_linear_solver(options.solver);
-    solver->compute(A);
-    E = solver->solve(-tLP);
-    diag.smoothing_solve = solver->last_report();
+  auto smooth_with = [&](const std::string& backend) {
+    solvers::LinearSolverOptions lo;
+    lo.max_iterations = options.smoothing_max_iterations;
+    if (options.fix_boundary && !boundary.empty()) {
+      solvers::FixedQuadratic fq;
+      fq.precompute(A, boundary, backend, lo);
+      const Eigen::MatrixXd Y =
+          Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(boundary.size()), 3);
+      E = fq.solve(Y, tLP);  // minimises ½EᵀAE + (tLP)ᵀE: A_ff E_f = −(tLP)_f
+      diag.smoothing_solve = fq.last_report();
+    } else {
+      auto solver = solvers::make_linear_solver(backend, lo);
+      solver->compute(A);
+      E = solver->solve(-tLP);
+      diag.smoothing_solve = solver->last_report();
+    }
+  };
+  smooth_with(options.solver);
+  if (!diag.smoothing_solve.converged && options.solver == "cg-jacobi") {
+    // A badly shaped mesh (tiny or degenerate faces) can make the default
+    // iterative solve slow to converge: fall back to a factorization.
+    res.warnings.push_back("smoothing: cg-jacobi did not converge (" +
+                           std::to_string(diag.smoothing_solve.iterations) +
+                           " iterations, relative residual " +
+                           fmt(diag.smoothing_solve.relative_residual) +
+                           "); solved with cholmod instead");
+    smooth_with("cholmod");
   }
   if (!E.allFinite()) throw SolverError("segment: the smoothing solve produced non-finite values");
   if (!diag.smoothing_solve.converged) {

@@ -131,6 +131,11 @@ struct SegmentOptions {
   /// Jacobi-preconditioned CG: a handful of iterations, no factorization.
   /// The height refinement's thin-plate uses `refine_solver`.
   std::string solver = "cg-jacobi";
+  /// Iteration cap of an iterative smoothing backend (0: its default, 2n).
+  /// If the default cg-jacobi does not converge the step is redone with
+  /// cholmod and SegmentResult::warnings says so; any other backend that
+  /// does not converge is an error.
+  int smoothing_max_iterations = 0;
   /// Linear solver backend for the refinement's thin-plate (a bi-Laplacian:
   /// a direct backend).
   std::string refine_solver = "cholmod";

@@ -160,3 +160,30 @@ TEST_F(CliPipeline, CompareRunsEveryMethodAndTransferReportsMetrics) {
   ASSERT_TRUE(rep.contains("metrics")) << rep.dump().substr(0, 400);
   EXPECT_FALSE(rep["metrics"].contains("error")) << rep["metrics"].dump();
 }
+
+TEST_F(CliPipeline, TransferAndersonOptionIsReportedAndChecked) {
+  auto transfer = [&](const std::string& extra, const std::string& name) {
+    return run_blend("-q transfer --patch " + path("demo/patch.ply") + " --base " +
+                     path("demo/base.ply") + " --out " + path(name + ".ply") + " --report " +
+                     path(name + ".json") + " " + extra);
+  };
+  ASSERT_EQ(transfer("", "accelerated").code, 0);
+  ASSERT_EQ(transfer("--anderson 0 --tolerance 1e-9 --max-iterations 2000", "plain").code, 0);
+  ASSERT_EQ(transfer("--tolerance 1e-9 --max-iterations 2000", "tight").code, 0);
+  const auto a = read(path("accelerated.json"));
+  const auto p = read(path("plain.json"));
+  const auto t = read(path("tight.json"));
+  EXPECT_EQ(a["options"]["reconstruct"]["arap_anderson"], 5);
+  EXPECT_EQ(p["options"]["reconstruct"]["arap_anderson"], 0);
+  // To a tight tolerance the accelerated ARAP needs fewer iterations and
+  // ends at (at most about) the same energy.
+  const int it_plain = p["diagnostics"]["reconstruct"]["iterations"];
+  const int it_tight = t["diagnostics"]["reconstruct"]["iterations"];
+  EXPECT_LT(it_tight, it_plain);
+  const double e_plain = p["diagnostics"]["reconstruct"]["energy_final"];
+  const double e_tight = t["diagnostics"]["reconstruct"]["energy_final"];
+  EXPECT_LE(e_tight, e_plain * (1.0 + 1e-6));
+  const auto bad = transfer("--anderson 51", "bad");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_FALSE(std::filesystem::exists(path("bad.ply")));
+}

@@ -219,6 +219,22 @@ TEST(Segment, BackendsAgree) {
   }
 }
 
+TEST(Segment, NonConvergedJacobiCgFallsBackToCholmodWithAWarning) {
+  const auto p = make_patch(synth::FeatureKind::bump, 33);
+  SegmentOptions o;
+  o.smoothing_max_iterations = 1;  // far too few
+  const auto r = segment(p.mesh, o);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("solved with cholmod"), std::string::npos) << r.warnings[0];
+  EXPECT_TRUE(r.diagnostics.smoothing_solve.converged);
+  SegmentOptions c;
+  c.solver = "cholmod";
+  EXPECT_EQ(r.feature, segment(p.mesh, c).feature);
+  // Another iterative backend that does not converge is an error.
+  o.solver = "cg";
+  EXPECT_THROW(segment(p.mesh, o), SolverError);
+}
+
 TEST(Segment, SmoothingStepIsWellConditionedForJacobiCg) {
   // M − tL with t = λh̄² is a small perturbation of the mass matrix: the
   // default Jacobi-preconditioned CG needs a handful of iterations, at
