@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <sstream>
 #include <thread>
@@ -264,22 +265,35 @@ struct ArapDeformer::Impl {
   std::vector<double> block_energy;
   Eigen::MatrixXd rhs;
 
-  void build_mesh_data(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F);
+  /// Cotangent half weights (returned), K = −L and the components;
+  /// validates V and F.
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> build_operator(
+      const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F);
+  /// Per-cell rest data and the right-hand-side stencil (needs K's pattern;
+  /// independent of the constrained set, so it can run while K_ff is
+  /// factored).
+  void build_cells(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
+                   const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W);
   void factor_constrained(const std::vector<int>& c);
   double local_step(const RowMatX3& P, const std::vector<int>& cells, int threads);
   void assemble_rhs(const Eigen::MatrixXd& KfkY, int threads);
 };
 
-void ArapDeformer::Impl::build_mesh_data(const Eigen::Ref<const RowMatX3>& V,
-                                         const Eigen::Ref<const RowMatX3i>& F) {
+Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> ArapDeformer::Impl::build_operator(
+    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F) {
   n = V.rows();
   V0 = V;
   alpha = options.energy == ArapEnergy::SpokesAndRims ? 3.0 : 2.0;
-  const auto W = cotan_half_weights(V, F, options.cotan);  // validates V, F
+  auto W = cotan_half_weights(V, F, options.cotan);  // validates V, F
   K = -laplacian_from_half_weights(n, F, W);
   K.makeCompressed();
   component = vertex_components(n, F, num_components);
+  return W;
+}
 
+void ArapDeformer::Impl::build_cells(
+    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
+    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W) {
   // Cell edge tuples bucketed by cell (counting sort), then merged per cell.
   const Eigen::Index m = F.rows();
   struct Raw {
@@ -556,15 +570,39 @@ void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
   if (V0.rows() == 0) fail("V0 has no vertices");
   auto impl = std::make_unique<Impl>();
   impl->options = options;
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> W;
   try {
-    impl->build_mesh_data(V0, F);
+    W = impl->build_operator(V0, F);
   } catch (const SolverError& e) {
     const std::string what = e.what();
     if (what.rfind("ARAP: ", 0) == 0) throw;
     fail(what);  // cotan validation errors, re-prefixed
   }
-  impl->mesh_seconds = seconds_since(t0);
-  impl->factor_constrained(constrained);
+  const double operator_seconds = seconds_since(t0);
+  // The cell data does not depend on the constrained set: with a second
+  // thread it is built while K_ff is analysed and factored (the results are
+  // the same either way).
+  double cells_seconds = 0.0;
+  Impl& im = *impl;
+  auto cells = [&] {
+    const auto tc = Clock::now();
+    im.build_cells(V0, F, W);
+    cells_seconds = seconds_since(tc);
+  };
+  if (resolve_threads(options.num_threads) >= 2) {
+    auto pending = std::async(std::launch::async, cells);
+    try {
+      impl->factor_constrained(constrained);
+    } catch (...) {
+      pending.wait();
+      throw;
+    }
+    pending.get();
+  } else {
+    cells();
+    impl->factor_constrained(constrained);
+  }
+  impl->mesh_seconds = operator_seconds + cells_seconds;
   impl->precompute_seconds = seconds_since(t0);
   impl_ = std::move(impl);
 }
