@@ -248,8 +248,9 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
       diag.smoothing_solve = solver->last_report();
     }
   };
-  smooth_with(options.solver);
-  if (!diag.smoothing_solve.converged && options.solver == "cg-jacobi") {
+  std::string used = options.solver;
+  smooth_with(used);
+  if (!diag.smoothing_solve.converged && used == "cg-jacobi") {
     // A badly shaped mesh (tiny or degenerate faces) can make the default
     // iterative solve slow to converge: fall back to a factorization.
     res.warnings.push_back("smoothing: cg-jacobi did not converge (" +
@@ -257,11 +258,12 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
                            " iterations, relative residual " +
                            fmt(diag.smoothing_solve.relative_residual) +
                            "); solved with cholmod instead");
-    smooth_with("cholmod");
+    used = "cholmod";
+    smooth_with(used);
   }
   if (!E.allFinite()) throw SolverError("segment: the smoothing solve produced non-finite values");
   if (!diag.smoothing_solve.converged) {
-    throw SolverError("segment: the smoothing solve (" + options.solver + ") did not converge: " +
+    throw SolverError("segment: the smoothing solve (" + used + ") did not converge: " +
                       std::to_string(diag.smoothing_solve.iterations) +
                       " iterations, relative residual " +
                       fmt(diag.smoothing_solve.relative_residual));

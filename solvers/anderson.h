@@ -16,9 +16,9 @@
 // scaled to unit length and a rank-revealing (complete orthogonal) solve, so
 // nearly dependent differences are dropped instead of amplified.
 //
-// Cost per step: O(m · size) in three fused passes over the vectors (the
-// Gram row of the new difference and ΔFᵀ f in one pass, the combination in
-// another), run in fixed blocks on up to `threads` threads with per-block
+// Cost per step: O(m · size) in two fused passes over the vectors (the new
+// differences, the Gram row of the new difference and ΔFᵀ f in one, the
+// combination in the other), run in fixed blocks on up to `threads` threads with per-block
 // partial sums added in block order, so the result is bit-identical for any
 // thread count. Memory: 2m + 4 vectors of `size`.
 //

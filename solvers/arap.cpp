@@ -708,33 +708,29 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
     result.max_relative_residual =
         std::max(result.max_relative_residual, d.solver->last_report().relative_residual);
     const double previous = energy;
-    if (!anderson) {
-      scatter(Xf.data());
-      result.global_step_seconds += seconds_since(t_it);
-      t_local = Clock::now();
-      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
-      result.local_step_seconds += seconds_since(t_local);
-    } else {
-      const Eigen::Map<const Eigen::VectorXd> g(Xf.data(), 3 * nf);
+    // The next iterate: the global step's solution, or its Anderson
+    // extrapolation when there is a history.
+    const Eigen::Map<const Eigen::VectorXd> g(Xf.data(), 3 * nf);
+    const double* next = Xf.data();
+    bool extrapolated = false;
+    if (anderson) {
       const Eigen::VectorXd& proposal = anderson->step(x_cur, g);
-      const bool extrapolated = anderson->history_used() > 0;
-      scatter(proposal.data());
-      result.global_step_seconds += seconds_since(t_it);
-      t_local = Clock::now();
-      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
-      result.local_step_seconds += seconds_since(t_local);
-      if (extrapolated && !(energy < previous)) {
-        // Safeguard: the plain global step never raises the energy.
-        ++result.anderson_rejected;
-        scatter(Xf.data());
-        t_local = Clock::now();
-        energy = frozen_energy + d.local_step(P, d.active_cells, threads);
-        result.local_step_seconds += seconds_since(t_local);
-        x_cur = g;
-      } else {
-        x_cur = proposal;
-      }
+      extrapolated = anderson->history_used() > 0;
+      next = proposal.data();
     }
+    scatter(next);
+    result.global_step_seconds += seconds_since(t_it);
+    t_local = Clock::now();
+    energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+    if (extrapolated && !(energy < previous)) {
+      // Safeguard: the plain global step never raises the energy.
+      ++result.anderson_rejected;
+      next = Xf.data();
+      scatter(next);
+      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+    }
+    result.local_step_seconds += seconds_since(t_local);
+    if (anderson) x_cur = Eigen::Map<const Eigen::VectorXd>(next, 3 * nf);
     result.energy.push_back(energy);
     result.iterations = it + 1;
     result.iteration_seconds.push_back(seconds_since(t_it));

@@ -928,6 +928,33 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   if (im.opt.anderson > 0 && !im.sd && im.opt.line_search && im.n > 0)
     anderson = std::make_unique<AndersonAccelerator>(2 * im.n, im.opt.anderson,
                                                      std::max(1, im.threads));
+  // The plain step: along u_glob − u_prev, the flip-free fraction of the
+  // largest injective step, halved until no triangle flips (and, for SD,
+  // the energy does not rise). Sets tau (0: stalled, uv back at u_prev);
+  // returns the energy at the new uv.
+  auto line_search_step = [&](double& tau) {
+    auto ts = Clock::now();
+    const double tmax = im.opt.line_search ? im.max_step() : 2.0 / im.opt.step_fraction;
+    tau = std::min(tmax > 1.0 / im.opt.step_fraction ? 1.0 : im.opt.step_fraction * tmax, 1.0);
+    rep.line_search_seconds += seconds_since(ts);
+    for (int halvings = 0;; ++halvings) {
+      ts = Clock::now();
+      im.blend_into(uv, tau);
+      rep.line_search_seconds += seconds_since(ts);
+      tl = Clock::now();
+      const double E_new = im.local(uv, bad);
+      rep.local_seconds += seconds_since(tl);
+      // SD: also require that the energy does not increase (the ARAP step
+      // cannot increase it, see the header).
+      if ((bad == 0 && (!im.sd || E_new <= E)) || !im.opt.line_search) return E_new;
+      if (halvings >= 60) {  // give up: stay where we were
+        tau = 0.0;
+        uv = im.u_prev;
+        return im.local(uv, bad);
+      }
+      tau *= 0.5;
+    }
+  };
   for (int it = 0; it < im.opt.max_iterations && !rep.converged; ++it) {
     im.u_prev = uv;
     auto tg = Clock::now();
@@ -946,9 +973,9 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
       const Eigen::Map<const Eigen::VectorXd> x(im.u_prev.data(), 2 * im.n);
       const Eigen::Map<const Eigen::VectorXd> g(im.u_glob.data(), 2 * im.n);
       const Eigen::VectorXd& proposal = anderson->step(x, g);
+      rep.line_search_seconds += seconds_since(ta);
       if (anderson->history_used() > 0) {
         Eigen::Map<Eigen::VectorXd>(uv.data(), 2 * im.n) = proposal;
-        rep.line_search_seconds += seconds_since(ta);
         tl = Clock::now();
         E_new = im.local(uv, bad);
         rep.local_seconds += seconds_since(tl);
@@ -962,37 +989,9 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
           // paying for it.
           if (++refused_in_a_row >= kMaxRefusedInARow) anderson.reset();
         }
-      } else {
-        rep.line_search_seconds += seconds_since(ta);
       }
     }
-    if (!extrapolated) {
-    auto ts = Clock::now();
-    const double tmax = im.opt.line_search ? im.max_step() : 2.0 / im.opt.step_fraction;
-    tau = tmax > 1.0 / im.opt.step_fraction ? 1.0 : im.opt.step_fraction * tmax;
-    tau = std::min(tau, 1.0);
-    rep.line_search_seconds += seconds_since(ts);
-
-    E_new = E;
-    for (int halvings = 0;; ++halvings) {
-      ts = Clock::now();
-      im.blend_into(uv, tau);
-      rep.line_search_seconds += seconds_since(ts);
-      tl = Clock::now();
-      E_new = im.local(uv, bad);
-      rep.local_seconds += seconds_since(tl);
-      // SD: also require that the energy does not increase (the ARAP step
-      // cannot increase it, see the header).
-      if ((bad == 0 && (!im.sd || E_new <= E)) || !im.opt.line_search) break;
-      if (halvings >= 60) {  // give up: stay where we were
-        tau = 0.0;
-        uv = im.u_prev;
-        E_new = im.local(uv, bad);
-        break;
-      }
-      tau *= 0.5;
-    }
-    }  // !extrapolated
+    if (!extrapolated) E_new = line_search_step(tau);
     if (tau < 1.0) ++rep.limited_steps;
     rep.min_step = std::min(rep.min_step, tau);
     std::swap(im.positive, im.positive_new);

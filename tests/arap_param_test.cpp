@@ -59,12 +59,12 @@ VF bumpy_sphere_patch(int resolution) {
 }
 
 /// Tall bumps on a coarse grid: the unconstrained global step flips
-/// triangles, so the line search must shorten steps.
+/// triangles, so the line search must shorten steps (7 of 31 iterations).
 VF tall_bumps() {
   blend::synth::BumpOptions o;
-  o.patch.resolution = 21;
+  o.patch.resolution = 33;
   o.count = 2;
-  o.amplitude = 0.35;
+  o.amplitude = 0.6;
   o.sigma = 0.06;
   return from_mesh(blend::synth::bump_patch(o).mesh);
 }
@@ -213,7 +213,18 @@ TEST(ArapParam, AndersonConvergesInFewerIterationsWithoutFlips) {
 TEST(ArapParam, AndersonKeepsAStronglyDistortedPatchInjective) {
   const VF m = tall_bumps();
   const auto r = arap_parameterize(m.V, m.F, {.max_iterations = 300, .anderson = 5});
+  std::printf("tall bumps, Anderson: %d taken, %d refused, %d iterations, %d limited\n",
+              r.report.anderson_accepted, r.report.anderson_rejected, r.report.iterations,
+              r.report.limited_steps);
   EXPECT_GT(r.report.anderson_accepted + r.report.anderson_rejected, 0);
+  // Against the flip barrier the extrapolation is refused 3 times in a row;
+  // then the solve goes on plain: fewer attempts than iterations after the
+  // first (which has no history).
+  EXPECT_EQ(r.report.anderson_rejected, 3);
+  EXPECT_LT(r.report.anderson_accepted + r.report.anderson_rejected, r.report.iterations - 1);
+  // It ends where the plain iteration ends (both stop at the barrier).
+  const auto plain = arap_parameterize(m.V, m.F, {.max_iterations = 300});
+  EXPECT_LE(r.report.energy, plain.report.energy * (1.0 + 1e-5));
   EXPECT_EQ(r.report.flipped, 0);
   EXPECT_GT(min_signed_area(m.F, r.uv), 0.0);
   const auto& h = r.report.energy_history;
@@ -231,6 +242,7 @@ TEST(ArapParam, AndersonResultDoesNotDependOnThreadCount) {
 TEST(ArapParam, LineSearchKeepsAStronglyDistortedPatchInjective) {
   const VF m = tall_bumps();
   const auto r = arap_parameterize(m.V, m.F, {.max_iterations = 300});
+  EXPECT_GT(r.report.limited_steps, 0);
   EXPECT_EQ(r.report.flipped, 0);
   EXPECT_GT(min_signed_area(m.F, r.uv), 0.0);
   std::printf("tall bumps: %d iterations, %d limited steps, min step %.3g, E %.4g -> %.4g\n",

@@ -7,6 +7,9 @@
 // against cholmod, on generated meshes and camelhead.off.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <numeric>
+
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -484,6 +487,43 @@ TEST(Multigrid, BlockSolveEqualsColumnByColumnSolves) {
     EXPECT_EQ(block_iterations, most);
     EXPECT_EQ(X.col(3).cwiseAbs().maxCoeff(), 0.0);
   }
+}
+
+TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {
+  // Two meshes as one block-diagonal system, the second's unknowns
+  // interleaved with the first's: the breadth-first renumbering must cover
+  // both components and map the solution back to the caller's numbering.
+  const SpMat A0 = screened(meshes()[0].mesh, 100.0);
+  const SpMat A1 = screened(meshes()[1].mesh, 100.0);
+  const Eigen::Index n0 = A0.rows(), n1 = A1.rows(), n = n0 + n1;
+  std::vector<int> where(static_cast<std::size_t>(n));  // block index -> position
+  std::iota(where.begin(), where.end(), 0);
+  std::reverse(where.begin() + n0, where.end());  // scramble the second block
+  std::vector<Eigen::Triplet<double>> t;
+  for (int blk = 0; blk < 2; ++blk) {
+    const SpMat& Ab = blk == 0 ? A0 : A1;
+    const Eigen::Index off = blk == 0 ? 0 : n0;
+    for (Eigen::Index j = 0; j < Ab.outerSize(); ++j)
+      for (SpMat::InnerIterator it(Ab, j); it; ++it)
+        t.emplace_back(where[static_cast<std::size_t>(off + it.row())],
+                       where[static_cast<std::size_t>(off + it.col())], it.value());
+  }
+  SpMat A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(n, 2);
+  for (Eigen::Index i = 0; i < n; ++i) B.row(i) << std::sin(0.01 * i), std::cos(0.003 * i);
+  auto ref = solvers::make_linear_solver("cholmod");
+  ref->compute(A);
+  const Eigen::MatrixXd Xref = ref->solve(B);
+  // (Without the renumbering this system does not reach 1e-8 within 200
+  // iterations — 3.4e-2 — a finding recorded in docs/multigrid.md.)
+  MultigridSolver s(tight(), {.pcg = true});
+  s.compute(A);
+  const Eigen::MatrixXd X = s.solve(B);
+  EXPECT_TRUE(s.last_report().converged) << s.last_report().iterations << " iterations, residual "
+                                         << s.last_report().relative_residual;
+  EXPECT_LT((X - Xref).norm() / Xref.norm(), 1e-6);
+  std::printf("[mg] two components, renumbered: %d iterations\n", s.last_report().iterations);
 }
 
 TEST(Multigrid, FactoryAndRegistry) {

@@ -126,6 +126,27 @@ TEST(Reconstruct, PreparedMethodGivesTheSameResultAndIsCheckedAgainstTheOptions)
   EXPECT_EQ(reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o, nullptr, MatX2(),
                         other.get()).positions,
             reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o).positions);
+  // Prepared with other ARAP options: iteration options (Anderson,
+  // tolerance) are taken over, a different energy refactors; either way the
+  // result is the fresh one for the options given.
+  auto prepared = prepare_reconstruction(s.patch, s.tp.mesh, s.seg.smooth, o);
+  for (int variant = 0; variant < 2; ++variant) {
+    ReconstructOptions changed;
+    if (variant == 0) {
+      changed.arap.anderson = 0;
+      changed.arap.tolerance = 1e-8;
+    } else {
+      changed.arap.energy = solvers::ArapEnergy::Spokes;
+    }
+    const auto fresh = reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, changed);
+    const auto reused = reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, changed, nullptr,
+                                    MatX2(), prepared.get());
+    EXPECT_EQ(reused.positions, fresh.positions) << variant;
+    EXPECT_EQ(reused.iterations, fresh.iterations) << variant;
+    const auto defaults = reconstruct(s.patch, s.tp.mesh, s.fitted, s.seg.smooth, o);
+    EXPECT_GT((reused.positions - defaults.positions).cwiseAbs().maxCoeff(), 0.0)
+        << variant << ": the options made a difference";
+  }
   // A prepared method other than the options' is refused.
   ReconstructOptions bh;
   bh.method = "biharmonic";

@@ -428,8 +428,8 @@ struct MultigridSolver::Impl {
   }
 
   /// Y = S X for a sparse matrix S stored by rows (CSR arrays `outer`,
-  /// `inner`, `val`), k columns; Y += when accumulate, Y = B − S X when
-  /// bminus is given.
+  /// `inner`, `val`), k columns, rows [s, e); Y += S X when accumulate,
+  /// Y = B − S X when bp (B) is given.
   template <int K>
   static void spmm_rows(Index s, Index e, const int* outer, const int* inner, const double* val,
                         const double* xp, double* yp, const double* bp, bool accumulate, int k) {
@@ -622,8 +622,11 @@ std::size_t MultigridSolver::memory_bytes() const {
   };
   for (const auto& L : impl_->levels) {
     b += sp(L.A) + sp(L.P) + sp(L.Pr);
-    b += static_cast<std::size_t>(L.A.rows()) * 6 * sizeof(double);
+    b += static_cast<std::size_t>(L.x.size() + L.b.size() + L.r.size() + L.d.size() +
+                                  L.xn.size() + L.inv_diag.size()) *
+         sizeof(double);
   }
+  b += static_cast<std::size_t>(impl_->order.size()) * sizeof(int);
   b += static_cast<std::size_t>(impl_->coarse_nnz) * (sizeof(double) + sizeof(int));
   return b;
 }

@@ -29,7 +29,8 @@
 // estimate, aggregation) plus the coarsest factorization; one cycle is
 // O(nnz(A)·(2·smoothing_steps + 2)) summed over levels (≈ 1.3× the finest).
 // Memory is linear: the level matrices, prolongations in two layouts and
-// six n_l vectors per level (memory_bytes() tells).
+// five n_l × k work blocks per level for k columns solved together, k ≤ 4,
+// sized by the first solve (memory_bytes() tells).
 //
 // Threads: the smoother, residual, restriction and prolongation kernels run
 // row-parallel on `threads` threads (a small private pool); every row is
