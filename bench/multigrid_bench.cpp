@@ -4,8 +4,13 @@
 //   Screened    M − tL, t = 100·h²  (3 right-hand sides)
 //   BiLaplacian (L M⁻¹ L)_ff, the two boundary rings fixed (3 right-hand
 //               sides, as the thin-plate fill of x, y, z)
+//   BiLaplacianFill  the thin-plate fill of a disc-shaped hole (60 % of a
+//               grid's area) in generated grids of 10k to 4M free unknowns
 // Solvers: 0 cholmod, 1 geometric multigrid (mg-pcg on the decimation
-// hierarchy; split solver for the bi-Laplacian), 2 algebraic (aggregation).
+// hierarchy; split solver for the bi-Laplacian), 2 algebraic (aggregation;
+// split solver for the bi-Laplacian), and for the bi-Laplacian mg-pcg on
+// Q_ff itself with the aggregation's near-null space 3 [1 x y z],
+// 4 degree 2 (polynomial_near_null), 5 the constant only.
 //
 // Memory: this binary interposes malloc/free and counts live heap bytes, so
 // "peak_MB" is the peak of live allocations during setup + solve above the
@@ -14,7 +19,8 @@
 //
 // BLEND_BENCH_HUGE=1 adds the screened system at level 4 (2.9M vertices,
 // cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
-// bi-Laplacian solver's inner tolerance (default 1e-3).
+// bi-Laplacian solver's inner tolerance (default 1e-6); with
+// BLEND_BENCH_LARGE=1 / BLEND_BENCH_HUGE=1 the fill adds 1.0M / 4.0M unknowns.
 //
 // Run with the heap controlled (DESIGN.md §5):
 //   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295
@@ -32,6 +38,7 @@
 #include "libblend/geometry.h"
 #include "libblend/hierarchy.h"
 #include "libblend/laplacian.h"
+#include "libblend/synth.h"
 #include "libblend/topology.h"
 #include "solvers/linear_solver.h"
 #include "solvers/multigrid/multigrid.h"
@@ -137,6 +144,7 @@ struct System {
   SpMat K;           ///< bi-Laplacian only: −L_ff
   Eigen::VectorXd mass;
   std::vector<int> free;
+  Eigen::MatrixXd points;  ///< bi-Laplacian only: positions of the free vertices
 };
 
 System screened_system(int level) {
@@ -171,6 +179,40 @@ System bilaplacian_system(int level) {
   for (int k : known) Y.row(k) = V.row(k);
   const Eigen::MatrixXd QY = Q * Eigen::MatrixXd(Y);
   s.B = -QY(s.free, Eigen::all);
+  s.points = Eigen::MatrixXd(V)(s.free, Eigen::all);
+  return s;
+}
+
+/// The thin-plate fill of a hole: an nx × nx grid of the unit square, the
+/// vertices inside the centred disc of 60 % of its area free, the rest
+/// fixed at a smooth non-polynomial height field (3 right-hand sides).
+System fill_system(int nx) {
+  static std::map<int, std::unique_ptr<System>> cache;
+  auto& slot = cache[nx];
+  if (slot) return *slot;
+  const Mesh m = synth::plane({.nx = nx, .ny = nx});
+  const SpMat L = cotan_laplacian(m);
+  const Eigen::VectorXd md = mass_diagonal(m);
+  const ConstPointsMap V = points(m);
+  const double r2 = 0.6 / 3.14159265358979;
+  System s;
+  std::vector<int> known;
+  for (int i = 0; i < static_cast<int>(m.n_vertices()); ++i) {
+    (V.row(i).head<2>().squaredNorm() < r2 ? s.free : known).push_back(i);
+  }
+  const SpMat Q = L * md.cwiseInverse().asDiagonal() * L;
+  s.A = submatrix(Q, s.free);
+  Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(V.rows(), 3);
+  for (int k : known) {
+    const double x = V(k, 0), y = V(k, 1);
+    Y(k, 0) = std::sin(4.0 * x) * std::cos(3.0 * y);
+    Y(k, 1) = std::cosh(x) * std::sin(2.0 * y);
+    Y(k, 2) = (x * x + y * y) * (x * x + y * y);
+  }
+  const Eigen::MatrixXd QY = Q * Y;
+  s.B = -QY(s.free, Eigen::all);
+  s.points = Eigen::MatrixXd(V)(s.free, Eigen::all);
+  slot = std::make_unique<System>(s);
   return s;
 }
 
@@ -209,6 +251,15 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
     std::unique_ptr<solvers::LinearSolver> s;
     if (which == 0) {
       s = solvers::make_linear_solver("cholmod", tight());
+    } else if (bilaplacian && which >= 3) {
+      // Multigrid on Q_ff itself, the aggregation told the bi-Laplacian's
+      // near-null space (3: [1 x y z], 4: plus the quadratic monomials,
+      // 5: none — the constant only).
+      auto mg = std::make_unique<solvers::MultigridSolver>(tight(), solvers::MultigridOptions{.pcg = true});
+      if (which == 3 || which == 4) {
+        mg->set_near_null_space(solvers::polynomial_near_null(sys.points, which == 3 ? 1 : 2));
+      }
+      s = std::move(mg);
     } else if (bilaplacian) {
       std::optional<solvers::MultigridHierarchy> h;
       if (which == 1) h = solvers::restrict_hierarchy(hierarchy(level).prolongation, sys.free);
@@ -239,13 +290,28 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
     if (const auto* split = dynamic_cast<const solvers::SplitBiLaplacianSolver*>(s.get())) {
       state.counters["inner_iterations"] = static_cast<double>(split->inner_iterations());
     }
+    if (const auto* mg = dynamic_cast<const solvers::MultigridSolver*>(s.get())) {
+      state.counters["levels"] = static_cast<double>(mg->level_sizes().size());
+      state.counters["operator_complexity"] = mg->operator_complexity();
+      state.counters["coarse_ratio"] = mg->level_sizes().size() > 1
+                                           ? static_cast<double>(mg->level_sizes()[0]) /
+                                                 static_cast<double>(mg->level_sizes()[1])
+                                           : 0.0;
+    }
   }
   state.counters["unknowns"] = static_cast<double>(sys.A.rows());
-  state.SetLabel(which == 0 ? "cholmod" : which == 1 ? "mg-geometric" : "mg-algebraic");
+  static const char* labels[] = {"cholmod",
+                                 bilaplacian ? "split, mg-geometric" : "mg-geometric",
+                                 bilaplacian ? "split, mg-algebraic" : "mg-algebraic",
+                                 "mg-algebraic, near-null [1 x y z]",
+                                 "mg-algebraic, near-null degree 2",
+                                 "mg-algebraic, constant near-null"};
+  state.SetLabel(labels[which]);
 }
 
 void BM_Screened(benchmark::State& state) { run(state, screened_system, false); }
 void BM_BiLaplacian(benchmark::State& state) { run(state, bilaplacian_system, true); }
+void BM_BiLaplacianFill(benchmark::State& state) { run(state, fill_system, true); }
 
 void args_levels(benchmark::internal::Benchmark* b) {
   for (int64_t l : levels()) b->Args({l});
@@ -269,12 +335,25 @@ BENCHMARK(BM_Screened)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmar
 // BLEND_BENCH_LARGE=1, so the default bench/run stays under 15 minutes.
 void args_bilaplacian(benchmark::internal::Benchmark* b) {
   for (int64_t l : levels()) {
-    for (int64_t s : {0, 1, 2})
-      if (s == 0 || l < 2 || large()) b->Args({l, s});
+    for (int64_t s : {0, 1, 2, 3})
+      if (s == 0 || s == 3 || l < 2 || large()) b->Args({l, s});
   }
+}
+// Grids of 128², 400², 1290² and 2580² vertices: about 10k, 96k, 1.0M and
+// 4.0M free unknowns (the last two with BLEND_BENCH_LARGE=1 / _HUGE=1).
+// Solvers: 0 cholmod, 3 near-null [1 x y z], 4 degree 2, 5 constant only
+// (the default aggregation; only up to 96k, it needs hundreds of iterations).
+void args_fill(benchmark::internal::Benchmark* b) {
+  std::vector<int64_t> sizes = {128, 400};
+  if (large()) sizes.push_back(1290);
+  if (const char* e = std::getenv("BLEND_BENCH_HUGE"); e && std::string(e) == "1") sizes.push_back(2580);
+  for (int64_t nx : sizes)
+    for (int64_t s : {0, 3, 4, 5})
+      if (s != 5 || nx <= 400) b->Args({nx, s});
 }
 
 BENCHMARK(BM_BiLaplacian)->Apply(args_bilaplacian)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BiLaplacianFill)->Apply(args_fill)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace blend::bench

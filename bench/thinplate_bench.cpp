@@ -1,6 +1,7 @@
 // Segmentation (stage 1) and thin-plate (stage 2) on generated bump patches
 // of about 10k, 100k and (with BLEND_BENCH_LARGE=1) 1M vertices, for the
-// cholmod and ldlt backends. Generation and the segmentation feeding the
+// cholmod, ldlt and mg-pcg backends (mg-pcg to a relative residual of 1e-8,
+// with the near-null space [1 x y z] that the thin-plate hands to it). Generation and the segmentation feeding the
 // thin-plate are cached per process and never timed.
 //
 //   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295
@@ -34,7 +35,7 @@ const blend::SegmentResult& segmentation(int resolution) {
   return cache.emplace(resolution, blend::segment(patch(resolution).mesh)).first->second;
 }
 
-const char* backend(int64_t i) { return i == 0 ? "cholmod" : "ldlt"; }
+const char* backend(int64_t i) { return i == 0 ? "cholmod" : i == 1 ? "ldlt" : "mg-pcg"; }
 
 void BM_Segment(benchmark::State& state) {
   const auto& p = patch(static_cast<int>(state.range(0)));
@@ -58,6 +59,7 @@ void thin_plate_bench(benchmark::State& state, blend::ThinPlateMethod method) {
   blend::ThinPlateOptions o;
   o.solver = backend(state.range(1));
   o.method = method;
+  o.tolerance = 1e-8;  // iterative backends (issue 8's target)
   blend::ThinPlateResult r;
   for (auto _ : state) {
     r = blend::thin_plate(p.mesh, seg.feature, o);
@@ -72,6 +74,7 @@ void thin_plate_bench(benchmark::State& state, blend::ThinPlateMethod method) {
   state.counters["build_s"] = d.seconds_build;
   state.counters["factor_s"] = d.seconds_factor;
   state.counters["solve_s"] = d.seconds_solve;
+  state.counters["converged"] = d.converged;
 }
 
 void BM_ThinPlate(benchmark::State& state) {
@@ -81,16 +84,18 @@ void BM_ThinPlateSplit(benchmark::State& state) {
   thin_plate_bench(state, blend::ThinPlateMethod::Split);
 }
 
-void sizes(benchmark::internal::Benchmark* b) {
+void sizes(benchmark::internal::Benchmark* b, int backends) {
   // Square patches: resolution² vertices.
   for (int64_t r : blend::bench::sizes({100, 317}, {1000}))
-    for (int s = 0; s < 2; ++s) b->Args({r, s});
+    for (int s = 0; s < backends; ++s) b->Args({r, s});
   b->Unit(benchmark::kMillisecond)->UseRealTime();
 }
+void sizes2(benchmark::internal::Benchmark* b) { sizes(b, 2); }
+void sizes3(benchmark::internal::Benchmark* b) { sizes(b, 3); }
 
-BENCHMARK(BM_Segment)->Apply(sizes);
-BENCHMARK(BM_ThinPlate)->Apply(sizes);
-BENCHMARK(BM_ThinPlateSplit)->Apply(sizes);
+BENCHMARK(BM_Segment)->Apply(sizes2);
+BENCHMARK(BM_ThinPlate)->Apply(sizes3);
+BENCHMARK(BM_ThinPlateSplit)->Apply(sizes3);
 
 }  // namespace
 

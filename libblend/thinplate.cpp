@@ -8,6 +8,7 @@
 #include "libblend/segment.h"
 #include "libblend/topology.h"
 #include "libblend/validate.h"
+#include "solvers/multigrid/multigrid.h"
 
 namespace blend {
 
@@ -81,6 +82,8 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     throw InvalidInput("thin_plate: invalid option max_refinement_steps (must be >= 0)");
   if (!(options.max_residual > 0.0))
     throw InvalidInput("thin_plate: invalid option max_residual (must be > 0)");
+  if (!(std::isfinite(options.tolerance) && options.tolerance > 0.0))
+    throw InvalidInput("thin_plate: invalid option tolerance (must be finite, > 0)");
   const int n = static_cast<int>(patch.n_vertices());
   if (n == 0 || patch.n_faces() == 0) throw InvalidInput("thin_plate: the patch is empty");
   require_valid(validate(patch), "thin_plate: patch", /*allow_isolated=*/false);
@@ -118,6 +121,7 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
   d.free_vertices = static_cast<int>(free_idx.size());
   d.fixed_vertices = static_cast<int>(fixed_idx.size());
   solvers::LinearSolverOptions lso;
+  lso.tolerance = options.tolerance;
   lso.refinement_threshold = options.refinement_threshold;
   lso.max_refinement_steps = options.max_refinement_steps;
 
@@ -138,6 +142,15 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     d.seconds_build = seconds_since(t0);
     t0 = Clock::now();
     solver = solvers::make_linear_solver(options.solver, lso);
+    // An algebraic multigrid needs the bi-Laplacian's near-null space (locally
+    // linear functions) to coarsen a fourth-order system; other backends
+    // ignore it.
+    {
+      Eigen::MatrixXd P(static_cast<Eigen::Index>(free_idx.size()), 3);
+      const ConstPointsMap V = points(patch);
+      for (std::size_t k = 0; k < free_idx.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = V.row(free_idx[k]);
+      solvers::set_near_null_space(*solver, solvers::polynomial_near_null(P, 1));
+    }
     solver->compute(Qff);
     d.seconds_factor = seconds_since(t0);
   } else {

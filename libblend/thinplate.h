@@ -42,8 +42,12 @@ enum class ThinPlateMethod {
 struct ThinPlateOptions {
   ThinPlateMethod method = ThinPlateMethod::Biharmonic;
   MassType mass = MassType::Voronoi;
-  /// Linear solver backend by name ("cholmod", "ldlt", "cg").
+  /// Linear solver backend by name ("cholmod", "ldlt", "cg", "mg-pcg",
+  /// "multigrid", or a registered one). An algebraic multigrid gets the free
+  /// vertices' [1 x y z] as its near-null space (biharmonic method).
   std::string solver = "cholmod";
+  /// Relative residual target of iterative backends (finite, > 0).
+  double tolerance = 1e-10;
   /// Columns whose relative residual exceeds this get iterative refinement
   /// (direct backends), finite, ≥ 0.
   double refinement_threshold = 1e-10;

@@ -526,6 +526,132 @@ TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {
   std::printf("[mg] two components, renumbered: %d iterations\n", s.last_report().iterations);
 }
 
+// ---- near-null spaces: multigrid on the bi-Laplacian itself -------------------
+
+/// Positions of the vertices `rows` (|rows| × 3).
+Eigen::MatrixXd positions(const Mesh& mesh, const std::vector<int>& rows) {
+  return Eigen::MatrixXd(points(mesh))(rows, Eigen::all);
+}
+
+TEST(NearNullSpace, TentativeProlongationIsOrthonormalAndSpansTheVectors) {
+  // Without prolongation smoothing P_0 is the tentative prolongation: the
+  // aggregates are disjoint and Gram–Schmidt runs inside each, so its
+  // columns are orthonormal and every near-null vector lies in its range.
+  solvers::AggregationOptions plain;
+  plain.prolongation_damping = 0.0;
+  for (int which : {0, 1}) {  // plane (z ≡ 0: at most 3 per aggregate), sphere
+    const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
+    const SpMat A = screened(mesh, 100.0);
+    const Eigen::MatrixXd N = solvers::polynomial_near_null(Eigen::MatrixXd(points(mesh)), 1);
+    const SpMat P = solvers::aggregation_hierarchy(A, N, plain).prolongations.at(0);
+    const SpMat S = solvers::aggregation_hierarchy(A, plain).prolongations.at(0);  // scalar
+    const Eigen::Index aggregates = S.cols();
+    const Eigen::MatrixXd PtP = Eigen::MatrixXd(SpMat(P.transpose() * P));
+    EXPECT_LT((PtP - Eigen::MatrixXd::Identity(P.cols(), P.cols())).cwiseAbs().maxCoeff(), 1e-12);
+    const Eigen::MatrixXd back = P * (P.transpose() * N);
+    EXPECT_LT((back - N).norm() / N.norm(), 1e-12);
+    if (which == 0) {
+      EXPECT_LE(P.cols(), 3 * aggregates);  // z is dropped everywhere
+      EXPECT_GE(P.cols(), 3 * aggregates * 95 / 100);
+    } else {
+      EXPECT_LE(P.cols(), 4 * aggregates);
+      EXPECT_GT(P.cols(), 3 * aggregates);  // curved: z adds an unknown
+    }
+    // With the constant alone the block path builds the scalar aggregation:
+    // the same aggregates, each column the normalised indicator.
+    const SpMat P1 = solvers::aggregation_hierarchy(
+                         A, Eigen::MatrixXd::Ones(A.rows(), 1), plain).prolongations.at(0);
+    ASSERT_EQ(P1.cols(), aggregates);
+    for (Eigen::Index c = 0; c < aggregates; ++c) {
+      const double size = S.col(c).sum();  // indicator of aggregate c
+      EXPECT_LT((Eigen::VectorXd(P1.col(c)) * std::sqrt(size) - Eigen::VectorXd(S.col(c))).norm(),
+                1e-12)
+          << "column " << c;
+    }
+  }
+}
+
+TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
+  // The constrained bi-Laplacian (two rings fixed) solved by mg-pcg on Q_ff
+  // itself: with only the constant, the coarse levels miss the locally
+  // linear functions (near-zero bi-Laplacian energy) and hundreds of
+  // iterations are needed; with [1 x y z] it converges in tens.
+  for (int which : {0, 2}) {  // plane100, bump_cylinder100
+    const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
+    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
+    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
+    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
+    auto ref = solvers::make_linear_solver("cholmod");
+    ref->compute(Q);
+    const Eigen::MatrixXd Xref = ref->solve(B);
+    LinearSolverOptions o = tight();
+    o.max_iterations = 1000;
+    MultigridSolver constant(o, {.pcg = true});
+    constant.compute(Q);
+    constant.solve(B);
+    MultigridSolver linear(o, {.pcg = true});
+    linear.set_near_null_space(solvers::polynomial_near_null(positions(mesh, free), 1));
+    EXPECT_EQ(linear.near_null_space().cols(), 4);
+    linear.compute(Q);
+    const Eigen::MatrixXd X = linear.solve(B);
+    const solvers::SolveReport& r = linear.last_report();
+    std::printf("[mg] bi-Laplacian on Q_ff, %s: constant %d iterations, [1 x y z] %d (error %.1e)\n",
+                meshes()[static_cast<std::size_t>(which)].name.c_str(),
+                constant.last_report().iterations, r.iterations, rel_error(X, Xref));
+    EXPECT_TRUE(r.converged);
+    EXPECT_LE(r.iterations, 60);
+    EXPECT_LT(3 * r.iterations, constant.last_report().iterations);
+    EXPECT_LE(true_residual(Q, X, B), kTol);
+    EXPECT_LT(rel_error(X, Xref), 1e-5);
+    // Renumbering off: another aggregation, the same answer.
+    MultigridSolver plain_order(o, {.pcg = true, .reorder = false});
+    plain_order.set_near_null_space(linear.near_null_space());
+    plain_order.compute(Q);
+    const Eigen::MatrixXd Xp = plain_order.solve(B);
+    EXPECT_TRUE(plain_order.last_report().converged);
+    EXPECT_LT(rel_error(Xp, Xref), 1e-5);
+  }
+}
+
+TEST(NearNullSpace, ErrorsAndBackendsThatIgnoreIt) {
+  const Mesh& mesh = meshes()[0].mesh;
+  const SpMat A = screened(mesh, 1.0);
+  MultigridSolver s(tight(), {.pcg = true});
+  s.set_near_null_space(Eigen::MatrixXd::Ones(A.rows() - 1, 2));
+  try {
+    s.compute(A);
+    FAIL() << "no SolverError for a near-null space of the wrong size";
+  } catch (const solvers::SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("near-null"), std::string::npos) << e.what();
+  }
+  Eigen::MatrixXd nan = Eigen::MatrixXd::Ones(A.rows(), 2);
+  nan(3, 1) = std::nan("");
+  EXPECT_THROW(s.set_near_null_space(nan), solvers::SolverError);
+  EXPECT_THROW(solvers::aggregation_hierarchy(A, Eigen::MatrixXd::Ones(3, 1)), solvers::SolverError);
+  solvers::AggregationOptions bad;
+  bad.null_tolerance = 1.0;
+  EXPECT_THROW(solvers::aggregation_hierarchy(A, bad), solvers::SolverError);
+  // polynomial_near_null: 4 or 10 columns, centred and scaled into [-1, 1].
+  const Eigen::MatrixXd V = Eigen::MatrixXd(points(mesh)).array() * 3.0 + 7.0;
+  const Eigen::MatrixXd N1 = solvers::polynomial_near_null(V, 1);
+  const Eigen::MatrixXd N2 = solvers::polynomial_near_null(V, 2);
+  ASSERT_EQ(N1.cols(), 4);
+  ASSERT_EQ(N2.cols(), 10);
+  EXPECT_EQ(N1.col(0).minCoeff(), 1.0);
+  EXPECT_LT(N1.middleCols(1, 3).colwise().mean().cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(N1.middleCols(1, 3).cwiseAbs().maxCoeff(), 1.0, 1e-12);
+  EXPECT_LT((N2.col(4) - N1.col(1).cwiseProduct(N1.col(1))).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_LT((N2.col(7) - N1.col(1).cwiseProduct(N1.col(2))).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_THROW(solvers::polynomial_near_null(V, 3), solvers::SolverError);
+  // Backends without a use for it say so; a geometric multigrid ignores it.
+  auto chol = solvers::make_linear_solver("cholmod");
+  EXPECT_FALSE(solvers::set_near_null_space(*chol, N1));
+  auto amg = solvers::make_linear_solver("mg-pcg");
+  EXPECT_TRUE(solvers::set_near_null_space(*amg, N1));
+  MultigridSolver geo(tight(), {}, hierarchy_of(0).prolongation);
+  EXPECT_FALSE(solvers::set_near_null_space(geo, N1));
+}
+
 TEST(Multigrid, FactoryAndRegistry) {
   const std::vector<std::string> names = solvers::available_linear_solver_names();
   EXPECT_NE(std::find(names.begin(), names.end(), "multigrid"), names.end());

@@ -149,7 +149,10 @@ TEST_P(ThinPlateBackends, AgreeWithCholmod) {
   EXPECT_LT(r.diagnostics.relative_residual, 1e-6);
 }
 
-INSTANTIATE_TEST_SUITE_P(Solvers, ThinPlateBackends, ::testing::Values("cholmod", "ldlt", "cg"));
+// mg-pcg: algebraic multigrid on Q_ff with the [1 x y z] near-null space
+// that the thin-plate hands to it.
+INSTANTIATE_TEST_SUITE_P(Solvers, ThinPlateBackends,
+                         ::testing::Values("cholmod", "ldlt", "cg", "mg-pcg"));
 
 TEST(ThinPlate, SplitMethodOnAFlatPatchIsThePlane) {
   const auto p = tight_flat_bump(65);
@@ -197,6 +200,9 @@ TEST(ThinPlateErrors, EdgeCases) {
   EXPECT_THROW(thin_plate(p.mesh, std::vector<int>{100}, bad), SolverError);
   bad = {};
   bad.max_residual = 0.0;
+  EXPECT_THROW(thin_plate(p.mesh, std::vector<int>{100}, bad), InvalidInput);
+  bad = {};
+  bad.tolerance = 0.0;
   EXPECT_THROW(thin_plate(p.mesh, std::vector<int>{100}, bad), InvalidInput);
 }
 

@@ -202,6 +202,44 @@ SpMat select_rows(const SpMat& P, const std::vector<int>& rows) {
   return S;
 }
 
+/// Aggregates of a graph given in CSR form (start, adj): pass 1 seeds an
+/// aggregate at every node whose neighbours are all unassigned, pass 2 lets
+/// leftovers join a neighbouring pass-1 aggregate, pass 3 groups what is
+/// still left. Returns the aggregate of every node; `count` gets their number.
+std::vector<int> aggregates_of_graph(const std::vector<int>& start, const std::vector<int>& adj,
+                                     Index n, int& count) {
+  std::vector<int> agg(static_cast<std::size_t>(n), -1);
+  count = 0;
+  for (Index i = 0; i < n; ++i) {
+    if (agg[i] >= 0) continue;
+    bool all_free = true;
+    for (int p = start[i]; p < start[i + 1] && all_free; ++p) all_free = agg[adj[p]] < 0;
+    if (!all_free || start[i] == start[i + 1]) continue;
+    agg[i] = count;
+    for (int p = start[i]; p < start[i + 1]; ++p) agg[adj[p]] = count;
+    ++count;
+  }
+  const std::vector<int> pass1 = agg;
+  for (Index i = 0; i < n; ++i) {
+    if (agg[i] >= 0) continue;
+    for (int p = start[i]; p < start[i + 1]; ++p) {
+      if (pass1[adj[p]] >= 0) {
+        agg[i] = pass1[adj[p]];
+        break;
+      }
+    }
+  }
+  for (Index i = 0; i < n; ++i) {
+    if (agg[i] >= 0) continue;
+    agg[i] = count;
+    for (int p = start[i]; p < start[i + 1]; ++p) {
+      if (agg[adj[p]] < 0) agg[adj[p]] = count;
+    }
+    ++count;
+  }
+  return agg;
+}
+
 /// Smoothed-aggregation prolongation of one level (full symmetric A).
 SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
                 const AggregationOptions& o) {
@@ -219,43 +257,148 @@ SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
     }
     start[static_cast<std::size_t>(j) + 1] = static_cast<int>(adj.size());
   }
-  std::vector<int> agg(static_cast<std::size_t>(n), -1);
   int count = 0;
-  // Pass 1: a node whose strong neighbours are all free seeds an aggregate.
-  for (Index i = 0; i < n; ++i) {
-    if (agg[i] >= 0) continue;
-    bool all_free = true;
-    for (int p = start[i]; p < start[i + 1] && all_free; ++p) all_free = agg[adj[p]] < 0;
-    if (!all_free || start[i] == start[i + 1]) continue;
-    agg[i] = count;
-    for (int p = start[i]; p < start[i + 1]; ++p) agg[adj[p]] = count;
-    ++count;
-  }
-  // Pass 2: leftovers join a neighbouring pass-1 aggregate.
-  const std::vector<int> pass1 = agg;
-  for (Index i = 0; i < n; ++i) {
-    if (agg[i] >= 0) continue;
-    for (int p = start[i]; p < start[i + 1]; ++p) {
-      if (pass1[adj[p]] >= 0) {
-        agg[i] = pass1[adj[p]];
-        break;
-      }
-    }
-  }
-  // Pass 3: what is still left (isolated nodes) forms its own aggregates.
-  for (Index i = 0; i < n; ++i) {
-    if (agg[i] >= 0) continue;
-    agg[i] = count;
-    for (int p = start[i]; p < start[i + 1]; ++p) {
-      if (agg[adj[p]] < 0) agg[adj[p]] = count;
-    }
-    ++count;
-  }
+  const std::vector<int> agg = aggregates_of_graph(start, adj, n, count);
   std::vector<Eigen::Triplet<double>> t;
   t.reserve(static_cast<std::size_t>(n));
   for (Index i = 0; i < n; ++i) t.emplace_back(static_cast<int>(i), agg[i], 1.0);
   SpMat T(n, count);
   T.setFromTriplets(t.begin(), t.end());
+  if (o.prolongation_damping == 0.0) return T;
+  const double omega = o.prolongation_damping / lmax;
+  SpMat DAT = inv_diag.asDiagonal() * SpMat(A * T);
+  SpMat P = T - omega * DAT;
+  P.prune(0.0);
+  P.makeCompressed();
+  return P;
+}
+
+/// One level of smoothed aggregation with a near-null space of several
+/// vectors (Vaněk, Mandel, Brezina 1996). The unknowns are grouped into
+/// nodes (node_of[i] in [0, n_nodes)); aggregates of nodes come from the
+/// strength graph of the node blocks (Frobenius norms; one unknown per node
+/// gives the scalar test). Each aggregate's rows of `null` (m × k) are
+/// orthonormalised by Gram–Schmidt in column order (twice, for rounding) —
+/// a column whose remainder is at most `null_tolerance` of its norm there
+/// adds no coarse unknown — giving the tentative prolongation's
+/// columns; the coefficients R (kept × k) are the coarse near-null rows. On
+/// return node_of, n_nodes and null describe the coarse level.
+SpMat aggregate_block(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
+                      const AggregationOptions& o, std::vector<int>& node_of, int& n_nodes,
+                      Eigen::MatrixXd& null) {
+  const Index n = A.rows();
+  const Index k = null.cols();
+  // Unknowns of every node (CSR, ascending).
+  std::vector<int> nstart(static_cast<std::size_t>(n_nodes) + 1, 0), ndofs(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) ++nstart[static_cast<std::size_t>(node_of[i]) + 1];
+  for (int a = 0; a < n_nodes; ++a) nstart[a + 1] += nstart[a];
+  {
+    std::vector<int> fill(nstart.begin(), nstart.end() - 1);
+    for (Index i = 0; i < n; ++i) ndofs[static_cast<std::size_t>(fill[node_of[i]]++)] = static_cast<int>(i);
+  }
+  // Strength graph of the nodes.
+  std::vector<int> start(static_cast<std::size_t>(n_nodes) + 1, 0), adj;
+  adj.reserve(static_cast<std::size_t>(A.nonZeros() / std::max<Index>(1, n / n_nodes)));
+  if (n_nodes == n) {
+    for (Index j = 0; j < n; ++j) {
+      for (SpMat::InnerIterator it(A, j); it; ++it) {
+        const Index i = it.row();
+        if (i == j) continue;
+        if (std::abs(it.value()) >= o.strength * std::sqrt(1.0 / (inv_diag[i] * inv_diag[j]))) {
+          adj.push_back(static_cast<int>(i));
+        }
+      }
+      start[static_cast<std::size_t>(j) + 1] = static_cast<int>(adj.size());
+    }
+  } else {
+    std::vector<std::vector<std::pair<int, double>>> blocks(static_cast<std::size_t>(n_nodes));
+    std::vector<double> self(static_cast<std::size_t>(n_nodes), 0.0);
+    std::vector<std::pair<int, double>> acc;
+    for (int J = 0; J < n_nodes; ++J) {
+      acc.clear();
+      for (int q = nstart[J]; q < nstart[J + 1]; ++q) {
+        for (SpMat::InnerIterator it(A, ndofs[q]); it; ++it) {
+          acc.emplace_back(node_of[it.row()], it.value() * it.value());
+        }
+      }
+      std::sort(acc.begin(), acc.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
+      auto& out = blocks[static_cast<std::size_t>(J)];
+      for (const auto& [I, v] : acc) {
+        if (!out.empty() && out.back().first == I) out.back().second += v;
+        else out.emplace_back(I, v);
+      }
+      for (auto& [I, v] : out) {
+        v = std::sqrt(v);
+        if (I == J) self[static_cast<std::size_t>(J)] = v;
+      }
+    }
+    for (int J = 0; J < n_nodes; ++J) {
+      for (const auto& [I, v] : blocks[static_cast<std::size_t>(J)]) {
+        if (I != J && v >= o.strength * std::sqrt(self[static_cast<std::size_t>(I)] *
+                                                  self[static_cast<std::size_t>(J)])) {
+          adj.push_back(I);
+        }
+      }
+      start[static_cast<std::size_t>(J) + 1] = static_cast<int>(adj.size());
+    }
+  }
+  int count = 0;
+  const std::vector<int> agg = aggregates_of_graph(start, adj, n_nodes, count);
+  // Unknowns of every aggregate, ascending.
+  std::vector<int> astart(static_cast<std::size_t>(count) + 1, 0), adofs(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) ++astart[static_cast<std::size_t>(agg[node_of[i]]) + 1];
+  for (int a = 0; a < count; ++a) astart[a + 1] += astart[a];
+  {
+    std::vector<int> fill(astart.begin(), astart.end() - 1);
+    for (Index i = 0; i < n; ++i) adofs[static_cast<std::size_t>(fill[agg[node_of[i]]]++)] = static_cast<int>(i);
+  }
+  // Tentative prolongation by local Gram–Schmidt.
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(static_cast<std::size_t>(n * std::min<Index>(k, 4)));
+  std::vector<int> coarse_node;
+  std::vector<Eigen::VectorXd> coarse_rows;
+  Eigen::MatrixXd Bm, Qm;
+  for (int a = 0; a < count; ++a) {
+    const int m = astart[a + 1] - astart[a];
+    Bm.resize(m, k);
+    for (int r = 0; r < m; ++r) Bm.row(r) = null.row(adofs[static_cast<std::size_t>(astart[a] + r)]);
+    Qm.resize(m, std::min<Index>(k, m));
+    Eigen::MatrixXd R = Eigen::MatrixXd::Zero(std::min<Index>(k, m), k);
+    int kept = 0;
+    for (Index c = 0; c < k; ++c) {
+      Eigen::VectorXd v = Bm.col(c);
+      const double scale = v.norm();
+      for (int pass = 0; pass < 2; ++pass) {
+        for (int q = 0; q < kept; ++q) {
+          const double r = Qm.col(q).dot(v);
+          R(q, c) += r;
+          v -= r * Qm.col(q);
+        }
+      }
+      const double rem = v.norm();
+      if (kept < m && scale > 0.0 && rem > o.null_tolerance * scale) {
+        Qm.col(kept) = v / rem;
+        R(kept, c) = rem;
+        ++kept;
+      }
+    }
+    for (int q = 0; q < kept; ++q) {
+      const int col = static_cast<int>(coarse_node.size());
+      coarse_node.push_back(a);
+      coarse_rows.emplace_back(R.row(q).transpose());
+      for (int r = 0; r < m; ++r) {
+        if (Qm(r, q) != 0.0) t.emplace_back(adofs[static_cast<std::size_t>(astart[a] + r)], col, Qm(r, q));
+      }
+    }
+  }
+  const Index nc = static_cast<Index>(coarse_node.size());
+  SpMat T(n, nc);
+  T.setFromTriplets(t.begin(), t.end());
+  node_of = std::move(coarse_node);
+  n_nodes = count;
+  null.resize(nc, k);
+  for (Index c = 0; c < nc; ++c) null.row(c) = coarse_rows[static_cast<std::size_t>(c)].transpose();
   if (o.prolongation_damping == 0.0) return T;
   const double omega = o.prolongation_damping / lmax;
   SpMat DAT = inv_diag.asDiagonal() * SpMat(A * T);
@@ -276,6 +419,13 @@ void check_aggregation(const AggregationOptions& o) {
       o.prolongation_damping >= 2.0) {
     throw SolverError("AggregationOptions: prolongation_damping must be in [0, 2)");
   }
+  if (!std::isfinite(o.null_tolerance) || o.null_tolerance < 0.0 || o.null_tolerance >= 1.0) {
+    throw SolverError("AggregationOptions: null_tolerance must be in [0, 1)");
+  }
+}
+
+void check_near_null(const Eigen::MatrixXd& B) {
+  if (B.size() > 0 && !B.allFinite()) throw SolverError("near-null space has non-finite entries");
 }
 
 }  // namespace
@@ -365,16 +515,33 @@ MultigridHierarchy restrict_hierarchy(const MultigridHierarchy& hierarchy,
 }
 
 MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOptions& options) {
+  return aggregation_hierarchy(A, Eigen::MatrixXd(), options);
+}
+
+MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& near_null,
+                                         const AggregationOptions& options) {
   check_aggregation(options);
+  check_near_null(near_null);
   if (A.rows() != A.cols()) throw SolverError("aggregation_hierarchy: matrix is not square");
+  const bool block = near_null.size() > 0;
+  if (block && near_null.rows() != A.rows()) {
+    throw SolverError("aggregation_hierarchy: near-null space has " + std::to_string(near_null.rows()) +
+                      " rows for " + std::to_string(A.rows()) + " unknowns");
+  }
   SpMat lower = A.triangularView<Eigen::Lower>();
   SpMat Al = symmetric_from_lower(lower);
+  Eigen::MatrixXd null = near_null;
+  std::vector<int> node_of(static_cast<std::size_t>(A.rows()));
+  for (Index i = 0; i < A.rows(); ++i) node_of[static_cast<std::size_t>(i)] = static_cast<int>(i);
+  int n_nodes = static_cast<int>(A.rows());
   MultigridHierarchy h;
   while (Al.rows() > options.coarse_size && h.levels() < options.max_levels) {
     const Eigen::VectorXd d = diagonal(Al);
     if (!(d.minCoeff() > 0.0)) throw SolverError("aggregation_hierarchy: non-positive diagonal");
     const Eigen::VectorXd inv_diag = d.cwiseInverse();
-    SpMat P = aggregate(Al, inv_diag, lambda_max_jacobi(Al, inv_diag), options);
+    const double lmax = lambda_max_jacobi(Al, inv_diag);
+    SpMat P = block ? aggregate_block(Al, inv_diag, lmax, options, node_of, n_nodes, null)
+                    : aggregate(Al, inv_diag, lmax, options);
     if (P.cols() >= Al.rows()) break;  // coarsening stalled
     Al = galerkin(Al, P);
     h.prolongations.push_back(std::move(P));
@@ -601,6 +768,43 @@ MultigridSolver::MultigridSolver(const LinearSolverOptions& options, const Multi
 
 MultigridSolver::~MultigridSolver() = default;
 
+void MultigridSolver::set_near_null_space(Eigen::MatrixXd near_null) {
+  check_near_null(near_null);
+  near_null_ = std::move(near_null);
+}
+
+Eigen::MatrixXd polynomial_near_null(const Eigen::MatrixXd& points, int degree) {
+  if (degree != 1 && degree != 2) {
+    throw SolverError("polynomial_near_null: degree must be 1 or 2, got " + std::to_string(degree));
+  }
+  if (!points.allFinite()) throw SolverError("polynomial_near_null: non-finite point");
+  const Index n = points.rows(), d = points.cols();
+  Eigen::MatrixXd c = points;
+  if (n > 0) {
+    c.rowwise() -= c.colwise().mean();
+    const double extent = c.cwiseAbs().maxCoeff();
+    if (extent > 0.0) c /= extent;
+  }
+  const Index k = 1 + d + (degree == 2 ? d * (d + 1) / 2 : 0);
+  Eigen::MatrixXd B(n, k);
+  B.col(0).setOnes();
+  B.middleCols(1, d) = c;
+  Index q = 1 + d;
+  if (degree == 2) {
+    for (Index a = 0; a < d; ++a) B.col(q++) = c.col(a).cwiseProduct(c.col(a));
+    for (Index a = 0; a < d; ++a)
+      for (Index b = a + 1; b < d; ++b) B.col(q++) = c.col(a).cwiseProduct(c.col(b));
+  }
+  return B;
+}
+
+bool set_near_null_space(LinearSolver& solver, const Eigen::MatrixXd& near_null) {
+  auto* mg = dynamic_cast<MultigridSolver*>(&solver);
+  if (!mg || mg->geometric()) return false;
+  mg->set_near_null_space(near_null);
+  return true;
+}
+
 std::vector<Eigen::Index> MultigridSolver::level_sizes() const {
   std::vector<Eigen::Index> s;
   for (const auto& L : impl_->levels) s.push_back(L.A.rows());
@@ -666,6 +870,19 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     A = std::move(Ap);
   }
   const AggregationOptions& ag = mg_.aggregation;
+  const bool block = !geometric_ && near_null_.size() > 0;
+  Eigen::MatrixXd null;
+  std::vector<int> node_of;
+  int n_nodes = static_cast<int>(A.rows());
+  if (block) {
+    if (near_null_.rows() != A.rows()) {
+      fail("near-null space has " + std::to_string(near_null_.rows()) + " rows for " +
+           std::to_string(A.rows()) + " unknowns");
+    }
+    null = im.order.size() > 0 ? Eigen::MatrixXd(im.order * near_null_) : near_null_;
+    node_of.resize(static_cast<std::size_t>(A.rows()));
+    for (Index i = 0; i < A.rows(); ++i) node_of[static_cast<std::size_t>(i)] = static_cast<int>(i);
+  }
   for (std::size_t l = 0;; ++l) {
     Impl::Level L;
     L.A = std::move(A);
@@ -685,7 +902,8 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
         coarsest = false;
       }
     } else if (n > ag.coarse_size && static_cast<int>(l) + 1 < ag.max_levels) {
-      SpMat P = aggregate(L.A, L.inv_diag, L.lmax, ag);
+      SpMat P = block ? aggregate_block(L.A, L.inv_diag, L.lmax, ag, node_of, n_nodes, null)
+                      : aggregate(L.A, L.inv_diag, L.lmax, ag);
       if (P.cols() < n) {
         L.P = std::move(P);
         coarsest = false;

@@ -100,12 +100,23 @@ struct AggregationOptions {
   /// Smooth the tentative prolongation with ω = prolongation_damping / λ_max(D⁻¹A)
   /// (4/3 is the classical choice; 0 gives plain aggregation).
   double prolongation_damping = 4.0 / 3.0;
+  /// With a near-null space of several vectors: on each aggregate the
+  /// vectors are orthonormalised in order (Gram–Schmidt), and a vector whose
+  /// remainder is at most this fraction of its norm there (numerically in
+  /// the span of the previous ones, e.g. z on a flat region) adds no coarse
+  /// unknown. In [0, 1).
+  double null_tolerance = 1e-8;
 };
 
 /// Hierarchy of smoothed-aggregation prolongations for A (full or lower
 /// storage; only the lower triangle is read; SPD, positive diagonal).
 /// Deterministic. O(nnz) per level.
 MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOptions& options = {});
+/// The same with a near-null space (n × k, k >= 1; see
+/// MultigridSolver::set_near_null_space): every aggregate gets up to k
+/// coarse unknowns.
+MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& near_null,
+                                         const AggregationOptions& options = {});
 
 enum class MultigridCycle { V, W };
 
@@ -156,6 +167,23 @@ class MultigridSolver final : public SpdSolverBase {
   /// True when constructed with a geometric hierarchy.
   bool geometric() const { return geometric_.has_value(); }
 
+  /// Near-null space for the algebraic hierarchy: n × k vectors (rows in
+  /// the caller's numbering of the next factored systems) that A maps to
+  /// small values — the functions the coarse levels must represent. Empty
+  /// (the default) means the constant vector, right for Laplacian-like
+  /// systems. For a fourth-order system such as the bi-Laplacian
+  /// (L M⁻¹ L)_ff, pass [1, x, y, z] of the unknowns' vertices: locally
+  /// linear functions have near-zero bi-Laplacian energy, and without them
+  /// the coarse levels cannot represent the smooth error (smoothed
+  /// aggregation for fourth-order problems, Vaněk, Mandel, Brezina 1996).
+  /// Each aggregate then gets up to k coarse unknowns (Gram–Schmidt,
+  /// AggregationOptions::null_tolerance). Ignored by geometric hierarchies.
+  /// Takes effect at the next factor()/compute(); throws SolverError for
+  /// non-finite entries; factor() throws if the row count differs from the
+  /// system size.
+  void set_near_null_space(Eigen::MatrixXd near_null);
+  const Eigen::MatrixXd& near_null_space() const { return near_null_; }
+
   /// Unknowns per level of the last factor() (finest first).
   std::vector<Eigen::Index> level_sizes() const;
   /// Σ nnz(A_l) / nnz(A_0) of the last factor().
@@ -181,9 +209,24 @@ class MultigridSolver final : public SpdSolverBase {
   struct Impl;
   MultigridOptions mg_;
   std::optional<MultigridHierarchy> geometric_;
+  Eigen::MatrixXd near_null_;
   std::unique_ptr<Impl> impl_;
   std::vector<std::vector<double>> history_;
   double setup_seconds_ = 0.0;
 };
+
+/// Polynomial near-null space of a surface's unknowns: columns 1, x, y, z
+/// (degree 1) and, for degree 2, the six monomials x², y², z², xy, xz, yz
+/// — of the points centred at their mean and scaled by their largest extent
+/// (n × 4 or n × 10). For fourth-order systems such as the bi-Laplacian of
+/// the thin-plate fill. Throws SolverError for degree outside {1, 2} or
+/// non-finite points.
+Eigen::MatrixXd polynomial_near_null(const Eigen::MatrixXd& points, int degree = 1);
+
+/// Hands a near-null space to `solver` when it is an algebraic
+/// MultigridSolver (returns true); any other backend ignores it (false).
+/// Lets a stage that knows its geometry improve multigrid without knowing
+/// which backend the user named.
+bool set_near_null_space(LinearSolver& solver, const Eigen::MatrixXd& near_null);
 
 }  // namespace blend::solvers
