@@ -255,7 +255,8 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       // Multigrid on Q_ff itself, the aggregation told the bi-Laplacian's
       // near-null space (3: [1 x y z], 4: plus the quadratic monomials,
       // 5: none — the constant only).
-      auto mg = std::make_unique<solvers::MultigridSolver>(tight(), solvers::MultigridOptions{.pcg = true});
+      solvers::MultigridOptions mo{.pcg = true};
+      auto mg = std::make_unique<solvers::MultigridSolver>(tight(), mo);
       if (which == 3 || which == 4) {
         mg->set_near_null_space(solvers::polynomial_near_null(sys.points, which == 3 ? 1 : 2));
       }

@@ -355,7 +355,7 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
 
 /// Iterations to 1e-8 on the 2.5k- and 10k-vertex planes.
 TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
-  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo;
+  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo, qff_near_null;
   for (int nx : {50, 100}) {
     const Mesh mesh = synth::plane({.nx = nx, .ny = nx});
     const MeshHierarchy h = build_hierarchy(mesh);
@@ -389,6 +389,13 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
     split.solve(Bf);
     ASSERT_TRUE(split.last_report().converged);
     split_geo.push_back(split.last_report().iterations);
+
+    MultigridSolver qff(tight(), {.pcg = true});
+    qff.set_near_null_space(solvers::polynomial_near_null(Eigen::MatrixXd(points(mesh))(free, Eigen::all), 1));
+    qff.compute(Q);
+    qff.solve(Bf);
+    ASSERT_TRUE(qff.last_report().converged);
+    qff_near_null.push_back(qff.last_report().iterations);
   }
   auto check = [](const char* what, const std::vector<int>& it) {
     std::printf("[mg] iterations 2.5k -> 10k  %-22s %d -> %d\n", what, it[0], it[1]);
@@ -398,6 +405,7 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
   check("screened mg-pcg/geo", screened_geo);
   check("constrained Lap amg", constrained_amg);
   check("bi-Lap split/geo", split_geo);
+  check("bi-Lap Q_ff [1 x y z]", qff_near_null);
 }
 
 TEST(Multigrid, NonConvergenceIsReportedNotThrown) {

@@ -22,6 +22,7 @@ using Index = Eigen::Index;
 /// kernels compute every row independently, so results do not depend on it.
 class Pool {
  public:
+  int threads() const { return threads_; }
   explicit Pool(int threads) : threads_(std::max(1, threads)) {
     for (int t = 1; t < threads_; ++t) workers_.emplace_back([this, t] { loop(t); });
   }
@@ -143,11 +144,84 @@ std::vector<int> breadth_first_order(const SpMat& A) {
   return new_of_old;
 }
 
-SpMat galerkin(const SpMat& A, const SpMat& P) {
-  const SpMat AP = A * P;
-  const SpMat Pt = P.transpose();
-  SpMat Ac = Pt * AP;
-  SpMat lower = Ac.triangularView<Eigen::Lower>();
+/// Galerkin product Pᵀ A P (A full symmetric, P in both layouts), exactly
+/// symmetric: the lower triangle is computed column by column — column J
+/// is Pᵀ (A p_J) restricted to rows ≥ J, with a sparse accumulator on each
+/// level — and mirrored. Columns are split over the pool's threads; each is
+/// computed by one thread with the same arithmetic, so the result does not
+/// depend on the thread count. No n × n_c intermediate (A·P) is formed.
+SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, bool parallel) {
+  const Index n = A.rows(), nc = P.cols();
+  const int threads = parallel ? pool.threads() : 1;
+  struct Part {
+    std::vector<int> counts, rows;
+    std::vector<double> vals;
+  };
+  std::vector<Part> parts(static_cast<std::size_t>(threads));
+  std::vector<Index> bounds(static_cast<std::size_t>(threads) + 1);
+  for (int t = 0; t <= threads; ++t) bounds[static_cast<std::size_t>(t)] = nc * t / threads;
+  pool.run(nc, parallel, [&](Index s, Index e) {
+    const auto t = static_cast<std::size_t>(
+        std::lower_bound(bounds.begin(), bounds.end(), s) - bounds.begin());
+    Part& out = parts[t];
+    std::vector<double> w(static_cast<std::size_t>(n)), c(static_cast<std::size_t>(nc));
+    std::vector<Index> wmark(static_cast<std::size_t>(n), -1), cmark(static_cast<std::size_t>(nc), -1);
+    std::vector<int> touched, clist;
+    for (Index J = s; J < e; ++J) {
+      touched.clear();
+      for (SpMat::InnerIterator p(P, J); p; ++p) {
+        const double pij = p.value();
+        for (SpMat::InnerIterator a(A, p.row()); a; ++a) {
+          const auto k = static_cast<std::size_t>(a.row());
+          if (wmark[k] != J) {
+            wmark[k] = J;
+            w[k] = 0.0;
+            touched.push_back(static_cast<int>(k));
+          }
+          w[k] += a.value() * pij;
+        }
+      }
+      clist.clear();
+      for (int k : touched) {
+        const double wk = w[static_cast<std::size_t>(k)];
+        for (RowSpMat::InnerIterator r(Pr, k); r; ++r) {
+          const Index I = r.col();
+          if (I < J) continue;
+          const auto ui = static_cast<std::size_t>(I);
+          if (cmark[ui] != J) {
+            cmark[ui] = J;
+            c[ui] = 0.0;
+            clist.push_back(static_cast<int>(I));
+          }
+          c[ui] += r.value() * wk;
+        }
+      }
+      std::sort(clist.begin(), clist.end());
+      out.counts.push_back(static_cast<int>(clist.size()));
+      for (int I : clist) {
+        out.rows.push_back(I);
+        out.vals.push_back(c[static_cast<std::size_t>(I)]);
+      }
+    }
+  });
+  Index nnz = 0;
+  for (const Part& part : parts) nnz += static_cast<Index>(part.rows.size());
+  SpMat lower(nc, nc);
+  lower.resizeNonZeros(nnz);
+  int* outer = lower.outerIndexPtr();
+  int* inner = lower.innerIndexPtr();
+  double* val = lower.valuePtr();
+  Index col = 0, pos = 0;
+  outer[0] = 0;
+  for (const Part& part : parts) {
+    for (int cnt : part.counts) {
+      outer[col + 1] = outer[col] + cnt;
+      ++col;
+    }
+    std::copy(part.rows.begin(), part.rows.end(), inner + pos);
+    std::copy(part.vals.begin(), part.vals.end(), val + pos);
+    pos += static_cast<Index>(part.rows.size());
+  }
   return symmetric_from_lower(lower);
 }
 
@@ -273,6 +347,84 @@ SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
   return P;
 }
 
+/// The smoothed prolongation P = T − ω D⁻¹ A T, row by row (A full
+/// symmetric, so its column i is row i; T with at most a few entries per
+/// row). Rows are split over the pool; each row is computed by one thread
+/// with the same arithmetic, so P does not depend on the thread count.
+SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, double omega,
+                          const SpMat& T, Pool& pool, bool parallel) {
+  const Index n = A.rows(), nc = T.cols();
+  const RowSpMat Tr = T;
+  const int threads = parallel ? pool.threads() : 1;
+  struct Part {
+    std::vector<int> counts, cols;
+    std::vector<double> vals;
+  };
+  std::vector<Part> parts(static_cast<std::size_t>(threads));
+  std::vector<Index> bounds(static_cast<std::size_t>(threads) + 1);
+  for (int t = 0; t <= threads; ++t) bounds[static_cast<std::size_t>(t)] = n * t / threads;
+  pool.run(n, parallel, [&](Index s, Index e) {
+    const auto t = static_cast<std::size_t>(
+        std::lower_bound(bounds.begin(), bounds.end(), s) - bounds.begin());
+    Part& out = parts[t];
+    std::vector<double> acc(static_cast<std::size_t>(nc));
+    std::vector<Index> mark(static_cast<std::size_t>(nc), -1);
+    std::vector<int> list;
+    for (Index i = s; i < e; ++i) {
+      list.clear();
+      const double w = -omega * inv_diag[i];
+      for (SpMat::InnerIterator a(A, i); a; ++a) {
+        const double aij = w * a.value();
+        for (RowSpMat::InnerIterator q(Tr, a.row()); q; ++q) {
+          const auto c = static_cast<std::size_t>(q.col());
+          if (mark[c] != i) {
+            mark[c] = i;
+            acc[c] = 0.0;
+            list.push_back(static_cast<int>(c));
+          }
+          acc[c] += aij * q.value();
+        }
+      }
+      for (RowSpMat::InnerIterator q(Tr, i); q; ++q) {
+        const auto c = static_cast<std::size_t>(q.col());
+        if (mark[c] != i) {
+          mark[c] = i;
+          acc[c] = 0.0;
+          list.push_back(static_cast<int>(c));
+        }
+        acc[c] += q.value();
+      }
+      std::sort(list.begin(), list.end());
+      int kept = 0;
+      for (int c : list) {
+        const double v = acc[static_cast<std::size_t>(c)];
+        if (v == 0.0) continue;
+        out.cols.push_back(c);
+        out.vals.push_back(v);
+        ++kept;
+      }
+      out.counts.push_back(kept);
+    }
+  });
+  Index nnz = 0;
+  for (const Part& part : parts) nnz += static_cast<Index>(part.cols.size());
+  RowSpMat R(n, nc);
+  R.resizeNonZeros(nnz);
+  int* outer = R.outerIndexPtr();
+  Index row = 0, pos = 0;
+  outer[0] = 0;
+  for (const Part& part : parts) {
+    for (int cnt : part.counts) {
+      outer[row + 1] = outer[row] + cnt;
+      ++row;
+    }
+    std::copy(part.cols.begin(), part.cols.end(), R.innerIndexPtr() + pos);
+    std::copy(part.vals.begin(), part.vals.end(), R.valuePtr() + pos);
+    pos += static_cast<Index>(part.cols.size());
+  }
+  return SpMat(R);
+}
+
 /// One level of smoothed aggregation with a near-null space of several
 /// vectors (Vaněk, Mandel, Brezina 1996). The unknowns are grouped into
 /// nodes (node_of[i] in [0, n_nodes)); aggregates of nodes come from the
@@ -285,7 +437,7 @@ SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
 /// return node_of, n_nodes and null describe the coarse level.
 SpMat aggregate_block(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
                       const AggregationOptions& o, std::vector<int>& node_of, int& n_nodes,
-                      Eigen::MatrixXd& null) {
+                      Eigen::MatrixXd& null, Pool& pool, bool parallel) {
   const Index n = A.rows();
   const Index k = null.cols();
   // Unknowns of every node (CSR, ascending).
@@ -400,12 +552,7 @@ SpMat aggregate_block(const SpMat& A, const Eigen::VectorXd& inv_diag, double lm
   null.resize(nc, k);
   for (Index c = 0; c < nc; ++c) null.row(c) = coarse_rows[static_cast<std::size_t>(c)].transpose();
   if (o.prolongation_damping == 0.0) return T;
-  const double omega = o.prolongation_damping / lmax;
-  SpMat DAT = inv_diag.asDiagonal() * SpMat(A * T);
-  SpMat P = T - omega * DAT;
-  P.prune(0.0);
-  P.makeCompressed();
-  return P;
+  return smooth_prolongation(A, inv_diag, o.prolongation_damping / lmax, T, pool, parallel);
 }
 
 void check_aggregation(const AggregationOptions& o) {
@@ -540,10 +687,11 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
     if (!(d.minCoeff() > 0.0)) throw SolverError("aggregation_hierarchy: non-positive diagonal");
     const Eigen::VectorXd inv_diag = d.cwiseInverse();
     const double lmax = lambda_max_jacobi(Al, inv_diag);
-    SpMat P = block ? aggregate_block(Al, inv_diag, lmax, options, node_of, n_nodes, null)
+    Pool serial(1);
+    SpMat P = block ? aggregate_block(Al, inv_diag, lmax, options, node_of, n_nodes, null, serial, false)
                     : aggregate(Al, inv_diag, lmax, options);
     if (P.cols() >= Al.rows()) break;  // coarsening stalled
-    Al = galerkin(Al, P);
+    Al = galerkin(Al, P, RowSpMat(P), serial, false);
     h.prolongations.push_back(std::move(P));
   }
   return h;
@@ -883,12 +1031,16 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     node_of.resize(static_cast<std::size_t>(A.rows()));
     for (Index i = 0; i < A.rows(); ++i) node_of[static_cast<std::size_t>(i)] = static_cast<int>(i);
   }
+  // Room for every level, so the in-place levels below never move.
+  im.levels.reserve(static_cast<std::size_t>(
+      std::max(ag.max_levels, geometric_ ? geometric_->levels() : 1)));
   for (std::size_t l = 0;; ++l) {
-    Impl::Level L;
-    L.A = std::move(A);
+    Impl::Level& L = im.levels.emplace_back();  // built in place: never moved or copied
+    L.A.swap(A);
     const Index n = L.A.rows();
     const Eigen::VectorXd d = diagonal(L.A);
     if (!(d.minCoeff() > 0.0)) {
+      im.levels.clear();
       fail("level " + std::to_string(l) +
            " has a non-positive diagonal entry (a coarse unknown without fine support?)");
     }
@@ -902,9 +1054,10 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
         coarsest = false;
       }
     } else if (n > ag.coarse_size && static_cast<int>(l) + 1 < ag.max_levels) {
-      SpMat P = block ? aggregate_block(L.A, L.inv_diag, L.lmax, ag, node_of, n_nodes, null)
+      SpMat P = block ? aggregate_block(L.A, L.inv_diag, L.lmax, ag, node_of, n_nodes, null,
+                                        im.pool, L.parallel)
                       : aggregate(L.A, L.inv_diag, L.lmax, ag);
-      if (P.cols() < n) {
+        if (P.cols() < n) {
         L.P = std::move(P);
         coarsest = false;
       }
@@ -912,9 +1065,9 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     if (!coarsest) {
       L.P.makeCompressed();
       L.Pr = L.P;
-      A = galerkin(L.A, L.P);
-    }
-    im.levels.push_back(std::move(L));
+      SpMat Ac = galerkin(L.A, L.P, L.Pr, im.pool, L.parallel);
+      A.swap(Ac);
+      }
     if (coarsest) break;
   }
   Impl::Level& C = im.levels.back();
