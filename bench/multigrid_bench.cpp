@@ -19,7 +19,9 @@
 //
 // BLEND_BENCH_HUGE=1 adds the screened system at level 4 (2.9M vertices,
 // cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
-// bi-Laplacian solver's inner tolerance (default 1e-6); with
+// bi-Laplacian solver's inner tolerance (default 1e-6); BLEND_MG_STRENGTH=s
+// and BLEND_MG_STEPS=d set the aggregation strength (default 0.08) and the
+// smoother degree (default 2) of the near-null variants 3–5; with
 // BLEND_BENCH_LARGE=1 / BLEND_BENCH_HUGE=1 the fill adds 1.0M / 4.0M unknowns.
 //
 // Run with the heap controlled (DESIGN.md §5):
@@ -256,6 +258,8 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       // near-null space (3: [1 x y z], 4: plus the quadratic monomials,
       // 5: none — the constant only).
       solvers::MultigridOptions mo{.pcg = true};
+      if (const char* e = std::getenv("BLEND_MG_STRENGTH")) mo.aggregation.strength = std::atof(e);
+      if (const char* e = std::getenv("BLEND_MG_STEPS")) mo.smoothing_steps = std::atoi(e);
       auto mg = std::make_unique<solvers::MultigridSolver>(tight(), mo);
       if (which == 3 || which == 4) {
         mg->set_near_null_space(solvers::polynomial_near_null(sys.points, which == 3 ? 1 : 2));

@@ -233,8 +233,10 @@ void add_thinplate(CLI::App& app, Run& run) {
   cmd->add_option("--method", *method, "biharmonic (Q = L M^-1 L) or split (two Laplace solves)")
       ->check(CLI::IsMember({"biharmonic", "split"}))
       ->capture_default_str();
-  cmd->add_option("--thinplate-solver", *tp_solver, "linear solver of the thin-plate system")
-      ->check(CLI::IsMember(solvers::linear_solver_names()))
+  cmd->add_option("--thinplate-solver", *tp_solver,
+                  "linear solver of the thin-plate system (mg-pcg / multigrid: algebraic "
+                  "multigrid with the [1 x y z] near-null space)")
+      ->check(CLI::IsMember(solvers::available_linear_solver_names()))
       ->capture_default_str();
   cmd->callback([&run, o, method, tp_solver] {
     run = [o, method, tp_solver] {

@@ -1,12 +1,14 @@
 // blend segment / thinplate / fit from the command line.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "io/mesh_io.h"
+#include "libblend/geometry.h"
 #include "tests/test_support.h"
 
 namespace fs = std::filesystem;
@@ -111,6 +113,27 @@ TEST_F(CliPipeline, ThinPlateThenFitLandsOnTheBase) {
   const auto fitted = blend::io::read_mesh(path("fitted.ply"));
   EXPECT_EQ(fitted.n_vertices(), tp.n_vertices());
   EXPECT_EQ(fitted.n_faces(), tp.n_faces());
+}
+
+TEST_F(CliPipeline, ThinPlateOnMultigridMatchesCholmod) {
+  ASSERT_EQ(run_blend("-q thinplate --patch " + path("demo/patch.ply") + " --out " + path("tp.ply"))
+                .code,
+            0);
+  const auto r = run_blend("-q thinplate --thinplate-solver mg-pcg --patch " +
+                           path("demo/patch.ply") + " --out " + path("tp-mg.ply"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto a = blend::io::read_mesh(path("tp.ply"));
+  const auto b = blend::io::read_mesh(path("tp-mg.ply"));
+  ASSERT_EQ(a.n_vertices(), b.n_vertices());
+  double worst = 0.0;
+  for (auto v : a.vertices()) worst = std::max(worst, double((a.point(v) - b.point(v)).norm()));
+  EXPECT_LT(worst, 1e-6 * blend::bounding_box_diagonal(a));
+  // An unknown backend is refused by the command line, with the choices.
+  const auto bad = run_blend("thinplate --thinplate-solver nope --patch " + path("demo/patch.ply") +
+                             " --out " + path("x.ply"));
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.output.find("mg-pcg"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(path("x.ply")));
 }
 
 TEST_F(CliPipeline, FitErrorsAreClear) {

@@ -325,9 +325,11 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
   solvers::register_linear_solver("mg-split-amg", [&](const LinearSolverOptions& o) {
     return std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass);
   });
-  // Multigrid on Q_ff itself converges slowly (150–1000 iterations; on
-  // camelhead the algebraic one misses 1e-8 within 1000): run it only on the
-  // generated meshes, geometric hierarchy. The split solver is the method.
+  // Multigrid on Q_ff itself with the constant as the only near-null vector
+  // converges slowly (150–1000 iterations; on camelhead the algebraic one
+  // misses 1e-8 within 1000): run it only on the generated meshes, geometric
+  // hierarchy. With [1 x y z] see the NearNullSpace tests; the split solver
+  // is the method that also converges on camelhead.
   std::vector<std::string> backends = {"mg-split-geo", "mg-split-amg"};
   if (nm().name != "camelhead") backends.push_back("mg-geo-test");
   for (const std::string& backend : backends) {

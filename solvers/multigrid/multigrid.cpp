@@ -425,8 +425,8 @@ SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, doubl
   return SpMat(R);
 }
 
-/// One level of smoothed aggregation with a near-null space of several
-/// vectors (Vaněk, Mandel, Brezina 1996). The unknowns are grouped into
+/// The tentative prolongation T of one level of smoothed aggregation with a
+/// near-null space of several vectors (Vaněk, Mandel, Brezina 1996). The unknowns are grouped into
 /// nodes (node_of[i] in [0, n_nodes)); aggregates of nodes come from the
 /// strength graph of the node blocks (Frobenius norms; one unknown per node
 /// gives the scalar test). Each aggregate's rows of `null` (m × k) are
@@ -434,10 +434,11 @@ SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, doubl
 /// a column whose remainder is at most `null_tolerance` of its norm there
 /// adds no coarse unknown — giving the tentative prolongation's
 /// columns; the coefficients R (kept × k) are the coarse near-null rows. On
-/// return node_of, n_nodes and null describe the coarse level.
-SpMat aggregate_block(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
+/// return node_of, n_nodes and null describe the coarse level. The smoothed
+/// prolongation is P = T − ω D⁻¹ A T (smooth_prolongation).
+SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
                       const AggregationOptions& o, std::vector<int>& node_of, int& n_nodes,
-                      Eigen::MatrixXd& null, Pool& pool, bool parallel) {
+                      Eigen::MatrixXd& null) {
   const Index n = A.rows();
   const Index k = null.cols();
   // Unknowns of every node (CSR, ascending).
@@ -552,7 +553,7 @@ SpMat aggregate_block(const SpMat& A, const Eigen::VectorXd& inv_diag, double lm
   null.resize(nc, k);
   for (Index c = 0; c < nc; ++c) null.row(c) = coarse_rows[static_cast<std::size_t>(c)].transpose();
   if (o.prolongation_damping == 0.0) return T;
-  return smooth_prolongation(A, inv_diag, o.prolongation_damping / lmax, T, pool, parallel);
+  return T;
 }
 
 void check_aggregation(const AggregationOptions& o) {
@@ -688,8 +689,15 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
     const Eigen::VectorXd inv_diag = d.cwiseInverse();
     const double lmax = lambda_max_jacobi(Al, inv_diag);
     Pool serial(1);
-    SpMat P = block ? aggregate_block(Al, inv_diag, lmax, options, node_of, n_nodes, null, serial, false)
-                    : aggregate(Al, inv_diag, lmax, options);
+    SpMat P;
+    if (block) {
+      P = tentative_block(Al, inv_diag, options, node_of, n_nodes, null);
+      if (options.prolongation_damping != 0.0) {
+        P = smooth_prolongation(Al, inv_diag, options.prolongation_damping / lmax, P, serial, false);
+      }
+    } else {
+      P = aggregate(Al, inv_diag, lmax, options);
+    }
     if (P.cols() >= Al.rows()) break;  // coarsening stalled
     Al = galerkin(Al, P, RowSpMat(P), serial, false);
     h.prolongations.push_back(std::move(P));
@@ -712,6 +720,12 @@ struct MultigridSolver::Impl {
     double lmax = 1.0;
     SpMat P;     ///< to the next coarser level; columns = rows of Pᵀ
     RowSpMat Pr; ///< the same, row-major (rows of P)
+    /// Implicit prolongation P = T − ω D⁻¹ A T (near-null aggregation): only
+    /// the tentative T is kept (both layouts); P and Pr are then empty.
+    bool implicit = false;
+    double omega = 0.0;
+    SpMat T;
+    RowSpMat Tr;
     Block x, b, r, d, xn;
     bool parallel = false;
   };
@@ -856,19 +870,59 @@ struct MultigridSolver::Impl {
     smooth(L, zero_initial);
     residual(L, L.x, L.b, L.r);
     Level& C = levels[l + 1];
-    // C.b = Pᵀ R (P's CSC columns are the rows of Pᵀ).
-    pool.run(L.P.cols(), L.parallel, [&](Index s, Index e) {
-      spmm(s, e, L.P.outerIndexPtr(), L.P.innerIndexPtr(), L.P.valuePtr(), L.r.data(), C.b.data(),
-           nullptr, false, k);
-    });
+    if (L.implicit) {
+      // C.b = Pᵀ R = Tᵀ (R − A (ω D⁻¹ R)).
+      const double* rp = L.r.data();
+      double* dp = L.d.data();
+      const double w = L.omega;
+      pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+        for (Index i = s; i < e; ++i)
+          for (int c = 0; c < k; ++c) dp[i * k + c] = w * L.inv_diag[i] * rp[i * k + c];
+      });
+      pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+        spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), L.d.data(),
+             L.xn.data(), L.r.data(), false, k);
+      });
+      pool.run(L.T.cols(), L.parallel, [&](Index s, Index e) {
+        spmm(s, e, L.T.outerIndexPtr(), L.T.innerIndexPtr(), L.T.valuePtr(), L.xn.data(),
+             C.b.data(), nullptr, false, k);
+      });
+    } else {
+      // C.b = Pᵀ R (P's CSC columns are the rows of Pᵀ).
+      pool.run(L.P.cols(), L.parallel, [&](Index s, Index e) {
+        spmm(s, e, L.P.outerIndexPtr(), L.P.innerIndexPtr(), L.P.valuePtr(), L.r.data(),
+             C.b.data(), nullptr, false, k);
+      });
+    }
     C.x.setZero();
     cycle(l + 1, true);
     if (cycle_kind == MultigridCycle::W && l + 2 < levels.size()) cycle(l + 1, false);
-    // X += P X_c.
-    pool.run(L.Pr.rows(), L.parallel, [&](Index s, Index e) {
-      spmm(s, e, L.Pr.outerIndexPtr(), L.Pr.innerIndexPtr(), L.Pr.valuePtr(), C.x.data(),
-           L.x.data(), nullptr, true, k);
-    });
+    if (L.implicit) {
+      // X += P X_c = E − ω D⁻¹ A E with E = T X_c.
+      pool.run(L.Tr.rows(), L.parallel, [&](Index s, Index e) {
+        spmm(s, e, L.Tr.outerIndexPtr(), L.Tr.innerIndexPtr(), L.Tr.valuePtr(), C.x.data(),
+             L.d.data(), nullptr, false, k);
+      });
+      const double* ep = L.d.data();
+      double* ap = L.xn.data();
+      double* xp = L.x.data();
+      const double w = L.omega;
+      pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
+        spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), ep, ap, nullptr,
+             false, k);
+        for (Index i = s; i < e; ++i)
+          for (int c = 0; c < k; ++c) {
+            const Index q = i * k + c;
+            xp[q] += ep[q] - w * L.inv_diag[i] * ap[q];
+          }
+      });
+    } else {
+      // X += P X_c.
+      pool.run(L.Pr.rows(), L.parallel, [&](Index s, Index e) {
+        spmm(s, e, L.Pr.outerIndexPtr(), L.Pr.innerIndexPtr(), L.Pr.valuePtr(), C.x.data(),
+             L.x.data(), nullptr, true, k);
+      });
+    }
     smooth(L, false);
   }
 
@@ -973,7 +1027,7 @@ std::size_t MultigridSolver::memory_bytes() const {
            static_cast<std::size_t>(M.outerSize() + 1) * sizeof(int);
   };
   for (const auto& L : impl_->levels) {
-    b += sp(L.A) + sp(L.P) + sp(L.Pr);
+    b += sp(L.A) + sp(L.P) + sp(L.Pr) + sp(L.T) + sp(L.Tr);
     b += static_cast<std::size_t>(L.x.size() + L.b.size() + L.r.size() + L.d.size() +
                                   L.xn.size() + L.inv_diag.size()) *
          sizeof(double);
@@ -1054,10 +1108,26 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
         coarsest = false;
       }
     } else if (n > ag.coarse_size && static_cast<int>(l) + 1 < ag.max_levels) {
-      SpMat P = block ? aggregate_block(L.A, L.inv_diag, L.lmax, ag, node_of, n_nodes, null,
-                                        im.pool, L.parallel)
-                      : aggregate(L.A, L.inv_diag, L.lmax, ag);
-        if (P.cols() < n) {
+      SpMat P;
+      if (block) {
+        // Near-null aggregation keeps only the tentative T: the cycle applies
+        // P = T − ω D⁻¹ A T through A (stored anyway), so the level holds no
+        // smoothed prolongation.
+        SpMat T = tentative_block(L.A, L.inv_diag, ag, node_of, n_nodes, null);
+        if (T.cols() > 0 && T.cols() < n) {
+          L.omega = ag.prolongation_damping / L.lmax;
+          P = ag.prolongation_damping != 0.0
+                  ? smooth_prolongation(L.A, L.inv_diag, L.omega, T, im.pool, L.parallel)
+                  : T;
+          L.implicit = true;
+          L.T = std::move(T);
+          L.T.makeCompressed();
+          L.Tr = L.T;
+        }
+      } else {
+        P = aggregate(L.A, L.inv_diag, L.lmax, ag);
+      }
+      if (P.cols() > 0 && P.cols() < n) {
         L.P = std::move(P);
         coarsest = false;
       }
@@ -1067,7 +1137,11 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
       L.Pr = L.P;
       SpMat Ac = galerkin(L.A, L.P, L.Pr, im.pool, L.parallel);
       A.swap(Ac);
+      if (L.implicit) {  // release the storage (assignment would keep it)
+        SpMat().swap(L.P);
+        RowSpMat().swap(L.Pr);
       }
+    }
     if (coarsest) break;
   }
   Impl::Level& C = im.levels.back();

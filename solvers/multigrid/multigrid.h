@@ -24,6 +24,10 @@
 //     make_linear_solver("multigrid" | "mg-pcg") creates, so every stage that
 //     takes a backend name (FixedQuadratic, ARAP, biharmonic, ...) can run on
 //     multigrid without knowing about meshes.
+//     With a near-null space of several vectors (set_near_null_space, e.g.
+//     [1 x y z] for the bi-Laplacian) each aggregate gets several coarse
+//     unknowns, and the smoothed prolongation P = T − ω D⁻¹ A T is applied
+//     through A instead of being stored.
 //
 // Cost: factor() is O(nnz) per level (Galerkin products, eigenvalue
 // estimate, aggregation) plus the coarsest factorization; one cycle is
