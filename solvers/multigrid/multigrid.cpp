@@ -144,84 +144,113 @@ std::vector<int> breadth_first_order(const SpMat& A) {
   return new_of_old;
 }
 
-/// Galerkin product Pᵀ A P (A full symmetric, P in both layouts), exactly
-/// symmetric: the lower triangle is computed column by column — column J
-/// is Pᵀ (A p_J) restricted to rows ≥ J, with a sparse accumulator on each
-/// level — and mirrored. Columns are split over the pool's threads; each is
-/// computed by one thread with the same arithmetic, so the result does not
-/// depend on the thread count. No n × n_c intermediate (A·P) is formed.
-SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, bool parallel) {
-  const Index n = A.rows(), nc = P.cols();
+/// Lines (columns of a SpMat, rows of a RowSpMat) of a sparse matrix under
+/// construction: the entry count of each line, then its indices and values.
+struct SparseLines {
+  std::vector<int> counts, index;
+  std::vector<double> value;
+};
+
+/// Sparse accumulator over [0, size) for one line at a time: add() sums
+/// per index; emit() appends the touched indices in increasing order with
+/// their sums (exact zeros dropped when asked) as the next line.
+class SparseAccumulator {
+ public:
+  explicit SparseAccumulator(Index size)
+      : value_(static_cast<std::size_t>(size)), mark_(static_cast<std::size_t>(size), -1) {}
+  void start(Index line) {
+    line_ = line;
+    list_.clear();
+  }
+  void add(Index i, double v) {
+    const auto u = static_cast<std::size_t>(i);
+    if (mark_[u] != line_) {
+      mark_[u] = line_;
+      value_[u] = 0.0;
+      list_.push_back(static_cast<int>(i));
+    }
+    value_[u] += v;
+  }
+  const std::vector<int>& touched() const { return list_; }
+  double value(int i) const { return value_[static_cast<std::size_t>(i)]; }
+  void emit(SparseLines& out, bool drop_zeros) {
+    std::sort(list_.begin(), list_.end());
+    int count = 0;
+    for (int i : list_) {
+      const double v = value(i);
+      if (drop_zeros && v == 0.0) continue;
+      out.index.push_back(i);
+      out.value.push_back(v);
+      ++count;
+    }
+    out.counts.push_back(count);
+  }
+
+ private:
+  std::vector<double> value_;
+  std::vector<Index> mark_;
+  std::vector<int> list_;
+  Index line_ = -1;
+};
+
+/// A compressed sparse matrix (SpMat: lines are columns; RowSpMat: rows)
+/// with `lines` lines of length `width`, where chunk(s, e, out) appends lines
+/// [s, e) to `out` (SparseLines). Lines are split over the pool's threads;
+/// each is computed by one thread, so the matrix does not depend on the
+/// thread count.
+template <class Matrix, class Chunk>
+Matrix assemble_lines(Index lines, Index width, Pool& pool, bool parallel, Chunk&& chunk) {
   const int threads = parallel ? pool.threads() : 1;
-  struct Part {
-    std::vector<int> counts, rows;
-    std::vector<double> vals;
-  };
-  std::vector<Part> parts(static_cast<std::size_t>(threads));
+  std::vector<SparseLines> parts(static_cast<std::size_t>(threads));
   std::vector<Index> bounds(static_cast<std::size_t>(threads) + 1);
-  for (int t = 0; t <= threads; ++t) bounds[static_cast<std::size_t>(t)] = nc * t / threads;
-  pool.run(nc, parallel, [&](Index s, Index e) {
+  for (int t = 0; t <= threads; ++t) bounds[static_cast<std::size_t>(t)] = lines * t / threads;
+  pool.run(lines, parallel, [&](Index s, Index e) {
     const auto t = static_cast<std::size_t>(
         std::lower_bound(bounds.begin(), bounds.end(), s) - bounds.begin());
-    Part& out = parts[t];
-    std::vector<double> w(static_cast<std::size_t>(n)), c(static_cast<std::size_t>(nc));
-    std::vector<Index> wmark(static_cast<std::size_t>(n), -1), cmark(static_cast<std::size_t>(nc), -1);
-    std::vector<int> touched, clist;
-    for (Index J = s; J < e; ++J) {
-      touched.clear();
-      for (SpMat::InnerIterator p(P, J); p; ++p) {
-        const double pij = p.value();
-        for (SpMat::InnerIterator a(A, p.row()); a; ++a) {
-          const auto k = static_cast<std::size_t>(a.row());
-          if (wmark[k] != J) {
-            wmark[k] = J;
-            w[k] = 0.0;
-            touched.push_back(static_cast<int>(k));
-          }
-          w[k] += a.value() * pij;
-        }
-      }
-      clist.clear();
-      for (int k : touched) {
-        const double wk = w[static_cast<std::size_t>(k)];
-        for (RowSpMat::InnerIterator r(Pr, k); r; ++r) {
-          const Index I = r.col();
-          if (I < J) continue;
-          const auto ui = static_cast<std::size_t>(I);
-          if (cmark[ui] != J) {
-            cmark[ui] = J;
-            c[ui] = 0.0;
-            clist.push_back(static_cast<int>(I));
-          }
-          c[ui] += r.value() * wk;
-        }
-      }
-      std::sort(clist.begin(), clist.end());
-      out.counts.push_back(static_cast<int>(clist.size()));
-      for (int I : clist) {
-        out.rows.push_back(I);
-        out.vals.push_back(c[static_cast<std::size_t>(I)]);
-      }
-    }
+    chunk(s, e, parts[t]);
   });
   Index nnz = 0;
-  for (const Part& part : parts) nnz += static_cast<Index>(part.rows.size());
-  SpMat lower(nc, nc);
-  lower.resizeNonZeros(nnz);
-  int* outer = lower.outerIndexPtr();
-  int* inner = lower.innerIndexPtr();
-  double* val = lower.valuePtr();
-  Index col = 0, pos = 0;
+  for (const SparseLines& part : parts) nnz += static_cast<Index>(part.index.size());
+  Matrix M = Matrix::IsRowMajor ? Matrix(lines, width) : Matrix(width, lines);
+  M.resizeNonZeros(nnz);
+  int* outer = M.outerIndexPtr();
+  Index line = 0, pos = 0;
   outer[0] = 0;
-  for (const Part& part : parts) {
+  for (const SparseLines& part : parts) {
     for (int cnt : part.counts) {
-      outer[col + 1] = outer[col] + cnt;
-      ++col;
+      outer[line + 1] = outer[line] + cnt;
+      ++line;
     }
-    std::copy(part.rows.begin(), part.rows.end(), inner + pos);
-    std::copy(part.vals.begin(), part.vals.end(), val + pos);
-    pos += static_cast<Index>(part.rows.size());
+    std::copy(part.index.begin(), part.index.end(), M.innerIndexPtr() + pos);
+    std::copy(part.value.begin(), part.value.end(), M.valuePtr() + pos);
+    pos += static_cast<Index>(part.index.size());
   }
+  return M;
+}
+
+/// Galerkin product Pᵀ A P (A full symmetric, P in both layouts), exactly
+/// symmetric: the lower triangle is computed column by column — column J
+/// is Pᵀ (A p_J) restricted to rows ≥ J, with sparse accumulators on both
+/// levels — and mirrored. Columns are split over the pool's threads, so the
+/// result does not depend on the thread count. No n × n_c intermediate
+/// (A·P) is formed.
+SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, bool parallel) {
+  const Index n = A.rows(), nc = P.cols();
+  const SpMat lower = assemble_lines<SpMat>(nc, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
+    SparseAccumulator w(n), c(nc);
+    for (Index J = s; J < e; ++J) {
+      w.start(J);
+      for (SpMat::InnerIterator p(P, J); p; ++p)
+        for (SpMat::InnerIterator a(A, p.row()); a; ++a) w.add(a.row(), a.value() * p.value());
+      c.start(J);
+      for (int k : w.touched()) {
+        const double wk = w.value(k);
+        for (RowSpMat::InnerIterator r(Pr, k); r; ++r)
+          if (r.col() >= J) c.add(r.col(), r.value() * wk);
+      }
+      c.emit(out, false);
+    }
+  });
   return symmetric_from_lower(lower);
 }
 
@@ -276,6 +305,26 @@ SpMat select_rows(const SpMat& P, const std::vector<int>& rows) {
   return S;
 }
 
+/// Strong-connection graph (CSR: start, adj) of a full symmetric A: j is a
+/// strong neighbour of i when |a_ij| >= strength·sqrt(a_ii·a_jj).
+void scalar_strength_graph(const SpMat& A, const Eigen::VectorXd& inv_diag, double strength,
+                           std::vector<int>& start, std::vector<int>& adj) {
+  const Index n = A.rows();
+  start.assign(static_cast<std::size_t>(n) + 1, 0);
+  adj.clear();
+  adj.reserve(static_cast<std::size_t>(A.nonZeros()));
+  for (Index j = 0; j < n; ++j) {
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      const Index i = it.row();
+      if (i == j) continue;
+      if (std::abs(it.value()) >= strength * std::sqrt(1.0 / (inv_diag[i] * inv_diag[j]))) {
+        adj.push_back(static_cast<int>(i));
+      }
+    }
+    start[static_cast<std::size_t>(j) + 1] = static_cast<int>(adj.size());
+  }
+}
+
 /// Aggregates of a graph given in CSR form (start, adj): pass 1 seeds an
 /// aggregate at every node whose neighbours are all unassigned, pass 2 lets
 /// leftovers join a neighbouring pass-1 aggregate, pass 3 groups what is
@@ -318,19 +367,8 @@ std::vector<int> aggregates_of_graph(const std::vector<int>& start, const std::v
 SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
                 const AggregationOptions& o) {
   const Index n = A.rows();
-  // Strong-connection graph (CSR), from the symmetric columns.
-  std::vector<int> start(static_cast<std::size_t>(n) + 1, 0), adj;
-  adj.reserve(static_cast<std::size_t>(A.nonZeros()));
-  for (Index j = 0; j < n; ++j) {
-    for (SpMat::InnerIterator it(A, j); it; ++it) {
-      const Index i = it.row();
-      if (i == j) continue;
-      if (std::abs(it.value()) >= o.strength * std::sqrt(1.0 / (inv_diag[i] * inv_diag[j]))) {
-        adj.push_back(static_cast<int>(i));
-      }
-    }
-    start[static_cast<std::size_t>(j) + 1] = static_cast<int>(adj.size());
-  }
+  std::vector<int> start, adj;
+  scalar_strength_graph(A, inv_diag, o.strength, start, adj);
   int count = 0;
   const std::vector<int> agg = aggregates_of_graph(start, adj, n, count);
   std::vector<Eigen::Triplet<double>> t;
@@ -355,74 +393,17 @@ SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, doubl
                           const SpMat& T, Pool& pool, bool parallel) {
   const Index n = A.rows(), nc = T.cols();
   const RowSpMat Tr = T;
-  const int threads = parallel ? pool.threads() : 1;
-  struct Part {
-    std::vector<int> counts, cols;
-    std::vector<double> vals;
-  };
-  std::vector<Part> parts(static_cast<std::size_t>(threads));
-  std::vector<Index> bounds(static_cast<std::size_t>(threads) + 1);
-  for (int t = 0; t <= threads; ++t) bounds[static_cast<std::size_t>(t)] = n * t / threads;
-  pool.run(n, parallel, [&](Index s, Index e) {
-    const auto t = static_cast<std::size_t>(
-        std::lower_bound(bounds.begin(), bounds.end(), s) - bounds.begin());
-    Part& out = parts[t];
-    std::vector<double> acc(static_cast<std::size_t>(nc));
-    std::vector<Index> mark(static_cast<std::size_t>(nc), -1);
-    std::vector<int> list;
+  return SpMat(assemble_lines<RowSpMat>(n, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
+    SparseAccumulator acc(nc);
     for (Index i = s; i < e; ++i) {
-      list.clear();
+      acc.start(i);
       const double w = -omega * inv_diag[i];
-      for (SpMat::InnerIterator a(A, i); a; ++a) {
-        const double aij = w * a.value();
-        for (RowSpMat::InnerIterator q(Tr, a.row()); q; ++q) {
-          const auto c = static_cast<std::size_t>(q.col());
-          if (mark[c] != i) {
-            mark[c] = i;
-            acc[c] = 0.0;
-            list.push_back(static_cast<int>(c));
-          }
-          acc[c] += aij * q.value();
-        }
-      }
-      for (RowSpMat::InnerIterator q(Tr, i); q; ++q) {
-        const auto c = static_cast<std::size_t>(q.col());
-        if (mark[c] != i) {
-          mark[c] = i;
-          acc[c] = 0.0;
-          list.push_back(static_cast<int>(c));
-        }
-        acc[c] += q.value();
-      }
-      std::sort(list.begin(), list.end());
-      int kept = 0;
-      for (int c : list) {
-        const double v = acc[static_cast<std::size_t>(c)];
-        if (v == 0.0) continue;
-        out.cols.push_back(c);
-        out.vals.push_back(v);
-        ++kept;
-      }
-      out.counts.push_back(kept);
+      for (SpMat::InnerIterator a(A, i); a; ++a)
+        for (RowSpMat::InnerIterator q(Tr, a.row()); q; ++q) acc.add(q.col(), w * a.value() * q.value());
+      for (RowSpMat::InnerIterator q(Tr, i); q; ++q) acc.add(q.col(), q.value());
+      acc.emit(out, true);
     }
-  });
-  Index nnz = 0;
-  for (const Part& part : parts) nnz += static_cast<Index>(part.cols.size());
-  RowSpMat R(n, nc);
-  R.resizeNonZeros(nnz);
-  int* outer = R.outerIndexPtr();
-  Index row = 0, pos = 0;
-  outer[0] = 0;
-  for (const Part& part : parts) {
-    for (int cnt : part.counts) {
-      outer[row + 1] = outer[row] + cnt;
-      ++row;
-    }
-    std::copy(part.cols.begin(), part.cols.end(), R.innerIndexPtr() + pos);
-    std::copy(part.vals.begin(), part.vals.end(), R.valuePtr() + pos);
-    pos += static_cast<Index>(part.cols.size());
-  }
-  return SpMat(R);
+  }));
 }
 
 /// The tentative prolongation T of one level of smoothed aggregation with a
@@ -452,17 +433,8 @@ SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
   // Strength graph of the nodes.
   std::vector<int> start(static_cast<std::size_t>(n_nodes) + 1, 0), adj;
   adj.reserve(static_cast<std::size_t>(A.nonZeros() / std::max<Index>(1, n / n_nodes)));
-  if (n_nodes == n) {
-    for (Index j = 0; j < n; ++j) {
-      for (SpMat::InnerIterator it(A, j); it; ++it) {
-        const Index i = it.row();
-        if (i == j) continue;
-        if (std::abs(it.value()) >= o.strength * std::sqrt(1.0 / (inv_diag[i] * inv_diag[j]))) {
-          adj.push_back(static_cast<int>(i));
-        }
-      }
-      start[static_cast<std::size_t>(j) + 1] = static_cast<int>(adj.size());
-    }
+  if (n_nodes == n) {  // one unknown per node (node_of is then the identity)
+    scalar_strength_graph(A, inv_diag, o.strength, start, adj);
   } else {
     std::vector<std::vector<std::pair<int, double>>> blocks(static_cast<std::size_t>(n_nodes));
     std::vector<double> self(static_cast<std::size_t>(n_nodes), 0.0);
@@ -510,6 +482,7 @@ SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
   std::vector<Eigen::Triplet<double>> t;
   t.reserve(static_cast<std::size_t>(n * std::min<Index>(k, 4)));
   std::vector<int> coarse_node;
+  int coarse_nodes = 0;
   std::vector<Eigen::VectorXd> coarse_rows;
   Eigen::MatrixXd Bm, Qm;
   for (int a = 0; a < count; ++a) {
@@ -536,9 +509,11 @@ SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
         ++kept;
       }
     }
+    // Coarse nodes are the aggregates that keep a vector, numbered compactly.
+    const int node = kept > 0 ? coarse_nodes++ : -1;
     for (int q = 0; q < kept; ++q) {
       const int col = static_cast<int>(coarse_node.size());
-      coarse_node.push_back(a);
+      coarse_node.push_back(node);
       coarse_rows.emplace_back(R.row(q).transpose());
       for (int r = 0; r < m; ++r) {
         if (Qm(r, q) != 0.0) t.emplace_back(adofs[static_cast<std::size_t>(astart[a] + r)], col, Qm(r, q));
@@ -549,7 +524,7 @@ SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
   SpMat T(n, nc);
   T.setFromTriplets(t.begin(), t.end());
   node_of = std::move(coarse_node);
-  n_nodes = count;
+  n_nodes = coarse_nodes;
   null.resize(nc, k);
   for (Index c = 0; c < nc; ++c) null.row(c) = coarse_rows[static_cast<std::size_t>(c)].transpose();
   if (o.prolongation_damping == 0.0) return T;
