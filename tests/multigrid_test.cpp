@@ -623,6 +623,36 @@ TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
   }
 }
 
+TEST(NearNullSpace, ImplicitProlongationEqualsTheStoredOne) {
+  // The solver applies P = T − ω D⁻¹ A T through A; the same hierarchy with
+  // P stored (aggregation_hierarchy handed over as a geometric one) must
+  // give the same cycle up to rounding.
+  const Mesh& mesh = meshes()[2].mesh;  // bump cylinder
+  const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
+  const SpMat Q = submatrix(bilaplacian(mesh), free, free);
+  const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
+  const Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
+  MultigridSolver implicit_p(tight(), {.pcg = true, .reorder = false});
+  implicit_p.set_near_null_space(N);
+  implicit_p.compute(Q);
+  const Eigen::MatrixXd Xi = implicit_p.solve(B);
+  MultigridSolver stored(tight(), {.pcg = true}, solvers::aggregation_hierarchy(Q, N));
+  stored.compute(Q);
+  const Eigen::MatrixXd Xs = stored.solve(B);
+  EXPECT_EQ(implicit_p.level_sizes(), stored.level_sizes());
+  EXPECT_NEAR(implicit_p.operator_complexity(), stored.operator_complexity(), 1e-12);
+  EXPECT_LE(std::abs(implicit_p.last_report().iterations - stored.last_report().iterations), 1);
+  EXPECT_LT(rel_error(Xi, Xs), 1e-7);
+  // The first cycles' residuals agree to rounding.
+  const auto& hi = implicit_p.residual_history()[0];
+  const auto& hs = stored.residual_history()[0];
+  for (std::size_t q = 0; q < 5 && q < hi.size() && q < hs.size(); ++q) {
+    EXPECT_NEAR(hi[q], hs[q], 1e-9 * hs[0]) << "iteration " << q;
+  }
+  // And it holds less: no smoothed prolongation.
+  EXPECT_LT(implicit_p.memory_bytes(), stored.memory_bytes());
+}
+
 TEST(NearNullSpace, ErrorsAndBackendsThatIgnoreIt) {
   const Mesh& mesh = meshes()[0].mesh;
   const SpMat A = screened(mesh, 1.0);
