@@ -4,6 +4,7 @@
 //   Screened    M − tL, t = 100·h²  (3 right-hand sides)
 //   BiLaplacian (L M⁻¹ L)_ff, the two boundary rings fixed (3 right-hand
 //               sides, as the thin-plate fill of x, y, z)
+//   ConstrainedLaplacian  −L_ff of the ARAP global step, the same free set
 //   BiLaplacianFill  the thin-plate fill of a disc-shaped hole (60 % of a
 //               grid's area) in generated grids of 10k to 4M free unknowns
 // Solvers: 0 cholmod, 1 geometric multigrid (mg-pcg on the decimation
@@ -185,6 +186,28 @@ System bilaplacian_system(int level) {
   return s;
 }
 
+/// The ARAP global step's system: −L_ff, the boundary and one ring fixed
+/// (the bi-Laplacian's free set), right-hand side −L_fk x_k for the fixed
+/// positions plus M_f times a smooth field (3 columns).
+System constrained_system(int level) {
+  System b = bilaplacian_system(level);
+  const Mesh& m = camelhead(level);
+  const SpMat L = cotan_laplacian(m);
+  const ConstPointsMap V = points(m);
+  MatX3 Y = MatX3(V);
+  for (int f : b.free) Y.row(f).setZero();
+  const Eigen::MatrixXd LY = L * Eigen::MatrixXd(Y);
+  System s;
+  s.free = b.free;
+  s.A = b.K;
+  s.B = LY(s.free, Eigen::all);
+  for (std::size_t k = 0; k < s.free.size(); ++k) {
+    const auto r = static_cast<Eigen::Index>(k);
+    s.B.row(r).array() += b.mass[r] * std::sin(3.0 * V(s.free[k], 0));
+  }
+  return s;
+}
+
 /// The thin-plate fill of a hole: an nx × nx grid of the unit square, the
 /// vertices inside the centred disc of 60 % of its area free, the rest
 /// fixed at a smooth non-polynomial height field (3 right-hand sides).
@@ -272,7 +295,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       if (const char* e = std::getenv("BLEND_MG_INNER_TOL")) so.inner_tolerance = std::atof(e);
       s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h), so);
     } else if (which == 1) {
-      s = make_geometric_multigrid(hierarchy(level), {}, tight(), {.pcg = true});
+      s = make_geometric_multigrid(hierarchy(level), sys.free, tight(), {.pcg = true});
     } else {
       s = solvers::make_linear_solver("mg-pcg", tight());
     }
@@ -315,6 +338,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
 }
 
 void BM_Screened(benchmark::State& state) { run(state, screened_system, false); }
+void BM_ConstrainedLaplacian(benchmark::State& state) { run(state, constrained_system, false); }
 void BM_BiLaplacian(benchmark::State& state) { run(state, bilaplacian_system, true); }
 void BM_BiLaplacianFill(benchmark::State& state) { run(state, fill_system, true); }
 
@@ -335,6 +359,7 @@ void args_levels_solvers(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Hierarchy)->Apply(args_levels)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Screened)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ConstrainedLaplacian)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
 // The multigrid bi-Laplacian at level 2 (181,745 unknowns) takes minutes
 // (about 220 s CPU per multigrid solver on the 2-core machine): only with
 // BLEND_BENCH_LARGE=1, so the default bench/run stays under 15 minutes.
