@@ -11,7 +11,8 @@
 // hierarchy; split solver for the bi-Laplacian), 2 algebraic (aggregation;
 // split solver for the bi-Laplacian), and for the bi-Laplacian mg-pcg on
 // Q_ff itself with the aggregation's near-null space 3 [1 x y z],
-// 4 degree 2 (polynomial_near_null), 5 the constant only.
+// 4 degree 2 (polynomial_near_null), 5 the constant only, 6 [1 x y z] with
+// fourth_order_multigrid_options.
 //
 // Memory: this binary interposes malloc/free and counts live heap bytes, so
 // "peak_MB" is the peak of live allocations during setup + solve above the
@@ -22,7 +23,7 @@
 // cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
 // bi-Laplacian solver's inner tolerance (default 1e-6); BLEND_MG_STRENGTH=s
 // and BLEND_MG_STEPS=d set the aggregation strength (default 0.08) and the
-// smoother degree (default 2) of the near-null variants 3–5; with
+// smoother degree (default 2) of the near-null variants 3–6; with
 // BLEND_BENCH_LARGE=1 / BLEND_BENCH_HUGE=1 the fill adds 1.0M / 4.0M unknowns.
 //
 // Run with the heap controlled (DESIGN.md §5):
@@ -281,11 +282,12 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       // near-null space (3: [1 x y z], 4: plus the quadratic monomials,
       // 5: none — the constant only).
       solvers::MultigridOptions mo{.pcg = true};
+      if (which == 6) mo = solvers::fourth_order_multigrid_options();
       if (const char* e = std::getenv("BLEND_MG_STRENGTH")) mo.aggregation.strength = std::atof(e);
       if (const char* e = std::getenv("BLEND_MG_STEPS")) mo.smoothing_steps = std::atoi(e);
       auto mg = std::make_unique<solvers::MultigridSolver>(tight(), mo);
-      if (which == 3 || which == 4) {
-        mg->set_near_null_space(solvers::polynomial_near_null(sys.points, which == 3 ? 1 : 2));
+      if (which != 5) {
+        mg->set_near_null_space(solvers::polynomial_near_null(sys.points, which == 4 ? 2 : 1));
       }
       s = std::move(mg);
     } else if (bilaplacian) {
@@ -333,7 +335,8 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
                                  bilaplacian ? "split, mg-algebraic" : "mg-algebraic",
                                  "mg-algebraic, near-null [1 x y z]",
                                  "mg-algebraic, near-null degree 2",
-                                 "mg-algebraic, constant near-null"};
+                                 "mg-algebraic, constant near-null",
+                                 "mg-algebraic, [1 x y z], fourth-order options"};
   state.SetLabel(labels[which]);
 }
 
@@ -371,15 +374,16 @@ void args_bilaplacian(benchmark::internal::Benchmark* b) {
 }
 // Grids of 128², 400², 1290² and 2580² vertices: about 10k, 96k, 1.0M and
 // 4.0M free unknowns (the last two with BLEND_BENCH_LARGE=1 / _HUGE=1).
-// Solvers: 0 cholmod, 3 near-null [1 x y z], 4 degree 2, 5 constant only
-// (the default aggregation; only up to 96k, it needs hundreds of iterations).
+// Solvers: 0 cholmod, 3 near-null [1 x y z] with the default options,
+// 6 the same with fourth_order_multigrid_options (what the thin-plate uses),
+// and up to 96k: 4 degree 2, 5 constant only (hundreds of iterations).
 void args_fill(benchmark::internal::Benchmark* b) {
   std::vector<int64_t> sizes = {128, 400};
   if (large()) sizes.push_back(1290);
   if (const char* e = std::getenv("BLEND_BENCH_HUGE"); e && std::string(e) == "1") sizes.push_back(2580);
   for (int64_t nx : sizes)
-    for (int64_t s : {0, 3, 4, 5})
-      if (s != 5 || nx <= 400) b->Args({nx, s});
+    for (int64_t s : {0, 3, 6, 4, 5})
+      if ((s != 4 && s != 5) || nx <= 400) b->Args({nx, s});
 }
 
 BENCHMARK(BM_BiLaplacian)->Apply(args_bilaplacian)->Iterations(1)->Unit(benchmark::kMillisecond);

@@ -141,10 +141,15 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     d.system_nonzeros = Qff.nonZeros();
     d.seconds_build = seconds_since(t0);
     t0 = Clock::now();
-    solver = solvers::make_linear_solver(options.solver, lso);
     // An algebraic multigrid needs the bi-Laplacian's near-null space (locally
-    // linear functions) to coarsen a fourth-order system; other backends
-    // ignore it.
+    // linear functions) to coarsen a fourth-order system, and the built-in
+    // names get the fourth-order options; other backends ignore the space.
+    if (options.solver == "mg-pcg" || options.solver == "multigrid") {
+      solver = std::make_unique<solvers::MultigridSolver>(
+          lso, solvers::fourth_order_multigrid_options(options.solver == "mg-pcg"));
+    } else {
+      solver = solvers::make_linear_solver(options.solver, lso);
+    }
     {
       Eigen::MatrixXd P(static_cast<Eigen::Index>(free_idx.size()), 3);
       const ConstPointsMap V = points(patch);

@@ -44,7 +44,8 @@ struct ThinPlateOptions {
   MassType mass = MassType::Voronoi;
   /// Linear solver backend by name ("cholmod", "ldlt", "cg", "mg-pcg",
   /// "multigrid", or a registered one). An algebraic multigrid gets the free
-  /// vertices' [1 x y z] as its near-null space (biharmonic method).
+  /// vertices' [1 x y z] as its near-null space (biharmonic method), and
+  /// "mg-pcg" / "multigrid" run with solvers::fourth_order_multigrid_options.
   std::string solver = "cholmod";
   /// Relative residual target of iterative backends (finite, > 0).
   double tolerance = 1e-10;

@@ -613,6 +613,19 @@ TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
     EXPECT_LT(3 * r.iterations, constant.last_report().iterations);
     EXPECT_LE(true_residual(Q, X, B), kTol);
     EXPECT_LT(rel_error(X, Xref), 1e-5);
+    // The fourth-order options (what the thin-plate uses): larger aggregates
+    // and a cheaper smoother, more iterations, the same answer, less memory.
+    MultigridSolver fourth(o, solvers::fourth_order_multigrid_options());
+    fourth.set_near_null_space(linear.near_null_space());
+    fourth.compute(Q);
+    const Eigen::MatrixXd Xf = fourth.solve(B);
+    std::printf("[mg]   fourth-order options: %d iterations, %.0f%% of the memory\n",
+                fourth.last_report().iterations,
+                100.0 * static_cast<double>(fourth.memory_bytes()) / static_cast<double>(linear.memory_bytes()));
+    EXPECT_TRUE(fourth.last_report().converged);
+    EXPECT_LE(fourth.last_report().iterations, 120);
+    EXPECT_LT(rel_error(Xf, Xref), 1e-5);
+    EXPECT_LT(fourth.memory_bytes(), linear.memory_bytes());
     // Renumbering off: another aggregation, the same answer.
     MultigridSolver plain_order(o, {.pcg = true, .reorder = false});
     plain_order.set_near_null_space(linear.near_null_space());

@@ -950,6 +950,14 @@ void MultigridSolver::set_near_null_space(Eigen::MatrixXd near_null) {
   near_null_ = std::move(near_null);
 }
 
+MultigridOptions fourth_order_multigrid_options(bool pcg) {
+  MultigridOptions o;
+  o.pcg = pcg;
+  o.smoothing_steps = 1;
+  o.aggregation.strength = 0.05;
+  return o;
+}
+
 Eigen::MatrixXd polynomial_near_null(const Eigen::MatrixXd& points, int degree) {
   if (degree != 1 && degree != 2) {
     throw SolverError("polynomial_near_null: degree must be 1 or 2, got " + std::to_string(degree));

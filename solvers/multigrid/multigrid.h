@@ -219,6 +219,15 @@ class MultigridSolver final : public SpdSolverBase {
   double setup_seconds_ = 0.0;
 };
 
+/// Options for fourth-order systems with a near-null space (the
+/// bi-Laplacian of the thin-plate fill): aggregation strength 0.05 (larger
+/// aggregates: coarsening ≈ 4.8 instead of 3) and a Chebyshev smoother of
+/// degree 1. Measured on the thin-plate fill of generated grids
+/// (docs/multigrid.md): more iterations than the defaults (146 vs 74 at 1M)
+/// but cheaper ones, 0.80× the defaults' memory and 0.85–0.95× their time
+/// from 10k to 1M; at 1M 0.89–0.94× cholmod's time and 0.30× its memory.
+MultigridOptions fourth_order_multigrid_options(bool pcg = true);
+
 /// Polynomial near-null space of a surface's unknowns: columns 1, x, y, z
 /// (degree 1) and, for degree 2, the six monomials x², y², z², xy, xz, yz
 /// — of the points centred at their mean and scaled by their largest extent
