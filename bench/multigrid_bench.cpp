@@ -160,19 +160,28 @@ System screened_system(int level) {
   return s;
 }
 
+/// Vertices of `m` that are not on a boundary loop or next to one: the
+/// boundary and one ring are fixed (the thin-plate's two clamped rings).
+std::vector<int> free_of_two_rings(const Mesh& m, std::vector<int>& known) {
+  std::vector<int> seeds;
+  for (const auto& loop : boundary_loops(m)) seeds.insert(seeds.end(), loop.begin(), loop.end());
+  known = k_ring(m, seeds, 1);
+  std::vector<char> is(m.n_vertices(), 0);
+  for (int k : known) is[static_cast<std::size_t>(k)] = 1;
+  std::vector<int> free;
+  for (int i = 0; i < static_cast<int>(m.n_vertices()); ++i) {
+    if (!is[static_cast<std::size_t>(i)]) free.push_back(i);
+  }
+  return free;
+}
+
 System bilaplacian_system(int level) {
   const Mesh& m = camelhead(level);
   const SpMat L = cotan_laplacian(m);
   const Eigen::VectorXd md = mass_diagonal(m);
-  std::vector<int> seeds;
-  for (const auto& loop : boundary_loops(m)) seeds.insert(seeds.end(), loop.begin(), loop.end());
-  std::vector<int> known = k_ring(m, seeds, 1);
-  std::vector<char> is(m.n_vertices(), 0);
-  for (int k : known) is[static_cast<std::size_t>(k)] = 1;
+  std::vector<int> known;
   System s;
-  for (int i = 0; i < static_cast<int>(m.n_vertices()); ++i) {
-    if (!is[static_cast<std::size_t>(i)]) s.free.push_back(i);
-  }
+  s.free = free_of_two_rings(m, known);
   const SpMat Q = L * md.cwiseInverse().asDiagonal() * L;
   s.A = submatrix(Q, s.free);
   s.K = submatrix(SpMat(-L), s.free);
@@ -183,7 +192,7 @@ System bilaplacian_system(int level) {
   for (int k : known) Y.row(k) = V.row(k);
   const Eigen::MatrixXd QY = Q * Eigen::MatrixXd(Y);
   s.B = -QY(s.free, Eigen::all);
-  s.points = Eigen::MatrixXd(V)(s.free, Eigen::all);
+  s.points = V(s.free, Eigen::all);
   return s;
 }
 
@@ -191,20 +200,20 @@ System bilaplacian_system(int level) {
 /// (the bi-Laplacian's free set), right-hand side −L_fk x_k for the fixed
 /// positions plus M_f times a smooth field (3 columns).
 System constrained_system(int level) {
-  System b = bilaplacian_system(level);
   const Mesh& m = camelhead(level);
   const SpMat L = cotan_laplacian(m);
+  const Eigen::VectorXd md = mass_diagonal(m);
   const ConstPointsMap V = points(m);
-  MatX3 Y = MatX3(V);
-  for (int f : b.free) Y.row(f).setZero();
-  const Eigen::MatrixXd LY = L * Eigen::MatrixXd(Y);
+  std::vector<int> known;
   System s;
-  s.free = b.free;
-  s.A = b.K;
+  s.free = free_of_two_rings(m, known);
+  s.A = submatrix(SpMat(-L), s.free);
+  MatX3 Y = MatX3::Zero(static_cast<Eigen::Index>(m.n_vertices()), 3);
+  for (int k : known) Y.row(k) = V.row(k);
+  const Eigen::MatrixXd LY = L * Eigen::MatrixXd(Y);
   s.B = LY(s.free, Eigen::all);
   for (std::size_t k = 0; k < s.free.size(); ++k) {
-    const auto r = static_cast<Eigen::Index>(k);
-    s.B.row(r).array() += b.mass[r] * std::sin(3.0 * V(s.free[k], 0));
+    s.B.row(static_cast<Eigen::Index>(k)).array() += md[s.free[k]] * std::sin(3.0 * V(s.free[k], 0));
   }
   return s;
 }
@@ -237,7 +246,7 @@ System fill_system(int nx) {
   }
   const Eigen::MatrixXd QY = Q * Y;
   s.B = -QY(s.free, Eigen::all);
-  s.points = Eigen::MatrixXd(V)(s.free, Eigen::all);
+  s.points = V(s.free, Eigen::all);
   slot = std::make_unique<System>(s);
   return s;
 }

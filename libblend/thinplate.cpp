@@ -150,10 +150,8 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     } else {
       solver = solvers::make_linear_solver(options.solver, lso);
     }
-    {
-      Eigen::MatrixXd P(static_cast<Eigen::Index>(free_idx.size()), 3);
-      const ConstPointsMap V = points(patch);
-      for (std::size_t k = 0; k < free_idx.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = V.row(free_idx[k]);
+    if (solvers::uses_near_null_space(*solver)) {
+      const Eigen::MatrixXd P = points(patch)(free_idx, Eigen::all);
       solvers::set_near_null_space(*solver, solvers::polynomial_near_null(P, 1));
     }
     solver->compute(Qff);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 
 #include <cmath>
@@ -119,6 +120,11 @@ double true_residual(const SpMat& A, const Eigen::MatrixXd& X, const Eigen::Matr
   double m = 0.0;
   for (Eigen::Index j = 0; j < B.cols(); ++j) m = std::max(m, R.col(j).norm() / B.col(j).norm());
   return m;
+}
+
+/// Positions of the vertices `rows` (|rows| × 3).
+Eigen::MatrixXd positions(const Mesh& mesh, const std::vector<int>& rows) {
+  return points(mesh)(rows, Eigen::all);
 }
 
 /// A(rows, cols) as a sparse submatrix.
@@ -393,7 +399,7 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
     split_geo.push_back(split.last_report().iterations);
 
     MultigridSolver qff(tight(), {.pcg = true});
-    qff.set_near_null_space(solvers::polynomial_near_null(Eigen::MatrixXd(points(mesh))(free, Eigen::all), 1));
+    qff.set_near_null_space(solvers::polynomial_near_null(positions(mesh, free), 1));
     qff.compute(Q);
     qff.solve(Bf);
     ASSERT_TRUE(qff.last_report().converged);
@@ -537,11 +543,6 @@ TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {
 }
 
 // ---- near-null spaces: multigrid on the bi-Laplacian itself -------------------
-
-/// Positions of the vertices `rows` (|rows| × 3).
-Eigen::MatrixXd positions(const Mesh& mesh, const std::vector<int>& rows) {
-  return Eigen::MatrixXd(points(mesh))(rows, Eigen::all);
-}
 
 TEST(NearNullSpace, TentativeProlongationIsOrthonormalAndSpansTheVectors) {
   // Without prolongation smoothing P_0 is the tentative prolongation: the
@@ -696,13 +697,44 @@ TEST(NearNullSpace, ErrorsAndBackendsThatIgnoreIt) {
   EXPECT_LT((N2.col(4) - N1.col(1).cwiseProduct(N1.col(1))).cwiseAbs().maxCoeff(), 1e-15);
   EXPECT_LT((N2.col(7) - N1.col(1).cwiseProduct(N1.col(2))).cwiseAbs().maxCoeff(), 1e-15);
   EXPECT_THROW(solvers::polynomial_near_null(V, 3), solvers::SolverError);
+  Eigen::MatrixXd Vbad = V;
+  Vbad(2, 1) = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(solvers::polynomial_near_null(Vbad, 1), solvers::SolverError);
   // Backends without a use for it say so; a geometric multigrid ignores it.
   auto chol = solvers::make_linear_solver("cholmod");
+  EXPECT_FALSE(solvers::uses_near_null_space(*chol));
   EXPECT_FALSE(solvers::set_near_null_space(*chol, N1));
   auto amg = solvers::make_linear_solver("mg-pcg");
+  EXPECT_TRUE(solvers::uses_near_null_space(*amg));
   EXPECT_TRUE(solvers::set_near_null_space(*amg, N1));
   MultigridSolver geo(tight(), {}, hierarchy_of(0).prolongation);
+  EXPECT_FALSE(solvers::uses_near_null_space(geo));
   EXPECT_FALSE(solvers::set_near_null_space(geo, N1));
+  // Unknowns whose near-null rows are all zero: their aggregates keep no
+  // vector (no coarse unknown, no coarse node); the smoother alone covers
+  // them and the solve still agrees with cholmod.
+  {
+    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
+    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
+    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
+    Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
+    const Eigen::Index cut = N.rows() / 10;
+    N.topRows(cut).setZero();
+    LinearSolverOptions o = tight();
+    o.max_iterations = 1000;
+    MultigridSolver holes(o, {.pcg = true, .reorder = false});
+    holes.set_near_null_space(N);
+    holes.compute(Q);
+    MultigridSolver whole(o, {.pcg = true, .reorder = false});
+    whole.set_near_null_space(solvers::polynomial_near_null(positions(mesh, free), 1));
+    whole.compute(Q);
+    EXPECT_LT(holes.level_sizes().at(1), whole.level_sizes().at(1));  // fewer coarse unknowns
+    auto ref = solvers::make_linear_solver("cholmod");
+    ref->compute(Q);
+    const Eigen::MatrixXd X = holes.solve(B);
+    EXPECT_TRUE(holes.last_report().converged) << holes.last_report().iterations;
+    EXPECT_LT(rel_error(X, ref->solve(B)), 1e-5);
+  }
 }
 
 TEST(Multigrid, FactoryAndRegistry) {

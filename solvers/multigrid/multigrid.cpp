@@ -386,13 +386,12 @@ SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
 }
 
 /// The smoothed prolongation P = T − ω D⁻¹ A T, row by row (A full
-/// symmetric, so its column i is row i; T with at most a few entries per
-/// row). Rows are split over the pool; each row is computed by one thread
+/// symmetric, so its column i is row i; T given by rows, with at most a few
+/// entries per row). Rows are split over the pool; each row is computed by one thread
 /// with the same arithmetic, so P does not depend on the thread count.
 SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, double omega,
-                          const SpMat& T, Pool& pool, bool parallel) {
-  const Index n = A.rows(), nc = T.cols();
-  const RowSpMat Tr = T;
+                          const RowSpMat& Tr, Pool& pool, bool parallel) {
+  const Index n = A.rows(), nc = Tr.cols();
   return SpMat(assemble_lines<RowSpMat>(n, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
     SparseAccumulator acc(nc);
     for (Index i = s; i < e; ++i) {
@@ -527,8 +526,34 @@ SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
   n_nodes = coarse_nodes;
   null.resize(nc, k);
   for (Index c = 0; c < nc; ++c) null.row(c) = coarse_rows[static_cast<std::size_t>(c)].transpose();
-  if (o.prolongation_damping == 0.0) return T;
   return T;
+}
+
+/// One coarsening step of smoothed aggregation: the prolongation P and, for a
+/// near-null space (block), the tentative T (both layouts) and ω with
+/// P = T − ω D⁻¹ A T; without one, T is empty (scalar aggregation). P has
+/// no columns or as many as A when the coarsening stalled.
+struct Coarsening {
+  SpMat P, T;
+  RowSpMat Tr;
+  double omega = 0.0;
+};
+
+Coarsening coarsen(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
+                   const AggregationOptions& o, bool block, std::vector<int>& node_of, int& n_nodes,
+                   Eigen::MatrixXd& null, Pool& pool, bool parallel) {
+  Coarsening c;
+  if (!block) {
+    c.P = aggregate(A, inv_diag, lmax, o);
+    return c;
+  }
+  c.T = tentative_block(A, inv_diag, o, node_of, n_nodes, null);
+  c.T.makeCompressed();
+  c.Tr = c.T;
+  c.omega = o.prolongation_damping / lmax;
+  c.P = o.prolongation_damping != 0.0 ? smooth_prolongation(A, inv_diag, c.omega, c.Tr, pool, parallel)
+                                      : c.T;
+  return c;
 }
 
 void check_aggregation(const AggregationOptions& o) {
@@ -658,22 +683,15 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
   for (Index i = 0; i < A.rows(); ++i) node_of[static_cast<std::size_t>(i)] = static_cast<int>(i);
   int n_nodes = static_cast<int>(A.rows());
   MultigridHierarchy h;
+  Pool serial(1);
   while (Al.rows() > options.coarse_size && h.levels() < options.max_levels) {
     const Eigen::VectorXd d = diagonal(Al);
     if (!(d.minCoeff() > 0.0)) throw SolverError("aggregation_hierarchy: non-positive diagonal");
     const Eigen::VectorXd inv_diag = d.cwiseInverse();
-    const double lmax = lambda_max_jacobi(Al, inv_diag);
-    Pool serial(1);
-    SpMat P;
-    if (block) {
-      P = tentative_block(Al, inv_diag, options, node_of, n_nodes, null);
-      if (options.prolongation_damping != 0.0) {
-        P = smooth_prolongation(Al, inv_diag, options.prolongation_damping / lmax, P, serial, false);
-      }
-    } else {
-      P = aggregate(Al, inv_diag, lmax, options);
-    }
-    if (P.cols() >= Al.rows()) break;  // coarsening stalled
+    SpMat P = coarsen(Al, inv_diag, lambda_max_jacobi(Al, inv_diag), options, block, node_of,
+                      n_nodes, null, serial, false)
+                  .P;
+    if (P.cols() == 0 || P.cols() >= Al.rows()) break;  // coarsening stalled
     Al = galerkin(Al, P, RowSpMat(P), serial, false);
     h.prolongations.push_back(std::move(P));
   }
@@ -983,10 +1001,14 @@ Eigen::MatrixXd polynomial_near_null(const Eigen::MatrixXd& points, int degree) 
   return B;
 }
 
+bool uses_near_null_space(const LinearSolver& solver) {
+  const auto* mg = dynamic_cast<const MultigridSolver*>(&solver);
+  return mg && !mg->geometric();
+}
+
 bool set_near_null_space(LinearSolver& solver, const Eigen::MatrixXd& near_null) {
-  auto* mg = dynamic_cast<MultigridSolver*>(&solver);
-  if (!mg || mg->geometric()) return false;
-  mg->set_near_null_space(near_null);
+  if (!uses_near_null_space(solver)) return false;
+  static_cast<MultigridSolver&>(solver).set_near_null_space(near_null);
   return true;
 }
 
@@ -1091,28 +1113,18 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
         coarsest = false;
       }
     } else if (n > ag.coarse_size && static_cast<int>(l) + 1 < ag.max_levels) {
-      SpMat P;
-      if (block) {
+      Coarsening c = coarsen(L.A, L.inv_diag, L.lmax, ag, block, node_of, n_nodes, null, im.pool,
+                             L.parallel);
+      if (c.P.cols() > 0 && c.P.cols() < n) {
+        L.P = std::move(c.P);
+        coarsest = false;
         // Near-null aggregation keeps only the tentative T: the cycle applies
         // P = T − ω D⁻¹ A T through A (stored anyway), so the level holds no
         // smoothed prolongation.
-        SpMat T = tentative_block(L.A, L.inv_diag, ag, node_of, n_nodes, null);
-        if (T.cols() > 0 && T.cols() < n) {
-          L.omega = ag.prolongation_damping / L.lmax;
-          P = ag.prolongation_damping != 0.0
-                  ? smooth_prolongation(L.A, L.inv_diag, L.omega, T, im.pool, L.parallel)
-                  : T;
-          L.implicit = true;
-          L.T = std::move(T);
-          L.T.makeCompressed();
-          L.Tr = L.T;
-        }
-      } else {
-        P = aggregate(L.A, L.inv_diag, L.lmax, ag);
-      }
-      if (P.cols() > 0 && P.cols() < n) {
-        L.P = std::move(P);
-        coarsest = false;
+        L.implicit = block;
+        L.omega = c.omega;
+        L.T = std::move(c.T);
+        L.Tr = std::move(c.Tr);
       }
     }
     if (!coarsest) {

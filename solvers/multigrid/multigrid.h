@@ -241,5 +241,8 @@ Eigen::MatrixXd polynomial_near_null(const Eigen::MatrixXd& points, int degree =
 /// Lets a stage that knows its geometry improve multigrid without knowing
 /// which backend the user named.
 bool set_near_null_space(LinearSolver& solver, const Eigen::MatrixXd& near_null);
+/// True when set_near_null_space would hand the space to `solver` (so a
+/// caller builds it only then).
+bool uses_near_null_space(const LinearSolver& solver);
 
 }  // namespace blend::solvers
