@@ -275,6 +275,21 @@ void BM_Hierarchy(benchmark::State& state) {
   state.counters["vertices"] = static_cast<double>(m.n_vertices());
 }
 
+// The environment's overrides of multigrid options: BLEND_MG_STRENGTH,
+// BLEND_MG_STEPS, BLEND_MG_CYCLE (V, W or K), BLEND_MG_FILTER (0: off).
+solvers::MultigridOptions tuned(solvers::MultigridOptions mo) {
+  if (const char* e = std::getenv("BLEND_MG_STRENGTH")) mo.aggregation.strength = std::atof(e);
+  if (const char* e = std::getenv("BLEND_MG_STEPS")) mo.smoothing_steps = std::atoi(e);
+  if (const char* e = std::getenv("BLEND_MG_FILTER")) mo.aggregation.filter = std::string(e) != "0";
+  if (const char* e = std::getenv("BLEND_MG_CYCLE")) {
+    const std::string c(e);
+    mo.cycle = c == "W" ? solvers::MultigridCycle::W
+             : c == "K" ? solvers::MultigridCycle::K
+                        : solvers::MultigridCycle::V;
+  }
+  return mo;
+}
+
 void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
   const int level = static_cast<int>(state.range(0));
   const int which = static_cast<int>(state.range(1));
@@ -292,8 +307,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       // 5: none — the constant only).
       solvers::MultigridOptions mo{.pcg = true};
       if (which == 6) mo = solvers::fourth_order_multigrid_options();
-      if (const char* e = std::getenv("BLEND_MG_STRENGTH")) mo.aggregation.strength = std::atof(e);
-      if (const char* e = std::getenv("BLEND_MG_STEPS")) mo.smoothing_steps = std::atoi(e);
+      mo = tuned(mo);
       auto mg = std::make_unique<solvers::MultigridSolver>(tight(), mo);
       if (which != 5) {
         mg->set_near_null_space(solvers::polynomial_near_null(sys.points, which == 4 ? 2 : 1));
@@ -306,9 +320,9 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       if (const char* e = std::getenv("BLEND_MG_INNER_TOL")) so.inner_tolerance = std::atof(e);
       s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h), so);
     } else if (which == 1) {
-      s = make_geometric_multigrid(hierarchy(level), sys.free, tight(), {.pcg = true});
+      s = make_geometric_multigrid(hierarchy(level), sys.free, tight(), tuned({.pcg = true}));
     } else {
-      s = solvers::make_linear_solver("mg-pcg", tight());
+      s = std::make_unique<solvers::MultigridSolver>(tight(), tuned({.pcg = true}));
     }
     auto t0 = Clock::now();
     s->compute(sys.A);
@@ -381,13 +395,13 @@ void args_bilaplacian(benchmark::internal::Benchmark* b) {
       if (s == 0 || s == 3 || l < 2 || large()) b->Args({l, s});
   }
 }
-// Grids of 128², 400², 1290² and 2580² vertices: about 10k, 96k, 1.0M and
-// 4.0M free unknowns (the last two with BLEND_BENCH_LARGE=1 / _HUGE=1).
+// Grids of 128², 400², 580², 1290² and 2580² vertices: about 10k, 96k, 202k,
+// 1.0M and 4.0M free unknowns (the last two with BLEND_BENCH_LARGE=1 / _HUGE=1).
 // Solvers: 0 cholmod, 3 near-null [1 x y z] with the default options,
 // 6 the same with fourth_order_multigrid_options (what the thin-plate uses),
 // and up to 96k: 4 degree 2, 5 constant only (hundreds of iterations).
 void args_fill(benchmark::internal::Benchmark* b) {
-  std::vector<int64_t> sizes = {128, 400};
+  std::vector<int64_t> sizes = {128, 400, 580};
   if (large()) sizes.push_back(1290);
   if (const char* e = std::getenv("BLEND_BENCH_HUGE"); e && std::string(e) == "1") sizes.push_back(2580);
   for (int64_t nx : sizes)

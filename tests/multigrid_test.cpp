@@ -416,6 +416,59 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
   check("bi-Lap Q_ff [1 x y z]", qff_near_null);
 }
 
+/// The unit-square grid of nx × nx vertices, sheared (x += 1.5 y): every
+/// triangle has an angle above 90°, so the cotangent Laplacian has positive
+/// off-diagonal entries, the same pattern at every resolution.
+Mesh sheared_plane(int nx) {
+  Mesh mesh = synth::plane({.nx = nx, .ny = nx});
+  for (const auto v : mesh.vertices()) {
+    auto p = mesh.point(v);
+    p[0] += 1.5 * p[1];
+    mesh.set_point(v, p);
+  }
+  return mesh;
+}
+
+TEST(Multigrid, FilteredAggregationKeepsIterationsFlatOnObtuseTriangles) {
+  // Positive off-diagonal entries (obtuse triangles' cotangent weights) in
+  // the aggregates and the smoothed prolongation make the iteration count
+  // grow with the mesh; the filtered matrix (AggregationOptions::filter,
+  // the default) drops them there, and the count stays flat.
+  std::vector<int> filtered, plain;
+  for (int nx : {50, 100, 200}) {
+    const Mesh mesh = sheared_plane(nx);
+    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
+    const SpMat K = submatrix(SpMat(-cotan_laplacian(mesh)), free, free);
+    Eigen::Index positive = 0, off = 0;
+    for (Eigen::Index j = 0; j < K.outerSize(); ++j)
+      for (SpMat::InnerIterator it(K, j); it; ++it)
+        if (it.row() != j) {
+          ++off;
+          if (it.value() > 0.0) ++positive;
+        }
+    ASSERT_GT(positive, off / 10) << "the shear should make obtuse triangles";
+    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
+    auto ref = solvers::make_linear_solver("cholmod");
+    ref->compute(K);
+    const Eigen::MatrixXd Xref = ref->solve(B);
+    for (bool filter : {true, false}) {
+      MultigridOptions mo{.pcg = true};
+      mo.aggregation.filter = filter;
+      MultigridSolver mg(tight(), mo);
+      mg.compute(K);
+      const Eigen::MatrixXd X = mg.solve(B);
+      ASSERT_TRUE(mg.last_report().converged) << nx << " filter " << filter;
+      EXPECT_LE(true_residual(K, X, B), kTol);
+      EXPECT_LT(rel_error(X, Xref), 1e-6);
+      (filter ? filtered : plain).push_back(mg.last_report().iterations);
+    }
+  }
+  std::printf("[mg] sheared plane 2.5k -> 10k -> 40k: filtered %d -> %d -> %d, plain %d -> %d -> %d\n",
+              filtered[0], filtered[1], filtered[2], plain[0], plain[1], plain[2]);
+  EXPECT_LE(filtered[2], 1.5 * filtered[0]);
+  EXPECT_LT(filtered[2], plain[2]);
+}
+
 TEST(Multigrid, NonConvergenceIsReportedNotThrown) {
   const Mesh& mesh = meshes()[0].mesh;
   const SpMat A = screened(mesh, 100.0);
@@ -585,8 +638,9 @@ TEST(NearNullSpace, TentativeProlongationIsOrthonormalAndSpansTheVectors) {
 TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
   // The constrained bi-Laplacian (two rings fixed) solved by mg-pcg on Q_ff
   // itself: with only the constant, the coarse levels miss the locally
-  // linear functions (near-zero bi-Laplacian energy) and hundreds of
-  // iterations are needed; with [1 x y z] it converges in tens.
+  // linear functions (near-zero bi-Laplacian energy) and more than twice
+  // the iterations are needed (about 120, with the filtered aggregation);
+  // with [1 x y z] it converges in tens.
   for (int which : {0, 2}) {  // plane100, bump_cylinder100
     const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
     const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
@@ -611,7 +665,7 @@ TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
                 constant.last_report().iterations, r.iterations, rel_error(X, Xref));
     EXPECT_TRUE(r.converged);
     EXPECT_LE(r.iterations, 60);
-    EXPECT_LT(3 * r.iterations, constant.last_report().iterations);
+    EXPECT_LT(2 * r.iterations, constant.last_report().iterations);
     EXPECT_LE(true_residual(Q, X, B), kTol);
     EXPECT_LT(rel_error(X, Xref), 1e-5);
     // The fourth-order options (what the thin-plate uses): larger aggregates

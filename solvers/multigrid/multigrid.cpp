@@ -363,12 +363,64 @@ std::vector<int> aggregates_of_graph(const std::vector<int>& start, const std::v
   return agg;
 }
 
-/// Smoothed-aggregation prolongation of one level (full symmetric A).
-SpMat aggregate(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
+/// The filtered matrix of smoothed aggregation (Vaněk, Mandel, Brezina
+/// 1996): A with every off-diagonal entry that is not a strong negative
+/// coupling (−a_ij >= strength·sqrt(a_ii·a_jj)) moved onto the diagonal,
+/// so its row sums, hence A·1, are A's. For a cotangent Laplacian this
+/// drops the positive weights of obtuse triangles (14 % of camelhead's
+/// off-diagonals), which otherwise enter the aggregates and the smoothed
+/// prolongation with the wrong sign and make the iteration count grow with
+/// the mesh size (docs/multigrid.md). Returns an empty matrix when a
+/// filtered diagonal entry is not positive (A far from an M-matrix): the
+/// caller then uses A.
+SpMat filtered_matrix(const SpMat& A, const Eigen::VectorXd& inv_diag, double strength) {
+  const Index n = A.rows();
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(static_cast<std::size_t>(A.nonZeros()));
+  for (Index j = 0; j < n; ++j) {
+    double diag = 0.0, lumped = 0.0;
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      const Index i = it.row();
+      if (i == j) {
+        diag = it.value();
+      } else if (-it.value() >= strength * std::sqrt(1.0 / (inv_diag[i] * inv_diag[j]))) {
+        t.emplace_back(static_cast<int>(i), static_cast<int>(j), it.value());
+      } else {
+        lumped += it.value();
+      }
+    }
+    const double d = diag + lumped;
+    if (!(d > 0.0) || !std::isfinite(d)) return SpMat();
+    t.emplace_back(static_cast<int>(j), static_cast<int>(j), d);
+  }
+  SpMat F(n, n);
+  F.setFromTriplets(t.begin(), t.end());
+  return F;
+}
+
+/// Smoothed-aggregation prolongation of one level (full symmetric A). With
+/// AggregationOptions::filter the aggregates and the prolongation smoother
+/// use filtered_matrix(A) (when it exists).
+SpMat aggregate(const SpMat& A0, const Eigen::VectorXd& inv_diag0, double lmax0,
                 const AggregationOptions& o) {
+  SpMat AF;
+  Eigen::VectorXd dF;
+  double lF = 0.0;
+  if (o.filter) {
+    AF = filtered_matrix(A0, inv_diag0, o.strength);
+    if (AF.rows() == A0.rows()) {
+      dF = diagonal(AF).cwiseInverse();
+      lF = lambda_max_jacobi(AF, dF);
+    }
+  }
+  const bool f = AF.rows() == A0.rows() && A0.rows() > 0;
+  const SpMat& A = f ? AF : A0;
+  const Eigen::VectorXd& inv_diag = f ? dF : inv_diag0;
+  const double lmax = f ? lF : lmax0;
   const Index n = A.rows();
   std::vector<int> start, adj;
-  scalar_strength_graph(A, inv_diag, o.strength, start, adj);
+  // Filtered, every off-diagonal entry left is a strong coupling.
+  scalar_strength_graph(A, inv_diag, f ? 0.0 : o.strength, start, adj);
   int count = 0;
   const std::vector<int> agg = aggregates_of_graph(start, adj, n, count);
   std::vector<Eigen::Triplet<double>> t;
@@ -720,6 +772,9 @@ struct MultigridSolver::Impl {
     SpMat T;
     RowSpMat Tr;
     Block x, b, r, d, xn;
+    /// K-cycle work blocks (saved right-hand side, the two Krylov
+    /// directions' images under A, the first direction); empty otherwise.
+    Block kb, kc, kv, kw;
     bool parallel = false;
   };
 
@@ -746,6 +801,19 @@ struct MultigridSolver::Impl {
       L.r.setZero(n, k);
       L.d.setZero(n, k);
       L.xn.setZero(n, k);
+    }
+    for (std::size_t l = 1; l + 1 < levels.size(); ++l) {
+      Level& L = levels[l];
+      if (cycle_kind != MultigridCycle::K) {
+        L.kb = L.kc = L.kv = L.kw = Block();
+        continue;
+      }
+      const Index n = L.A.rows();
+      if (L.kb.rows() == n && L.kb.cols() == k) continue;
+      L.kb.setZero(n, k);
+      L.kc.setZero(n, k);
+      L.kv.setZero(n, k);
+      L.kw.setZero(n, k);
     }
   }
 
@@ -887,9 +955,7 @@ struct MultigridSolver::Impl {
              C.b.data(), nullptr, false, k);
       });
     }
-    C.x.setZero();
-    cycle(l + 1, true);
-    if (cycle_kind == MultigridCycle::W && l + 2 < levels.size()) cycle(l + 1, false);
+    coarse_correction(l + 1);
     if (L.implicit) {
       // X += P X_c = E − ω D⁻¹ A E with E = T X_c.
       pool.run(L.Tr.rows(), L.parallel, [&](Index s, Index e) {
@@ -917,6 +983,67 @@ struct MultigridSolver::Impl {
       });
     }
     smooth(L, false);
+  }
+
+  /// Approximate solve of A_c X = B on level c (B in C.b, X into C.x):
+  /// one cycle (V), two (W), or for the K-cycle two steps of a Krylov
+  /// method preconditioned by the cycle (Notay & Vassilevski 2008): with
+  /// c₁ = cycle(b), v = A c₁, ρ₁ = c₁ᵀv, α₁ = c₁ᵀb and r̃ = b − (α₁/ρ₁) v, stop
+  /// at X = (α₁/ρ₁) c₁ when every column has ‖r̃‖ ≤ 0.25 ‖b‖; else with
+  /// d = cycle(r̃), w = A d, γ = dᵀv, β = dᵀw, α₂ = dᵀr̃, ρ₂ = β − γ²/ρ₁:
+  /// X = (α₁/ρ₁ − γα₂/(ρ₁ρ₂)) c₁ + (α₂/ρ₂) d, the A-norm minimiser over
+  /// span{c₁, d}. The coarsest level is solved exactly (one visit).
+  void coarse_correction(std::size_t c) {
+    Level& C = levels[c];
+    const bool inner = c + 1 < levels.size();
+    if (cycle_kind != MultigridCycle::K || !inner) {
+      C.x.setZero();
+      cycle(c, true);
+      if (cycle_kind == MultigridCycle::W && inner) cycle(c, false);
+      return;
+    }
+    const int k = static_cast<int>(C.x.cols());
+    const Index n = C.A.rows();
+    C.kb = C.b;
+    C.x.setZero();
+    cycle(c, true);
+    C.kc = C.x;
+    apply(C, C.kc, C.kv);
+    double rho1[kMaxBlock], alpha1[kMaxBlock], bb[kMaxBlock], tt[kMaxBlock], a1[kMaxBlock];
+    column_dots(C.kc, C.kv, rho1);
+    column_dots(C.kc, C.kb, alpha1);
+    column_dots(C.kb, C.kb, bb);
+    for (int j = 0; j < k; ++j) a1[j] = rho1[j] > 0.0 ? alpha1[j] / rho1[j] : 0.0;
+    for (Index i = 0; i < n; ++i)
+      for (int j = 0; j < k; ++j) C.b(i, j) = C.kb(i, j) - a1[j] * C.kv(i, j);
+    column_dots(C.b, C.b, tt);
+    bool again = false;
+    for (int j = 0; j < k; ++j)
+      if (rho1[j] > 0.0 && tt[j] > 0.0625 * bb[j]) again = true;
+    if (!again) {
+      for (Index i = 0; i < n; ++i)
+        for (int j = 0; j < k; ++j) C.x(i, j) = a1[j] * C.kc(i, j);
+      return;
+    }
+    C.x.setZero();
+    cycle(c, true);  // d, from r̃ in C.b
+    apply(C, C.x, C.kw);
+    double gamma[kMaxBlock], beta[kMaxBlock], alpha2[kMaxBlock], cc[kMaxBlock], cd[kMaxBlock];
+    column_dots(C.x, C.kv, gamma);
+    column_dots(C.x, C.kw, beta);
+    column_dots(C.x, C.b, alpha2);
+    for (int j = 0; j < k; ++j) {
+      cc[j] = a1[j];
+      cd[j] = 0.0;
+      if (!(rho1[j] > 0.0)) continue;
+      const double rho2 = beta[j] - gamma[j] * gamma[j] / rho1[j];
+      if (rho2 > 1e-14 * beta[j] && std::isfinite(rho2)) {
+        cc[j] = a1[j] - gamma[j] * alpha2[j] / (rho1[j] * rho2);
+        cd[j] = alpha2[j] / rho2;
+      }
+    }
+    for (Index i = 0; i < n; ++i)
+      for (int j = 0; j < k; ++j) C.x(i, j) = cc[j] * C.kc(i, j) + cd[j] * C.x(i, j);
   }
 
   /// Per-column dot products of two n × k blocks, summed serially in row
@@ -971,7 +1098,7 @@ void MultigridSolver::set_near_null_space(Eigen::MatrixXd near_null) {
 MultigridOptions fourth_order_multigrid_options(bool pcg) {
   MultigridOptions o;
   o.pcg = pcg;
-  o.smoothing_steps = 1;
+  o.cycle = MultigridCycle::K;
   o.aggregation.strength = 0.05;
   return o;
 }
@@ -1034,7 +1161,8 @@ std::size_t MultigridSolver::memory_bytes() const {
   for (const auto& L : impl_->levels) {
     b += sp(L.A) + sp(L.P) + sp(L.Pr) + sp(L.T) + sp(L.Tr);
     b += static_cast<std::size_t>(L.x.size() + L.b.size() + L.r.size() + L.d.size() +
-                                  L.xn.size() + L.inv_diag.size()) *
+                                  L.xn.size() + L.inv_diag.size() + L.kb.size() +
+                                  L.kc.size() + L.kv.size() + L.kw.size()) *
          sizeof(double);
   }
   b += static_cast<std::size_t>(impl_->order.size()) * sizeof(int);
@@ -1230,7 +1358,11 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
       for (int c = 0; c < k; ++c)
         if (active[c]) store(c, F.x);
     } else {
-      Block x = Block::Zero(n, k), p(n, k), q(n, k), z(n, k);
+      // The K-cycle is not a fixed linear operator: flexible CG (Notay
+      // 2000), β = zᵀ(r − r_prev) / z_prevᵀ r_prev, keeps the iteration a
+      // conjugate-direction method with it; for a linear cycle it equals CG.
+      const bool flexible = mg_.cycle == MultigridCycle::K;
+      Block x = Block::Zero(n, k), p(n, k), q(n, k), z(n, k), r_prev;
       r = b;
       im.precondition(r, z);
       p = z;
@@ -1248,6 +1380,7 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
           }
           alpha[c] = rz[c] / pq[c];
         }
+        if (flexible) r_prev = r;
         for (Index i = 0; i < n; ++i)
           for (int c = 0; c < k; ++c) {
             x(i, c) += alpha[c] * p(i, c);
@@ -1282,10 +1415,12 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
         }
         if (!any_active()) break;
         im.precondition(r, z);
-        double rz_new[Impl::kMaxBlock], beta[Impl::kMaxBlock];
+        double rz_new[Impl::kMaxBlock], beta[Impl::kMaxBlock], zr_prev[Impl::kMaxBlock];
         Impl::column_dots(r, z, rz_new);
+        if (flexible) Impl::column_dots(r_prev, z, zr_prev);
         for (int c = 0; c < k; ++c) {
-          beta[c] = active[c] ? rz_new[c] / rz[c] : 0.0;
+          const double num = flexible ? rz_new[c] - zr_prev[c] : rz_new[c];
+          beta[c] = active[c] ? num / rz[c] : 0.0;
           if (active[c]) rz[c] = rz_new[c];
         }
         for (Index i = 0; i < n; ++i)

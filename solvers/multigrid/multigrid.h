@@ -110,6 +110,16 @@ struct AggregationOptions {
   /// the span of the previous ones, e.g. z on a flat region) adds no coarse
   /// unknown. In [0, 1).
   double null_tolerance = 1e-8;
+  /// Scalar aggregation (no near-null space): build the aggregates and
+  /// smooth the prolongation with the filtered matrix — A with every
+  /// off-diagonal entry that is not a strong negative coupling added to the
+  /// diagonal (row sums kept). Coarse operators stay Pᵀ A P of the true A.
+  /// Keeps the iteration count from growing on meshes with obtuse triangles,
+  /// whose cotangent weights are positive off-diagonal entries (camelhead's
+  /// constrained Laplacian, 11k → 181k unknowns: 25 → 46 iterations
+  /// without, 21 → 27 with). A level whose filtered diagonal is not
+  /// positive is aggregated unfiltered.
+  bool filter = true;
 };
 
 /// Hierarchy of smoothed-aggregation prolongations for A (full or lower
@@ -122,7 +132,11 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOption
 MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& near_null,
                                          const AggregationOptions& options = {});
 
-enum class MultigridCycle { V, W };
+/// V: one coarse visit per level; W: two; K: the coarse correction is two
+/// steps of a Krylov method preconditioned by the next level's cycle
+/// (Notay & Vassilevski 2008), at every level but the coarsest two. K makes
+/// the cycle nonlinear, so "mg-pcg" then runs flexible CG.
+enum class MultigridCycle { V, W, K };
 
 struct MultigridOptions {
   /// false: stand-alone cycles ("multigrid"); true: CG preconditioned by one
