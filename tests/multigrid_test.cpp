@@ -363,7 +363,7 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
 
 /// Iterations to 1e-8 on the 2.5k- and 10k-vertex planes.
 TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
-  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo, qff_near_null;
+  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo, qff_near_null, qff_k_cycle;
   for (int nx : {50, 100}) {
     const Mesh mesh = synth::plane({.nx = nx, .ny = nx});
     const MeshHierarchy h = build_hierarchy(mesh);
@@ -404,6 +404,13 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
     qff.solve(Bf);
     ASSERT_TRUE(qff.last_report().converged);
     qff_near_null.push_back(qff.last_report().iterations);
+
+    MultigridSolver qk(tight(), solvers::fourth_order_multigrid_options());
+    qk.set_near_null_space(qff.near_null_space());
+    qk.compute(Q);
+    qk.solve(Bf);
+    ASSERT_TRUE(qk.last_report().converged);
+    qff_k_cycle.push_back(qk.last_report().iterations);
   }
   auto check = [](const char* what, const std::vector<int>& it) {
     std::printf("[mg] iterations 2.5k -> 10k  %-22s %d -> %d\n", what, it[0], it[1]);
@@ -414,6 +421,7 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
   check("constrained Lap amg", constrained_amg);
   check("bi-Lap split/geo", split_geo);
   check("bi-Lap Q_ff [1 x y z]", qff_near_null);
+  check("bi-Lap Q_ff K-cycle", qff_k_cycle);
 }
 
 /// The unit-square grid of nx × nx vertices, sheared (x += 1.5 y): every
@@ -505,11 +513,13 @@ TEST(Multigrid, ParallelSmootherIsDeterministic) {
   const Eigen::MatrixXd B = rhs3(mesh);
   const MeshHierarchy& h = hierarchy_of(1);
   for (bool pcg : {false, true}) {
-    for (bool geometric : {false, true}) {
+    for (int variant : {0, 1, 2}) {  // algebraic, geometric, algebraic K-cycle
+      const bool geometric = variant == 1;
       Eigen::MatrixXd X[2];
       int it[2] = {0, 0};
       for (int threads : {1, 2}) {
         MultigridOptions mo{.pcg = pcg, .threads = threads, .parallel_min_rows = 0};
+        if (variant == 2) mo.cycle = solvers::MultigridCycle::K;
         std::unique_ptr<MultigridSolver> s =
             geometric ? std::make_unique<MultigridSolver>(tight(), mo, h.prolongation)
                       : std::make_unique<MultigridSolver>(tight(), mo);
@@ -519,7 +529,7 @@ TEST(Multigrid, ParallelSmootherIsDeterministic) {
       }
       EXPECT_EQ(it[0], it[1]);
       EXPECT_EQ((X[0] - X[1]).cwiseAbs().maxCoeff(), 0.0)
-          << "pcg " << pcg << " geometric " << geometric << ": bit-identical";
+          << "pcg " << pcg << " variant " << variant << ": bit-identical";
     }
   }
   // The hierarchy does not depend on the projection's thread count either.
@@ -669,7 +679,7 @@ TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
     EXPECT_LE(true_residual(Q, X, B), kTol);
     EXPECT_LT(rel_error(X, Xref), 1e-5);
     // The fourth-order options (what the thin-plate uses): larger aggregates
-    // and a cheaper smoother, more iterations, the same answer, less memory.
+    // and the K-cycle; the same answer with less memory.
     MultigridSolver fourth(o, solvers::fourth_order_multigrid_options());
     fourth.set_near_null_space(linear.near_null_space());
     fourth.compute(Q);
@@ -688,6 +698,46 @@ TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
     const Eigen::MatrixXd Xp = plain_order.solve(B);
     EXPECT_TRUE(plain_order.last_report().converged);
     EXPECT_LT(rel_error(Xp, Xref), 1e-5);
+  }
+}
+
+TEST(NearNullSpace, KCycleNeedsFewerIterationsOnTheBiLaplacian) {
+  // The K-cycle's Krylov coarse corrections make up for the weak two-level
+  // convergence of the fourth-order system: on Q_ff with [1 x y z] and the
+  // fourth-order aggregation it needs far fewer iterations than the
+  // V-cycle, stand-alone and under (flexible) CG, with the same answer.
+  for (int which : {0, 2}) {  // plane100, bump_cylinder100
+    const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
+    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
+    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
+    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
+    auto ref = solvers::make_linear_solver("cholmod");
+    ref->compute(Q);
+    const Eigen::MatrixXd Xref = ref->solve(B);
+    const Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
+    LinearSolverOptions o = tight();
+    o.max_iterations = 1000;
+    for (bool pcg : {true, false}) {
+      int its[2] = {0, 0};
+      for (auto cycle : {solvers::MultigridCycle::V, solvers::MultigridCycle::K}) {
+        MultigridOptions mo = solvers::fourth_order_multigrid_options(pcg);
+        mo.cycle = cycle;
+        MultigridSolver mg(o, mo);
+        mg.set_near_null_space(N);
+        mg.compute(Q);
+        const Eigen::MatrixXd X = mg.solve(B);
+        const bool k = cycle == solvers::MultigridCycle::K;
+        ASSERT_TRUE(mg.last_report().converged) << "pcg " << pcg << " K " << k;
+        EXPECT_LE(true_residual(Q, X, B), kTol);
+        EXPECT_LT(rel_error(X, Xref), 1e-5);
+        ASSERT_GE(mg.level_sizes().size(), 3u) << "the K-cycle needs an intermediate level";
+        its[k ? 1 : 0] = mg.last_report().iterations;
+      }
+      std::printf("[mg] Q_ff %s, %s: V-cycle %d, K-cycle %d iterations\n",
+                  meshes()[static_cast<std::size_t>(which)].name.c_str(),
+                  pcg ? "mg-pcg" : "multigrid", its[0], its[1]);
+      EXPECT_LT(4 * its[1], 3 * its[0]) << "pcg " << pcg;
+    }
   }
 }
 

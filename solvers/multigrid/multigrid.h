@@ -7,7 +7,7 @@
 //   "mg-pcg"     conjugate gradients preconditioned by one cycle C (the
 //                cycle is symmetric, so C is a valid CG preconditioner).
 //
-// C is a V-cycle (or W-cycle) over a hierarchy of prolongations
+// C is a V-, W- or K-cycle over a hierarchy of prolongations
 // P_l (n_l × n_{l+1}, level 0 finest) with Galerkin coarse operators
 // A_{l+1} = P_lᵀ A_l P_l, Jacobi-preconditioned Chebyshev smoothing (the
 // same polynomial before and after the coarse correction) and a sparse
@@ -31,7 +31,8 @@
 //
 // Cost: factor() is O(nnz) per level (Galerkin products, eigenvalue
 // estimate, aggregation) plus the coarsest factorization; one cycle is
-// O(nnz(A)·(2·smoothing_steps + 2)) summed over levels (≈ 1.3× the finest).
+// O(nnz(A)·(2·smoothing_steps + 2)) summed over levels (≈ 1.3× the finest;
+// the K-cycle visits each coarse level up to twice per visit of the finer).
 // Memory is linear: the level matrices, prolongations in two layouts and
 // five n_l × k work blocks per level for k columns solved together, k ≤ 4,
 // sized by the first solve (memory_bytes() tells).
@@ -132,10 +133,14 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const AggregationOption
 MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& near_null,
                                          const AggregationOptions& options = {});
 
-/// V: one coarse visit per level; W: two; K: the coarse correction is two
-/// steps of a Krylov method preconditioned by the next level's cycle
-/// (Notay & Vassilevski 2008), at every level but the coarsest two. K makes
-/// the cycle nonlinear, so "mg-pcg" then runs flexible CG.
+/// V: one coarse visit per level; W: two; K: on every level between the
+/// finest and the coarsest, the coarse correction is up to two steps of a
+/// Krylov method preconditioned by that level's own cycle (Notay &
+/// Vassilevski 2008; the second step only when the first left more than a
+/// quarter of the residual). K makes the cycle nonlinear, so "mg-pcg" then
+/// runs flexible CG. It pays off where the two-level convergence is weak
+/// (the bi-Laplacian: 146 → 33 iterations at 1M); on Laplacians it changes
+/// little and costs more per cycle.
 enum class MultigridCycle { V, W, K };
 
 struct MultigridOptions {
@@ -235,11 +240,11 @@ class MultigridSolver final : public SpdSolverBase {
 
 /// Options for fourth-order systems with a near-null space (the
 /// bi-Laplacian of the thin-plate fill): aggregation strength 0.05 (larger
-/// aggregates: coarsening ≈ 4.8 instead of 3) and a Chebyshev smoother of
-/// degree 1. Measured on the thin-plate fill of generated grids
-/// (docs/multigrid.md): more iterations than the defaults (146 vs 74 at 1M)
-/// but cheaper ones, 0.80× the defaults' memory and 0.85–0.95× their time
-/// from 10k to 1M; at 1M 0.89–0.94× cholmod's time and 0.30× its memory.
+/// aggregates: coarsening ≈ 4.8 instead of 3, 0.8× the memory) and the
+/// K-cycle. Measured on the thin-plate fill of generated grids
+/// (docs/multigrid.md): 27 → 36 → 27 → 33 iterations from 10k to 1M
+/// unknowns (the V-cycle: 53 → 146); at 1M 0.60× cholmod's time and 0.31×
+/// its memory.
 MultigridOptions fourth_order_multigrid_options(bool pcg = true);
 
 /// Polynomial near-null space of a surface's unknowns: columns 1, x, y, z
