@@ -107,6 +107,46 @@ SpMat symmetric_from_lower(const SpMat& lower) {
 /// (full storage), component by component, each started from the far end
 /// of a BFS from its lowest unvisited index (a pseudo-peripheral vertex), so
 /// that neighbours get nearby indices. Returns new_of_old. O(nnz).
+/// P A Pᵀ for a full symmetric A and new = new_of_old[old]: column j of the
+/// result is column old_of_new[j] of A with its rows renamed and sorted.
+/// Gathers whole columns (sequential writes; Eigen's twistedBy scatters
+/// single entries, 8 s at 4M unknowns with 76M nonzeros), columns split
+/// over the pool.
+SpMat permuted_symmetric(const SpMat& A, const std::vector<int>& new_of_old, Pool& pool,
+                         bool parallel) {
+  const Index n = A.rows();
+  std::vector<int> old_of_new(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) old_of_new[static_cast<std::size_t>(new_of_old[i])] = static_cast<int>(i);
+  SpMat R(n, n);
+  R.resizeNonZeros(A.nonZeros());
+  int* outer = R.outerIndexPtr();
+  const int* aouter = A.outerIndexPtr();
+  outer[0] = 0;
+  for (Index j = 0; j < n; ++j) {
+    const int o = old_of_new[static_cast<std::size_t>(j)];
+    outer[j + 1] = outer[j] + (aouter[o + 1] - aouter[o]);
+  }
+  int* inner = R.innerIndexPtr();
+  double* val = R.valuePtr();
+  const int* ainner = A.innerIndexPtr();
+  const double* aval = A.valuePtr();
+  pool.run(n, parallel, [&](Index s, Index e) {
+    std::vector<std::pair<int, double>> col;
+    for (Index j = s; j < e; ++j) {
+      const int o = old_of_new[static_cast<std::size_t>(j)];
+      col.clear();
+      for (int p = aouter[o]; p < aouter[o + 1]; ++p) col.emplace_back(new_of_old[ainner[p]], aval[p]);
+      std::sort(col.begin(), col.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      int q = outer[j];
+      for (const auto& [r, v] : col) {
+        inner[q] = r;
+        val[q++] = v;
+      }
+    }
+  });
+  return R;
+}
+
 std::vector<int> breadth_first_order(const SpMat& A) {
   const Index n = A.rows();
   const int* outer = A.outerIndexPtr();
@@ -1200,9 +1240,7 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     const std::vector<int> new_of_old = breadth_first_order(A);
     im.order.resize(A.rows());
     for (Index i = 0; i < A.rows(); ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
-    SpMat Ap;
-    Ap = A.twistedBy(im.order);
-    A = std::move(Ap);
+    A = permuted_symmetric(A, new_of_old, im.pool, A.rows() >= mg_.parallel_min_rows);
   }
   const AggregationOptions& ag = mg_.aggregation;
   const bool block = !geometric_ && near_null_.size() > 0;
