@@ -645,6 +645,27 @@ TEST(NearNullSpace, TentativeProlongationIsOrthonormalAndSpansTheVectors) {
   }
 }
 
+/// The constrained bi-Laplacian Q_ff of meshes()[which] (two rings fixed),
+/// its right-hand sides and cholmod's solution.
+struct QffProblem {
+  const Mesh* mesh = nullptr;
+  std::vector<int> free;
+  SpMat Q;
+  Eigen::MatrixXd B, Xref;
+};
+
+QffProblem qff_problem(int which) {
+  QffProblem p;
+  p.mesh = &meshes()[static_cast<std::size_t>(which)].mesh;
+  p.free = complement(p.mesh->n_vertices(), fixed_set(*p.mesh, 2));
+  p.Q = submatrix(bilaplacian(*p.mesh), p.free, p.free);
+  p.B = rhs3(*p.mesh)(p.free, Eigen::all);
+  auto ref = solvers::make_linear_solver("cholmod");
+  ref->compute(p.Q);
+  p.Xref = ref->solve(p.B);
+  return p;
+}
+
 TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
   // The constrained bi-Laplacian (two rings fixed) solved by mg-pcg on Q_ff
   // itself: with only the constant, the coarse levels miss the locally
@@ -652,13 +673,8 @@ TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
   // the iterations are needed (about 120, with the filtered aggregation);
   // with [1 x y z] it converges in tens.
   for (int which : {0, 2}) {  // plane100, bump_cylinder100
-    const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
-    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
-    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
-    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
-    auto ref = solvers::make_linear_solver("cholmod");
-    ref->compute(Q);
-    const Eigen::MatrixXd Xref = ref->solve(B);
+    const auto& [mesh_ptr, free, Q, B, Xref] = qff_problem(which);
+    const Mesh& mesh = *mesh_ptr;
     LinearSolverOptions o = tight();
     o.max_iterations = 1000;
     MultigridSolver constant(o, {.pcg = true});
@@ -707,13 +723,8 @@ TEST(NearNullSpace, KCycleNeedsFewerIterationsOnTheBiLaplacian) {
   // fourth-order aggregation it needs far fewer iterations than the
   // V-cycle, stand-alone and under (flexible) CG, with the same answer.
   for (int which : {0, 2}) {  // plane100, bump_cylinder100
-    const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
-    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
-    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
-    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
-    auto ref = solvers::make_linear_solver("cholmod");
-    ref->compute(Q);
-    const Eigen::MatrixXd Xref = ref->solve(B);
+    const auto& [mesh_ptr, free, Q, B, Xref] = qff_problem(which);
+    const Mesh& mesh = *mesh_ptr;
     const Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
     LinearSolverOptions o = tight();
     o.max_iterations = 1000;
