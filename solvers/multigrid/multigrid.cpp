@@ -5,8 +5,11 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdint>
 #include <mutex>
 #include <thread>
+
+#include <sys/mman.h>
 
 namespace blend::solvers {
 
@@ -96,17 +99,34 @@ class Pool {
 
 // ---- sparse helpers ------------------------------------------------------------
 
+/// Asks the kernel for transparent huge pages on [p, p + bytes) before it is
+/// first written (the whole 2 MB pages inside it; madvise mode of THP). The
+/// large arrays of a multi-million-unknown setup otherwise fault 4 KB at a
+/// time, which on virtual machines dominated the 4M setup
+/// (docs/multigrid.md). A hint: failure is ignored.
+void advise_huge_pages(void* p, std::size_t bytes) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  if (bytes < 4 * kHuge) return;
+  const auto a = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t first = (a + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t last = (a + bytes) & ~(kHuge - 1);
+  if (last > first) (void)madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+}
+
+/// advise_huge_pages for the index and value arrays of a compressed matrix
+/// just sized by resizeNonZeros (not yet written).
+template <class Matrix>
+void advise_huge_pages(Matrix& M) {
+  advise_huge_pages(M.innerIndexPtr(), static_cast<std::size_t>(M.nonZeros()) * sizeof(int));
+  advise_huge_pages(M.valuePtr(), static_cast<std::size_t>(M.nonZeros()) * sizeof(double));
+}
+
 SpMat symmetric_from_lower(const SpMat& lower) {
   SpMat full = lower.selfadjointView<Eigen::Lower>();
   full.makeCompressed();
   return full;
 }
 
-/// Pᵀ A P, symmetrised exactly (lower triangle mirrored).
-/// Breadth-first (Cuthill–McKee) ordering of the graph of a symmetric A
-/// (full storage), component by component, each started from the far end
-/// of a BFS from its lowest unvisited index (a pseudo-peripheral vertex), so
-/// that neighbours get nearby indices. Returns new_of_old. O(nnz).
 /// P A Pᵀ for a full symmetric A and new = new_of_old[old]: column j of the
 /// result is column old_of_new[j] of A with its rows renamed and sorted.
 /// Gathers whole columns (sequential writes; Eigen's twistedBy scatters
@@ -119,6 +139,7 @@ SpMat permuted_symmetric(const SpMat& A, const std::vector<int>& new_of_old, Poo
   for (Index i = 0; i < n; ++i) old_of_new[static_cast<std::size_t>(new_of_old[i])] = static_cast<int>(i);
   SpMat R(n, n);
   R.resizeNonZeros(A.nonZeros());
+  advise_huge_pages(R);
   int* outer = R.outerIndexPtr();
   const int* aouter = A.outerIndexPtr();
   outer[0] = 0;
@@ -147,6 +168,10 @@ SpMat permuted_symmetric(const SpMat& A, const std::vector<int>& new_of_old, Poo
   return R;
 }
 
+/// Breadth-first (Cuthill–McKee) ordering of the graph of a symmetric A
+/// (full storage), component by component, each started from the far end
+/// of a BFS from its lowest unvisited index (a pseudo-peripheral vertex), so
+/// that neighbours get nearby indices. Returns new_of_old. O(nnz).
 std::vector<int> breadth_first_order(const SpMat& A) {
   const Index n = A.rows();
   const int* outer = A.outerIndexPtr();
@@ -253,6 +278,7 @@ Matrix assemble_lines(Index lines, Index width, Pool& pool, bool parallel, Chunk
   for (const SparseLines& part : parts) nnz += static_cast<Index>(part.index.size());
   Matrix M = Matrix::IsRowMajor ? Matrix(lines, width) : Matrix(width, lines);
   M.resizeNonZeros(nnz);
+  advise_huge_pages(M);
   int* outer = M.outerIndexPtr();
   Index line = 0, pos = 0;
   outer[0] = 0;
