@@ -477,6 +477,50 @@ TEST(Multigrid, FilteredAggregationKeepsIterationsFlatOnObtuseTriangles) {
   EXPECT_LT(filtered[2], plain[2]);
 }
 
+TEST(Multigrid, FilterFallsBackWhereTheFilteredDiagonalIsNotPositive) {
+  // 300 copies of a 6-unknown SPD block: a centre (diagonal 1) strongly
+  // coupled to one neighbour (−0.5, diagonal 1) and weakly to four stiff
+  // ones (−0.4 each, diagonal 100: below 0.08·√(1·100)). Lumping the weak
+  // couplings would leave the centre a diagonal of 1 − 1.6 < 0, so the
+  // finest level must be aggregated unfiltered: the same prolongation as
+  // with the filter off (coarser levels may filter), and the solve still
+  // cholmod's.
+  const int blocks = 300;
+  std::vector<Triplet> t;
+  for (int b = 0; b < blocks; ++b) {
+    const int c = 6 * b;
+    t.emplace_back(c, c, 1.0);
+    t.emplace_back(c + 1, c + 1, 1.0);
+    t.emplace_back(c, c + 1, -0.5);
+    t.emplace_back(c + 1, c, -0.5);
+    for (int j = 2; j < 6; ++j) {
+      t.emplace_back(c + j, c + j, 100.0);
+      t.emplace_back(c, c + j, -0.4);
+      t.emplace_back(c + j, c, -0.4);
+    }
+  }
+  SpMat A(6 * blocks, 6 * blocks);
+  A.setFromTriplets(t.begin(), t.end());
+  solvers::AggregationOptions on, off;
+  off.filter = false;
+  const solvers::MultigridHierarchy hon = solvers::aggregation_hierarchy(A, on);
+  const solvers::MultigridHierarchy hoff = solvers::aggregation_hierarchy(A, off);
+  ASSERT_GE(hoff.levels(), 2) << "the strong pairs should aggregate";
+  ASSERT_GE(hon.levels(), 2);
+  const SpMat& Pon = hon.prolongations.front();
+  const SpMat& Poff = hoff.prolongations.front();
+  ASSERT_EQ(Pon.cols(), Poff.cols());
+  EXPECT_EQ(SpMat(Pon - Poff).norm(), 0.0);
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Ones(A.rows(), 1);
+  auto ref = solvers::make_linear_solver("cholmod");
+  ref->compute(A);
+  auto mg = solvers::make_linear_solver("mg-pcg", tight());
+  mg->compute(A);
+  const Eigen::MatrixXd X = mg->solve(B);
+  EXPECT_TRUE(mg->last_report().converged);
+  EXPECT_LT(rel_error(X, ref->solve(B)), 1e-6);
+}
+
 TEST(Multigrid, NonConvergenceIsReportedNotThrown) {
   const Mesh& mesh = meshes()[0].mesh;
   const SpMat A = screened(mesh, 100.0);

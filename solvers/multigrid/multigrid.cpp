@@ -472,14 +472,12 @@ SpMat aggregate(const SpMat& A0, const Eigen::VectorXd& inv_diag0, double lmax0,
   SpMat AF;
   Eigen::VectorXd dF;
   double lF = 0.0;
-  if (o.filter) {
-    AF = filtered_matrix(A0, inv_diag0, o.strength);
-    if (AF.rows() == A0.rows()) {
-      dF = diagonal(AF).cwiseInverse();
-      lF = lambda_max_jacobi(AF, dF);
-    }
+  if (o.filter) AF = filtered_matrix(A0, inv_diag0, o.strength);
+  const bool f = AF.rows() > 0;  // empty: no filtered matrix (or no unknowns)
+  if (f) {
+    dF = diagonal(AF).cwiseInverse();
+    lF = lambda_max_jacobi(AF, dF);
   }
-  const bool f = AF.rows() == A0.rows() && A0.rows() > 0;
   const SpMat& A = f ? AF : A0;
   const Eigen::VectorXd& inv_diag = f ? dF : inv_diag0;
   const double lmax = f ? lF : lmax0;
@@ -857,29 +855,21 @@ struct MultigridSolver::Impl {
   int smoothing_steps = 2;
   MultigridCycle cycle_kind = MultigridCycle::V;
 
-  /// Sizes every level's work blocks for k columns.
+  /// Sizes every level's work blocks for k columns (and the K-cycle's on
+  /// the levels between the finest and the coarsest; empty elsewhere).
   void set_width(int k) {
-    for (Level& L : levels) {
-      const Index n = L.A.rows();
-      if (L.x.rows() == n && L.x.cols() == k) continue;
-      L.x.setZero(n, k);
-      L.b.setZero(n, k);
-      L.r.setZero(n, k);
-      L.d.setZero(n, k);
-      L.xn.setZero(n, k);
-    }
-    for (std::size_t l = 1; l + 1 < levels.size(); ++l) {
+    for (std::size_t l = 0; l < levels.size(); ++l) {
       Level& L = levels[l];
-      if (cycle_kind != MultigridCycle::K) {
-        L.kb = L.kc = L.kv = L.kw = Block();
-        continue;
-      }
       const Index n = L.A.rows();
-      if (L.kb.rows() == n && L.kb.cols() == k) continue;
-      L.kb.setZero(n, k);
-      L.kc.setZero(n, k);
-      L.kv.setZero(n, k);
-      L.kw.setZero(n, k);
+      const bool krylov = cycle_kind == MultigridCycle::K && l > 0 && l + 1 < levels.size();
+      auto size = [&](Block& B) {
+        if (B.rows() != n || B.cols() != k) B.setZero(n, k);
+      };
+      for (Block* B : {&L.x, &L.b, &L.r, &L.d, &L.xn}) size(*B);
+      for (Block* B : {&L.kb, &L.kc, &L.kv, &L.kw}) {
+        if (krylov) size(*B);
+        else *B = Block();
+      }
     }
   }
 

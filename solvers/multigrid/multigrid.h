@@ -117,8 +117,8 @@ struct AggregationOptions {
   /// diagonal (row sums kept). Coarse operators stay Pᵀ A P of the true A.
   /// Keeps the iteration count from growing on meshes with obtuse triangles,
   /// whose cotangent weights are positive off-diagonal entries (camelhead's
-  /// constrained Laplacian, 11k → 181k unknowns: 25 → 46 iterations
-  /// without, 21 → 27 with). A level whose filtered diagonal is not
+  /// constrained Laplacian, 11k → 181k unknowns: 24 → 41 mg-pcg iterations
+  /// without, 20 → 26 with). A level whose filtered diagonal is not
   /// positive is aggregated unfiltered.
   bool filter = true;
 };
