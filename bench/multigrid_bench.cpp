@@ -16,7 +16,8 @@
 //
 // Memory: this binary interposes malloc/free and counts live heap bytes, so
 // "peak_MB" is the peak of live allocations during setup + solve above the
-// live bytes before it, and "kept_MB" what the solver still holds after
+// live bytes before it ("setup_peak_MB" during the setup alone), and
+// "kept_MB" what the solver still holds after
 // solve (factor / hierarchy). Independent of glibc's trimming, unlike RSS.
 //
 // BLEND_BENCH_HUGE=1 adds the screened system at level 4 (2.9M vertices,
@@ -327,6 +328,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
     auto t0 = Clock::now();
     s->compute(sys.A);
     const double setup = since(t0);
+    const long long setup_peak = g_peak.load() - before;
     t0 = Clock::now();
     const Eigen::MatrixXd X = s->solve(sys.B);
     const double solve = since(t0);
@@ -338,6 +340,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
     state.counters["rel_residual"] = s->last_report().relative_residual;
     state.counters["converged"] = s->last_report().converged ? 1 : 0;
     state.counters["peak_MB"] = static_cast<double>(g_peak.load() - before) / 1e6;
+    state.counters["setup_peak_MB"] = static_cast<double>(setup_peak) / 1e6;
     state.counters["kept_MB"] = static_cast<double>(g_live.load() - before) / 1e6 -
                                 static_cast<double>(X.size() * 8) / 1e6;
     if (const auto* split = dynamic_cast<const solvers::SplitBiLaplacianSolver*>(s.get())) {

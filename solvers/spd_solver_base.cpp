@@ -13,10 +13,30 @@ std::string shape(Eigen::Index rows, Eigen::Index cols) {
   return std::to_string(rows) + "x" + std::to_string(cols);
 }
 
-/// Lower triangle of A, compressed with sorted inner indices.
+/// Lower triangle of A, compressed, entries in A's order (sorted for a
+/// sorted A), its arrays exactly nnz long: Eigen's triangularView
+/// assignment reserves about 1.6× (a third of a large system's memory
+/// wasted for as long as the solver lives).
 SpMat lower_triangle(const SpMat& A) {
-  SpMat L = A.triangularView<Eigen::Lower>();
-  L.makeCompressed();
+  const Eigen::Index n = A.cols();
+  SpMat L(A.rows(), n);
+  Eigen::Index nnz = 0;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (SpMat::InnerIterator it(A, j); it; ++it) nnz += it.row() >= j ? 1 : 0;
+  L.resizeNonZeros(nnz);
+  int* outer = L.outerIndexPtr();
+  int* inner = L.innerIndexPtr();
+  double* values = L.valuePtr();
+  int q = 0;
+  outer[0] = 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (SpMat::InnerIterator it(A, j); it; ++it) {
+      if (it.row() < j) continue;
+      inner[q] = static_cast<int>(it.row());
+      values[q++] = it.value();
+    }
+    outer[j + 1] = q;
+  }
   return L;
 }
 
@@ -78,8 +98,9 @@ void SpdSolverBase::analyze(const SpMat& A) {
   factored_ = false;
   if (A.rows() != A.cols()) fail("matrix is not square (" + shape(A.rows(), A.cols()) + ")");
   SpMat L = lower_triangle(A);
+  SpMat().swap(lower_);  // the previous matrix is not needed during the analysis
   if (L.rows() > 0) analyze_lower(L);
-  lower_ = std::move(L);
+  lower_.swap(L);
   n_ = lower_.rows();
   analyzed_ = true;
   ++analyses_;
@@ -114,7 +135,8 @@ void SpdSolverBase::factor(const SpMat& A) {
   if (!analyzed_ || !same_pattern(L, lower_)) {
     analyze(L);  // L is already lower: cheap re-extraction, then the ordering
   }
-  lower_ = std::move(L);
+  lower_.swap(L);
+  SpMat().swap(L);  // the previous copy is freed before the backend's work
   if (n_ > 0) factor_lower(lower_);
   factored_ = true;
 }

@@ -127,55 +127,98 @@ SpMat symmetric_from_lower(const SpMat& lower) {
   return full;
 }
 
-/// P A Pᵀ for a full symmetric A and new = new_of_old[old]: column j of the
-/// result is column old_of_new[j] of A with its rows renamed and sorted.
-/// Gathers whole columns (sequential writes; Eigen's twistedBy scatters
-/// single entries, 8 s at 4M unknowns with 76M nonzeros), columns split
-/// over the pool.
-SpMat permuted_symmetric(const SpMat& A, const std::vector<int>& new_of_old, Pool& pool,
-                         bool parallel) {
-  const Index n = A.rows();
-  std::vector<int> old_of_new(static_cast<std::size_t>(n));
-  for (Index i = 0; i < n; ++i) old_of_new[static_cast<std::size_t>(new_of_old[i])] = static_cast<int>(i);
-  SpMat R(n, n);
-  R.resizeNonZeros(A.nonZeros());
-  advise_huge_pages(R);
-  int* outer = R.outerIndexPtr();
-  const int* aouter = A.outerIndexPtr();
-  outer[0] = 0;
+/// The full symmetric matrix of a lower triangle (compressed, sorted),
+/// renumbered as new_of_old (identity when empty): P A Pᵀ in one scatter,
+/// without the unpermuted full matrix (which at 1M fill unknowns is 230 MB
+/// more at the setup's start). Counts per column, scatters every entry and
+/// its mirror, then sorts the columns on the pool (already sorted without
+/// a renumbering).
+SpMat full_from_lower(const SpMat& lower, const std::vector<int>& new_of_old, Pool& pool,
+                      bool parallel) {
+  const Index n = lower.cols();
+  const bool renumber = !new_of_old.empty();
+  auto nw = [&](Index i) { return renumber ? new_of_old[static_cast<std::size_t>(i)] : static_cast<int>(i); };
+  const int* lo = lower.outerIndexPtr();
+  const int* li = lower.innerIndexPtr();
+  const double* lv = lower.valuePtr();
+  SpMat F(n, n);
+  Index nnz = 0;
+  std::vector<int> pos(static_cast<std::size_t>(n) + 1, 0);
+  for (Index j = 0; j < n; ++j)
+    for (int p = lo[j]; p < lo[j + 1]; ++p) {
+      ++pos[static_cast<std::size_t>(nw(j)) + 1];
+      if (li[p] != j) ++pos[static_cast<std::size_t>(nw(li[p])) + 1];
+    }
+  for (Index j = 0; j < n; ++j) pos[static_cast<std::size_t>(j) + 1] += pos[static_cast<std::size_t>(j)];
+  nnz = pos[static_cast<std::size_t>(n)];
+  F.resizeNonZeros(nnz);
+  advise_huge_pages(F);
+  int* outer = F.outerIndexPtr();
+  int* inner = F.innerIndexPtr();
+  double* val = F.valuePtr();
+  std::copy(pos.begin(), pos.end(), outer);
   for (Index j = 0; j < n; ++j) {
-    const int o = old_of_new[static_cast<std::size_t>(j)];
-    outer[j + 1] = outer[j] + (aouter[o + 1] - aouter[o]);
-  }
-  int* inner = R.innerIndexPtr();
-  double* val = R.valuePtr();
-  const int* ainner = A.innerIndexPtr();
-  const double* aval = A.valuePtr();
-  pool.run(n, parallel, [&](Index s, Index e) {
-    std::vector<std::pair<int, double>> col;
-    for (Index j = s; j < e; ++j) {
-      const int o = old_of_new[static_cast<std::size_t>(j)];
-      col.clear();
-      for (int p = aouter[o]; p < aouter[o + 1]; ++p) col.emplace_back(new_of_old[ainner[p]], aval[p]);
-      std::sort(col.begin(), col.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-      int q = outer[j];
-      for (const auto& [r, v] : col) {
-        inner[q] = r;
-        val[q++] = v;
+    const int cj = nw(j);
+    for (int p = lo[j]; p < lo[j + 1]; ++p) {
+      const int ri = nw(li[p]);
+      int& q = pos[static_cast<std::size_t>(cj)];
+      inner[q] = ri;
+      val[q++] = lv[p];
+      if (li[p] != j) {
+        int& m = pos[static_cast<std::size_t>(ri)];
+        inner[m] = cj;
+        val[m++] = lv[p];
       }
     }
-  });
-  return R;
+  }
+  if (renumber) {
+    pool.run(n, parallel, [&](Index s, Index e) {
+      std::vector<std::pair<int, double>> col;
+      for (Index j = s; j < e; ++j) {
+        col.clear();
+        for (int p = outer[j]; p < outer[j + 1]; ++p) col.emplace_back(inner[p], val[p]);
+        std::sort(col.begin(), col.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        int q = outer[j];
+        for (const auto& [r, v] : col) {
+          inner[q] = r;
+          val[q++] = v;
+        }
+      }
+    });
+  }
+  return F;
 }
 
-/// Breadth-first (Cuthill–McKee) ordering of the graph of a symmetric A
-/// (full storage), component by component, each started from the far end
-/// of a BFS from its lowest unvisited index (a pseudo-peripheral vertex), so
-/// that neighbours get nearby indices. Returns new_of_old. O(nnz).
-std::vector<int> breadth_first_order(const SpMat& A) {
-  const Index n = A.rows();
-  const int* outer = A.outerIndexPtr();
-  const int* inner = A.innerIndexPtr();
+/// Breadth-first (Cuthill–McKee) ordering of the graph of a symmetric
+/// matrix given by its lower triangle (compressed, sorted), component by
+/// component, each started from the far end of a BFS from its lowest
+/// unvisited index (a pseudo-peripheral vertex), so that neighbours get
+/// nearby indices. Returns new_of_old. O(nnz); the graph's full pattern
+/// (indices only, a third of the full matrix) is built for the search.
+std::vector<int> breadth_first_order(const SpMat& lower) {
+  const Index n = lower.rows();
+  std::vector<int> outer_v(static_cast<std::size_t>(n) + 1, 0), inner_v;
+  {
+    const int* lo = lower.outerIndexPtr();
+    const int* li = lower.innerIndexPtr();
+    for (Index j = 0; j < n; ++j)
+      for (int p = lo[j]; p < lo[j + 1]; ++p) {
+        ++outer_v[static_cast<std::size_t>(j) + 1];
+        if (li[p] != j) ++outer_v[static_cast<std::size_t>(li[p]) + 1];
+      }
+    for (Index j = 0; j < n; ++j) outer_v[static_cast<std::size_t>(j) + 1] += outer_v[static_cast<std::size_t>(j)];
+    inner_v.resize(static_cast<std::size_t>(outer_v.back()));
+    std::vector<int> pos(outer_v.begin(), outer_v.end() - 1);
+    // Column j: its mirrored entries (rows < j, met in increasing order)
+    // before its own (rows >= j): sorted, as the full matrix's column.
+    for (Index j = 0; j < n; ++j)
+      for (int p = lo[j]; p < lo[j + 1]; ++p) {
+        inner_v[static_cast<std::size_t>(pos[static_cast<std::size_t>(j)]++)] = li[p];
+        if (li[p] != j) inner_v[static_cast<std::size_t>(pos[static_cast<std::size_t>(li[p])]++)] = static_cast<int>(j);
+      }
+  }
+  const int* outer = outer_v.data();
+  const int* inner = inner_v.data();
   std::vector<int> new_of_old(static_cast<std::size_t>(n), -1), queue;
   std::vector<int> seen(static_cast<std::size_t>(n), -1);
   queue.reserve(static_cast<std::size_t>(n));
@@ -237,6 +280,11 @@ class SparseAccumulator {
     value_[u] += v;
   }
   const std::vector<int>& touched() const { return list_; }
+  /// The touched indices, sorted increasingly (in place).
+  const std::vector<int>& sorted_touched() {
+    std::sort(list_.begin(), list_.end());
+    return list_;
+  }
   double value(int i) const { return value_[static_cast<std::size_t>(i)]; }
   void emit(SparseLines& out, bool drop_zeros) {
     std::sort(list_.begin(), list_.end());
@@ -308,6 +356,41 @@ SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, b
       w.start(J);
       for (SpMat::InnerIterator p(P, J); p; ++p)
         for (SpMat::InnerIterator a(A, p.row()); a; ++a) w.add(a.row(), a.value() * p.value());
+      c.start(J);
+      for (int k : w.touched()) {
+        const double wk = w.value(k);
+        for (RowSpMat::InnerIterator r(Pr, k); r; ++r)
+          if (r.col() >= J) c.add(r.col(), r.value() * wk);
+      }
+      c.emit(out, false);
+    }
+  });
+  return symmetric_from_lower(lower);
+}
+
+/// Pᵀ A P for the smoothed prolongation P = T − ω D⁻¹ A T of near-null
+/// aggregation, with P given only by rows (Pr) and T by columns: column J
+/// of P is formed on the fly from t_J, with smooth_prolongation's
+/// arithmetic in the same order (equal to Pr's entries bit for bit), so
+/// the result equals galerkin(A, P, Pr) without the column-major copy of
+/// P (120 MB at 1M fill unknowns, plus the conversion).
+SpMat galerkin_smoothed(const SpMat& A, const Eigen::VectorXd& inv_diag, double omega,
+                        const SpMat& T, const RowSpMat& Pr, Pool& pool, bool parallel) {
+  const Index n = A.rows(), nc = Pr.cols();
+  const SpMat lower = assemble_lines<SpMat>(nc, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
+    SparseAccumulator pj(n), w(n), c(nc);
+    for (Index J = s; J < e; ++J) {
+      pj.start(J);
+      for (SpMat::InnerIterator t(T, J); t; ++t)
+        for (SpMat::InnerIterator a(A, t.row()); a; ++a)
+          pj.add(a.row(), -omega * inv_diag[a.row()] * a.value() * t.value());
+      for (SpMat::InnerIterator t(T, J); t; ++t) pj.add(t.row(), t.value());
+      w.start(J);
+      for (int i : pj.sorted_touched()) {
+        const double v = pj.value(i);
+        if (v == 0.0) continue;  // smooth_prolongation drops exact zeros
+        for (SpMat::InnerIterator a(A, i); a; ++a) w.add(a.row(), a.value() * v);
+      }
       c.start(J);
       for (int k : w.touched()) {
         const double wk = w.value(k);
@@ -505,10 +588,10 @@ SpMat aggregate(const SpMat& A0, const Eigen::VectorXd& inv_diag0, double lmax0,
 /// symmetric, so its column i is row i; T given by rows, with at most a few
 /// entries per row). Rows are split over the pool; each row is computed by one thread
 /// with the same arithmetic, so P does not depend on the thread count.
-SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, double omega,
-                          const RowSpMat& Tr, Pool& pool, bool parallel) {
+RowSpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, double omega,
+                             const RowSpMat& Tr, Pool& pool, bool parallel) {
   const Index n = A.rows(), nc = Tr.cols();
-  return SpMat(assemble_lines<RowSpMat>(n, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
+  return assemble_lines<RowSpMat>(n, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
     SparseAccumulator acc(nc);
     for (Index i = s; i < e; ++i) {
       acc.start(i);
@@ -518,7 +601,7 @@ SpMat smooth_prolongation(const SpMat& A, const Eigen::VectorXd& inv_diag, doubl
       for (RowSpMat::InnerIterator q(Tr, i); q; ++q) acc.add(q.col(), q.value());
       acc.emit(out, true);
     }
-  }));
+  });
 }
 
 /// The tentative prolongation T of one level of smoothed aggregation with a
@@ -645,14 +728,18 @@ SpMat tentative_block(const SpMat& A, const Eigen::VectorXd& inv_diag,
   return T;
 }
 
-/// One coarsening step of smoothed aggregation: the prolongation P and, for a
-/// near-null space (block), the tentative T (both layouts) and ω with
-/// P = T − ω D⁻¹ A T; without one, T is empty (scalar aggregation). P has
-/// no columns or as many as A when the coarsening stalled.
+/// One coarsening step of smoothed aggregation. Scalar aggregation: the
+/// prolongation P (T, Tr and Pr empty). Near-null space (block): the
+/// tentative T (both layouts), ω and the rows Pr of P = T − ω D⁻¹ A T
+/// (P itself empty; Pr empty too when ω = 0, P = T). prolongation() has no
+/// columns or as many as A when the coarsening stalled.
 struct Coarsening {
   SpMat P, T;
-  RowSpMat Tr;
+  RowSpMat Tr, Pr;
   double omega = 0.0;
+  Index columns() const { return T.rows() > 0 ? T.cols() : P.cols(); }
+  /// P column-major (a copy for the block case).
+  SpMat prolongation() const { return T.rows() == 0 ? P : Pr.rows() > 0 ? SpMat(Pr) : T; }
 };
 
 Coarsening coarsen(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
@@ -667,8 +754,7 @@ Coarsening coarsen(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
   c.T.makeCompressed();
   c.Tr = c.T;
   c.omega = o.prolongation_damping / lmax;
-  c.P = o.prolongation_damping != 0.0 ? smooth_prolongation(A, inv_diag, c.omega, c.Tr, pool, parallel)
-                                      : c.T;
+  if (o.prolongation_damping != 0.0) c.Pr = smooth_prolongation(A, inv_diag, c.omega, c.Tr, pool, parallel);
   return c;
 }
 
@@ -806,7 +892,7 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
     const Eigen::VectorXd inv_diag = d.cwiseInverse();
     SpMat P = coarsen(Al, inv_diag, lambda_max_jacobi(Al, inv_diag), options, block, node_of,
                       n_nodes, null, serial, false)
-                  .P;
+                  .prolongation();
     if (P.cols() == 0 || P.cols() >= Al.rows()) break;  // coarsening stalled
     Al = galerkin(Al, P, RowSpMat(P), serial, false);
     h.prolongations.push_back(std::move(P));
@@ -1113,13 +1199,6 @@ struct MultigridSolver::Impl {
       for (Index c = 0; c < k; ++c) out[c] += a[i * k + c] * b[i * k + c];
   }
 
-  /// Z = C R (one cycle from zero), k columns.
-  void precondition(const Block& R, Block& Z) {
-    levels[0].b = R;
-    levels[0].x.setZero();
-    cycle(0, true);
-    Z = levels[0].x;
-  }
 };
 
 MultigridSolver::MultigridSolver(const LinearSolverOptions& options, const MultigridOptions& mg)
@@ -1247,17 +1326,18 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
          " differs from the system size " + std::to_string(lower.rows()) +
          " (for a system restricted to free unknowns use restrict_hierarchy)");
   }
-  SpMat A = symmetric_from_lower(lower);
   // Renumber the unknowns breadth-first: the kernels' accesses to x then
   // stay local in memory (Loop-subdivided and decimated meshes number their
   // vertices far from their neighbours).
   im.order.resize(0);
-  if (mg_.reorder && !geometric_ && A.rows() > 1) {
-    const std::vector<int> new_of_old = breadth_first_order(A);
-    im.order.resize(A.rows());
-    for (Index i = 0; i < A.rows(); ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
-    A = permuted_symmetric(A, new_of_old, im.pool, A.rows() >= mg_.parallel_min_rows);
+  std::vector<int> new_of_old;
+  if (mg_.reorder && !geometric_ && lower.rows() > 1) {
+    new_of_old = breadth_first_order(lower);
+    im.order.resize(lower.rows());
+    for (Index i = 0; i < lower.rows(); ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
   }
+  SpMat A = full_from_lower(lower, new_of_old, im.pool, lower.rows() >= mg_.parallel_min_rows);
+  std::vector<int>().swap(new_of_old);
   const AggregationOptions& ag = mg_.aggregation;
   const bool block = !geometric_ && near_null_.size() > 0;
   Eigen::MatrixXd null;
@@ -1297,27 +1377,32 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     } else if (n > ag.coarse_size && static_cast<int>(l) + 1 < ag.max_levels) {
       Coarsening c = coarsen(L.A, L.inv_diag, L.lmax, ag, block, node_of, n_nodes, null, im.pool,
                              L.parallel);
-      if (c.P.cols() > 0 && c.P.cols() < n) {
-        L.P = std::move(c.P);
+      if (c.columns() > 0 && c.columns() < n) {
         coarsest = false;
-        // Near-null aggregation keeps only the tentative T: the cycle applies
-        // P = T − ω D⁻¹ A T through A (stored anyway), so the level holds no
-        // smoothed prolongation.
-        L.implicit = block;
-        L.omega = c.omega;
-        L.T = std::move(c.T);
-        L.Tr = std::move(c.Tr);
+        if (block) {
+          // Near-null aggregation keeps only the tentative T: the cycle
+          // applies P = T − ω D⁻¹ A T through A (stored anyway), so the
+          // level holds no smoothed prolongation; its rows serve only the
+          // Galerkin product below.
+          L.implicit = true;
+          L.omega = c.omega;
+          L.T = std::move(c.T);
+          L.Tr = std::move(c.Tr);
+          SpMat Ac = c.Pr.rows() > 0
+                         ? galerkin_smoothed(L.A, L.inv_diag, L.omega, L.T, c.Pr, im.pool, L.parallel)
+                         : galerkin(L.A, L.T, L.Tr, im.pool, L.parallel);
+          RowSpMat().swap(c.Pr);
+          A.swap(Ac);
+        } else {
+          L.P = std::move(c.P);
+        }
       }
     }
-    if (!coarsest) {
+    if (!coarsest && !L.implicit) {
       L.P.makeCompressed();
       L.Pr = L.P;
       SpMat Ac = galerkin(L.A, L.P, L.Pr, im.pool, L.parallel);
       A.swap(Ac);
-      if (L.implicit) {  // release the storage (assignment would keep it)
-        SpMat().swap(L.P);
-        RowSpMat().swap(L.Pr);
-      }
     }
     if (coarsest) break;
   }
@@ -1386,8 +1471,8 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
         if (active[c]) return true;
       return false;
     };
-    Block r(n, k);
     if (!mg_.pcg) {
+      Block r(n, k);
       F.b = b;
       F.x.setZero();
       for (int it = 0; it < max_it && any_active(); ++it) {
@@ -1415,13 +1500,23 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
       // The K-cycle is not a fixed linear operator: flexible CG (Notay
       // 2000), β = zᵀ(r − r_prev) / z_prevᵀ r_prev, keeps the iteration a
       // conjugate-direction method with it; for a linear cycle it equals CG.
+      // With r = r_prev − α q the numerator is −α zᵀq, so r_prev is not kept.
+      // Memory: the residual r lives in the finest level's right-hand side
+      // F.b and the preconditioned z in its iterate F.x (the cycle reads and
+      // writes them there anyway); besides them only x, p and q are n × k.
       const bool flexible = mg_.cycle == MultigridCycle::K;
-      Block x = Block::Zero(n, k), p(n, k), q(n, k), z(n, k), r_prev;
-      r = b;
-      im.precondition(r, z);
-      p = z;
+      F.b.swap(b);
+      Block().swap(b);
+      Block x = Block::Zero(n, k), p(n, k), q(n, k);  // r = b is F.b; the true residual reads B itself
+      auto precondition = [&] {  // F.x = C F.b
+        F.x.setZero();
+        im.cycle(0, true);
+      };
+      precondition();
+      p = F.x;
       double rz[Impl::kMaxBlock], pq[Impl::kMaxBlock], alpha[Impl::kMaxBlock];
-      Impl::column_dots(r, z, rz);
+      Impl::column_dots(F.b, F.x, rz);
+      Eigen::VectorXd rt;
       for (int it = 0; it < max_it && any_active(); ++it) {
         im.apply(F, p, q);
         Impl::column_dots(p, q, pq);
@@ -1434,26 +1529,29 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
           }
           alpha[c] = rz[c] / pq[c];
         }
-        if (flexible) r_prev = r;
+        double* rp = F.b.data();
         for (Index i = 0; i < n; ++i)
           for (int c = 0; c < k; ++c) {
             x(i, c) += alpha[c] * p(i, c);
-            r(i, c) -= alpha[c] * q(i, c);
+            rp[i * k + c] -= alpha[c] * q(i, c);
           }
-        Impl::column_dots(r, r, rr);
-        bool recheck = false;
-        for (int c = 0; c < k; ++c)
-          if (active[c] && std::sqrt(rr[c]) / bn[c] <= tol) recheck = true;
-        if (recheck) {  // confirm with the true residual
-          Block rt(n, k);
-          im.residual(F, x, b, rt);
-          double rt2[Impl::kMaxBlock];
-          Impl::column_dots(rt, rt, rt2);
-          for (int c = 0; c < k; ++c)
-            if (active[c] && std::sqrt(rr[c]) / bn[c] <= tol) {
-              rr[c] = rt2[c];
-              r.col(c) = rt.col(c);
+        Impl::column_dots(F.b, F.b, rr);
+        for (int c = 0; c < k; ++c) {
+          if (!(active[c] && std::sqrt(rr[c]) / bn[c] <= tol)) continue;
+          // Confirm with the true residual b − A x, one column at a time.
+          rt = column_of_B(todo[first + c]);
+          im.pool.run(n, F.parallel, [&](Index s, Index e) {
+            const int* outer = F.A.outerIndexPtr();
+            const int* inner = F.A.innerIndexPtr();
+            const double* val = F.A.valuePtr();
+            for (Index i = s; i < e; ++i) {
+              double acc = 0.0;
+              for (int q2 = outer[i]; q2 < outer[i + 1]; ++q2) acc += val[q2] * x(inner[q2], c);
+              rt[i] -= acc;
             }
+          });
+          rr[c] = rt.squaredNorm();
+          for (Index i = 0; i < n; ++i) rp[i * k + c] = rt[i];
         }
         for (int c = 0; c < k; ++c) {
           if (!active[c]) continue;
@@ -1468,18 +1566,19 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
           }
         }
         if (!any_active()) break;
-        im.precondition(r, z);
-        double rz_new[Impl::kMaxBlock], beta[Impl::kMaxBlock], zr_prev[Impl::kMaxBlock];
-        Impl::column_dots(r, z, rz_new);
-        if (flexible) Impl::column_dots(r_prev, z, zr_prev);
+        precondition();
+        double rz_new[Impl::kMaxBlock], beta[Impl::kMaxBlock], qz[Impl::kMaxBlock];
+        Impl::column_dots(F.b, F.x, rz_new);
+        if (flexible) Impl::column_dots(q, F.x, qz);
         for (int c = 0; c < k; ++c) {
-          const double num = flexible ? rz_new[c] - zr_prev[c] : rz_new[c];
+          const double num = flexible ? -alpha[c] * qz[c] : rz_new[c];
           beta[c] = active[c] ? num / rz[c] : 0.0;
           if (active[c]) rz[c] = rz_new[c];
         }
+        const double* zp = F.x.data();
         for (Index i = 0; i < n; ++i)
           for (int c = 0; c < k; ++c)
-            if (active[c]) p(i, c) = z(i, c) + beta[c] * p(i, c);
+            if (active[c]) p(i, c) = zp[i * k + c] + beta[c] * p(i, c);
       }
       for (int c = 0; c < k; ++c) store(c, x);
     }
