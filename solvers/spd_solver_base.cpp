@@ -40,6 +40,20 @@ SpMat lower_triangle(const SpMat& A) {
   return L;
 }
 
+/// FNV-1a over the outer and inner index arrays (compressed L).
+std::uint64_t pattern_hash(const SpMat& L) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const int* p, Eigen::Index n) {
+    for (Eigen::Index i = 0; i < n; ++i) {
+      h ^= static_cast<std::uint32_t>(p[i]);
+      h *= 1099511628211ull;
+    }
+  };
+  mix(L.outerIndexPtr(), L.outerSize() + 1);
+  mix(L.innerIndexPtr(), L.nonZeros());
+  return h;
+}
+
 bool same_pattern(const SpMat& a, const SpMat& b) {
   if (a.rows() != b.rows() || a.cols() != b.cols() || a.nonZeros() != b.nonZeros()) {
     return false;
@@ -102,6 +116,8 @@ void SpdSolverBase::analyze(const SpMat& A) {
   if (L.rows() > 0) analyze_lower(L);
   lower_.swap(L);
   n_ = lower_.rows();
+  pattern_nnz_ = lower_.nonZeros();
+  pattern_hash_ = keeps_matrix() ? pattern_hash(lower_) : 0;
   analyzed_ = true;
   ++analyses_;
 }
@@ -132,16 +148,32 @@ void SpdSolverBase::factor(const SpMat& A) {
       fail(os.str());
     }
   }
-  if (!analyzed_ || !same_pattern(L, lower_)) {
+  if (!analyzed_ || !same_pattern_as_analysed(L)) {
     analyze(L);  // L is already lower: cheap re-extraction, then the ordering
   }
   lower_.swap(L);
   SpMat().swap(L);  // the previous copy is freed before the backend's work
-  if (n_ > 0) factor_lower(lower_);
+  if (keeps_matrix()) {  // the backend takes the lower triangle and keeps its own A
+    SpMat owned;
+    owned.swap(lower_);
+    if (n_ > 0) factor_lower_owned(std::move(owned));
+  } else if (n_ > 0) {
+    factor_lower(lower_);
+  }
   factored_ = true;
 }
 
+bool SpdSolverBase::same_pattern_as_analysed(const SpMat& L) const {
+  if (!keeps_matrix()) return same_pattern(L, lower_);
+  return L.rows() == n_ && L.nonZeros() == pattern_nnz_ && pattern_hash(L) == pattern_hash_;
+}
+
+Eigen::MatrixXd SpdSolverBase::own_residual(const Eigen::MatrixXd&, const Eigen::MatrixXd&) const {
+  fail("backend keeps its matrix but does not compute residuals");
+}
+
 Eigen::MatrixXd SpdSolverBase::residual(const Eigen::MatrixXd& B, const Eigen::MatrixXd& X) const {
+  if (keeps_matrix()) return own_residual(B, X);
   Eigen::MatrixXd R = B;
   R.noalias() -= lower_.selfadjointView<Eigen::Lower>() * X;
   return R;

@@ -14,6 +14,7 @@
 // A backend implements the four hooks below; they only ever see validated,
 // non-empty (n >= 1) input. Not thread-safe: one solver object per thread.
 #include <Eigen/Core>
+#include <cstdint>
 #include <Eigen/Sparse>
 #include <string>
 
@@ -53,6 +54,23 @@ class SpdSolverBase : public LinearSolver {
   /// iterative refinement from the frame.
   virtual bool is_direct() const = 0;
 
+  /// Backends that keep A themselves after factor_lower() (an iterative
+  /// backend's own, possibly renumbered copy) return true and implement
+  /// own_residual(); the frame then frees its lower triangle once
+  /// factor_lower() succeeded (for `lower` that is the end of its life),
+  /// recognises a repeated pattern by a fingerprint (size, nonzeros and a
+  /// 64-bit hash of the index arrays) instead of the stored pattern, and
+  /// asks the backend for residuals. Such a backend's analyze_lower() must
+  /// not keep anything that a later factor_lower() relies on, since a hash
+  /// collision would skip it.
+  virtual bool keeps_matrix() const { return false; }
+  /// factor_lower() for a backend that keeps_matrix(), called instead of it:
+  /// `lower` is the backend's to free as soon as it has its own copy (the
+  /// frame holds no other). By default forwards to factor_lower().
+  virtual void factor_lower_owned(SpMat&& lower) { factor_lower(lower); }
+  /// B − A X with the backend's own A (called only when keeps_matrix()).
+  virtual Eigen::MatrixXd own_residual(const Eigen::MatrixXd& B, const Eigen::MatrixXd& X) const;
+
   /// "<name>: <what>" as a SolverError, for uniform messages.
   [[noreturn]] void fail(const std::string& what) const;
 
@@ -61,7 +79,13 @@ class SpdSolverBase : public LinearSolver {
   void refine(const Eigen::MatrixXd& B, Eigen::MatrixXd& X, Eigen::VectorXd& res);
 
   LinearSolverOptions options_;
+  /// Whether A's pattern matches the last analysed one.
+  bool same_pattern_as_analysed(const SpMat& L) const;
+
   SpMat lower_;  ///< lower triangle of the last analysed / factored matrix
+                 ///< (empty after factor() when the backend keeps_matrix())
+  std::uint64_t pattern_hash_ = 0;  ///< fingerprint of lower_'s pattern
+  Eigen::Index pattern_nnz_ = -1;
   bool analyzed_ = false;
   bool factored_ = false;
 };

@@ -612,6 +612,34 @@ TEST(Multigrid, BlockSolveEqualsColumnByColumnSolves) {
   }
 }
 
+TEST(Multigrid, RefactorReusesTheAnalysisAndKeepsNoSecondCopyOfA) {
+  // The solver's finest level is its only copy of A (the frame frees its
+  // lower triangle and recognises a repeated pattern by a fingerprint):
+  // factor() with new values on the same pattern does not re-analyse, the
+  // solution and the reported residual are those of the new matrix, and a
+  // different pattern is analysed afresh.
+  const Mesh& mesh = meshes()[1].mesh;
+  const SpMat A1 = screened(mesh, 100.0), A2 = screened(mesh, 3.0);
+  const Eigen::MatrixXd B = rhs3(mesh);
+  MultigridSolver s(tight(), {.pcg = true});
+  s.compute(A1);
+  EXPECT_EQ(s.analysis_count(), 1);
+  s.factor(A2);
+  EXPECT_EQ(s.analysis_count(), 1) << "factor() with an unchanged pattern re-analysed";
+  const Eigen::MatrixXd X2 = s.solve(B);
+  auto ref = solvers::make_linear_solver("cholmod");
+  ref->compute(A2);
+  EXPECT_LT(rel_error(X2, ref->solve(B)), 1e-6);
+  EXPECT_NEAR(s.last_report().relative_residual, true_residual(A2, X2, B), 1e-12);
+  EXPECT_LE(s.last_report().relative_residual, kTol);
+  SpMat D(A1.rows(), A1.cols());
+  D.setIdentity();
+  D *= 4.0;
+  s.factor(D);
+  EXPECT_EQ(s.analysis_count(), 2);
+  EXPECT_LT(rel_error(s.solve(B), B / 4.0), 1e-12);
+}
+
 TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {
   // Two meshes as one block-diagonal system, the second's unknowns
   // interleaved with the first's: the breadth-first renumbering must cover

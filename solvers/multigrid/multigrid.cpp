@@ -121,6 +121,14 @@ void advise_huge_pages(Matrix& M) {
   advise_huge_pages(M.valuePtr(), static_cast<std::size_t>(M.nonZeros()) * sizeof(double));
 }
 
+/// dst = src for a sparse matrix returned by value, without the deep copy
+/// that Eigen 3.4's SparseMatrix makes on assignment (it has no move
+/// assignment; std::move copies too): the storage is swapped in.
+template <class Matrix>
+void take(Matrix& dst, Matrix&& src) {
+  dst.swap(src);
+}
+
 SpMat symmetric_from_lower(const SpMat& lower) {
   SpMat full = lower.selfadjointView<Eigen::Lower>();
   full.makeCompressed();
@@ -555,7 +563,7 @@ SpMat aggregate(const SpMat& A0, const Eigen::VectorXd& inv_diag0, double lmax0,
   SpMat AF;
   Eigen::VectorXd dF;
   double lF = 0.0;
-  if (o.filter) AF = filtered_matrix(A0, inv_diag0, o.strength);
+  if (o.filter) take(AF, filtered_matrix(A0, inv_diag0, o.strength));
   const bool f = AF.rows() > 0;  // empty: no filtered matrix (or no unknowns)
   if (f) {
     dF = diagonal(AF).cwiseInverse();
@@ -747,14 +755,14 @@ Coarsening coarsen(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
                    Eigen::MatrixXd& null, Pool& pool, bool parallel) {
   Coarsening c;
   if (!block) {
-    c.P = aggregate(A, inv_diag, lmax, o);
+    take(c.P, aggregate(A, inv_diag, lmax, o));
     return c;
   }
-  c.T = tentative_block(A, inv_diag, o, node_of, n_nodes, null);
+  take(c.T, tentative_block(A, inv_diag, o, node_of, n_nodes, null));
   c.T.makeCompressed();
   c.Tr = c.T;
   c.omega = o.prolongation_damping / lmax;
-  if (o.prolongation_damping != 0.0) c.Pr = smooth_prolongation(A, inv_diag, c.omega, c.Tr, pool, parallel);
+  if (o.prolongation_damping != 0.0) take(c.Pr, smooth_prolongation(A, inv_diag, c.omega, c.Tr, pool, parallel));
   return c;
 }
 
@@ -858,7 +866,7 @@ MultigridHierarchy restrict_hierarchy(const MultigridHierarchy& hierarchy,
     }
     SpMat Pk(R.rows(), static_cast<Index>(keep.size()));
     Pk.setFromTriplets(t.begin(), t.end());
-    out.prolongations.push_back(std::move(Pk));
+    out.prolongations.emplace_back().swap(Pk);
     rows = std::move(keep);
   }
   return out;
@@ -894,8 +902,8 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
                       n_nodes, null, serial, false)
                   .prolongation();
     if (P.cols() == 0 || P.cols() >= Al.rows()) break;  // coarsening stalled
-    Al = galerkin(Al, P, RowSpMat(P), serial, false);
-    h.prolongations.push_back(std::move(P));
+    take(Al, galerkin(Al, P, RowSpMat(P), serial, false));
+    h.prolongations.emplace_back().swap(P);
   }
   return h;
 }
@@ -1314,13 +1322,9 @@ void MultigridSolver::analyze_lower(const SpMat& lower) {
   }
 }
 
-void MultigridSolver::factor_lower(const SpMat& lower) {
-  const auto t0 = std::chrono::steady_clock::now();
+SpMat MultigridSolver::full_matrix(const SpMat& lower) {
   Impl& im = *impl_;
   im.levels.clear();
-  im.chebyshev_ratio = mg_.chebyshev_ratio;
-  im.smoothing_steps = mg_.smoothing_steps;
-  im.cycle_kind = mg_.cycle;
   if (geometric_ && geometric_->levels() > 1 && geometric_->fine_size() != lower.rows()) {
     fail("hierarchy fine size " + std::to_string(geometric_->fine_size()) +
          " differs from the system size " + std::to_string(lower.rows()) +
@@ -1336,8 +1340,30 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
     im.order.resize(lower.rows());
     for (Index i = 0; i < lower.rows(); ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
   }
-  SpMat A = full_from_lower(lower, new_of_old, im.pool, lower.rows() >= mg_.parallel_min_rows);
-  std::vector<int>().swap(new_of_old);
+  return full_from_lower(lower, new_of_old, im.pool, lower.rows() >= mg_.parallel_min_rows);
+}
+
+void MultigridSolver::factor_lower(const SpMat& lower) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SpMat A = full_matrix(lower);
+  factor_full(A);
+  setup_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void MultigridSolver::factor_lower_owned(SpMat&& lower) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SpMat A = full_matrix(lower);
+  SpMat().swap(lower);  // the hierarchy's finest level is the only copy from here on
+  factor_full(A);
+  setup_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void MultigridSolver::factor_full(SpMat& A) {
+  Impl& im = *impl_;
+  im.levels.clear();
+  im.chebyshev_ratio = mg_.chebyshev_ratio;
+  im.smoothing_steps = mg_.smoothing_steps;
+  im.cycle_kind = mg_.cycle;
   const AggregationOptions& ag = mg_.aggregation;
   const bool block = !geometric_ && near_null_.size() > 0;
   Eigen::MatrixXd null;
@@ -1386,15 +1412,15 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
           // Galerkin product below.
           L.implicit = true;
           L.omega = c.omega;
-          L.T = std::move(c.T);
-          L.Tr = std::move(c.Tr);
+          L.T.swap(c.T);  // swaps: Eigen 3.4's sparse matrices copy on std::move
+          L.Tr.swap(c.Tr);
           SpMat Ac = c.Pr.rows() > 0
                          ? galerkin_smoothed(L.A, L.inv_diag, L.omega, L.T, c.Pr, im.pool, L.parallel)
                          : galerkin(L.A, L.T, L.Tr, im.pool, L.parallel);
           RowSpMat().swap(c.Pr);
           A.swap(Ac);
         } else {
-          L.P = std::move(c.P);
+          L.P.swap(c.P);
         }
       }
     }
@@ -1414,8 +1440,36 @@ void MultigridSolver::factor_lower(const SpMat& lower) {
          std::to_string(C.A.rows()) + " unknowns, failed)");
   }
   im.coarse_nnz = im.coarse.matrixL().nestedExpression().nonZeros();
-  setup_seconds_ =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Eigen::MatrixXd MultigridSolver::own_residual(const Eigen::MatrixXd& B,
+                                              const Eigen::MatrixXd& X) const {
+  Impl& im = *impl_;
+  const Impl::Level& F = im.levels.front();
+  const Index n = F.A.rows();
+  const bool permuted = im.order.size() == n && n > 0;
+  Eigen::MatrixXd R = B;
+  Eigen::VectorXd x, y(n);
+  const int* outer = F.A.outerIndexPtr();
+  const int* inner = F.A.innerIndexPtr();
+  const double* val = F.A.valuePtr();
+  for (Index c = 0; c < B.cols(); ++c) {  // one column at a time: O(n) extra memory
+    x = permuted ? Eigen::VectorXd(im.order * X.col(c)) : Eigen::VectorXd(X.col(c));
+    im.pool.run(n, F.parallel, [&](Index s, Index e) {  // A symmetric: CSC columns are rows
+      for (Index i = s; i < e; ++i) {
+        double acc = 0.0;
+        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * x[inner[p]];
+        y[i] = acc;
+      }
+    });
+    if (permuted) {
+      x = im.order.inverse() * y;
+      R.col(c) -= x;
+    } else {
+      R.col(c) -= y;
+    }
+  }
+  return R;
 }
 
 Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {

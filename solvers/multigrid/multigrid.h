@@ -212,8 +212,9 @@ class MultigridSolver final : public SpdSolverBase {
   /// Σ nnz(A_l) / nnz(A_0) of the last factor().
   double operator_complexity() const;
   /// Bytes held by the factored hierarchy (matrices, prolongations, work
-  /// vectors, coarsest factor). Excludes SpdSolverBase's copy of A's lower
-  /// triangle (nnz(A)/2·12 bytes), which every backend keeps.
+  /// vectors, coarsest factor). This is all the solver keeps of A: its
+  /// finest level (renumbered) also serves the frame's residuals, so no
+  /// separate copy of A's lower triangle is held.
   std::size_t memory_bytes() const;
   /// Wall-clock seconds of the last factor() (hierarchy + Galerkin + smoother
   /// setup + coarsest factorization).
@@ -226,8 +227,17 @@ class MultigridSolver final : public SpdSolverBase {
  private:
   void analyze_lower(const SpMat& lower) override;
   void factor_lower(const SpMat& lower) override;
+  void factor_lower_owned(SpMat&& lower) override;
+  /// The hierarchy of the full symmetric A (renumbered when reordering);
+  /// takes A's storage (A is left empty).
+  void factor_full(SpMat& A);
+  /// Full A from its lower triangle, renumbered breadth-first when
+  /// MultigridOptions::reorder (the order is kept for the solves).
+  SpMat full_matrix(const SpMat& lower);
   Eigen::MatrixXd solve_factored(const Eigen::MatrixXd& B) override;
   bool is_direct() const override { return false; }
+  bool keeps_matrix() const override { return true; }
+  Eigen::MatrixXd own_residual(const Eigen::MatrixXd& B, const Eigen::MatrixXd& X) const override;
 
   struct Impl;
   MultigridOptions mg_;

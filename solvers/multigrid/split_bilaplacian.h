@@ -74,6 +74,12 @@ class SplitBiLaplacianSolver final : public SpdSolverBase {
   void factor_lower(const SpMat& lower) override;
   Eigen::MatrixXd solve_factored(const Eigen::MatrixXd& B) override;
   bool is_direct() const override { return false; }
+  bool keeps_matrix() const override { return true; }  // Q_
+  Eigen::MatrixXd own_residual(const Eigen::MatrixXd& B, const Eigen::MatrixXd& X) const override {
+    Eigen::MatrixXd R = B;
+    R.noalias() -= Q_ * X;
+    return R;
+  }
 
   SpMat K_;
   Eigen::VectorXd mass_;
