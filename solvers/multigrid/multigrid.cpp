@@ -929,10 +929,7 @@ struct MultigridSolver::Impl {
     double omega = 0.0;
     SpMat T;
     RowSpMat Tr;
-    /// Iterate, right-hand side, the smoother's direction and its next
-    /// iterate (swapped with x each step; scratch between smoothings, where
-    /// the cycle keeps its residual).
-    Block x, b, d, xn;
+    Block x, b, r, d, xn;
     /// K-cycle work blocks (saved right-hand side, the two Krylov
     /// directions' images under A, the first direction); empty otherwise.
     Block kb, kc, kv, kw;
@@ -962,7 +959,7 @@ struct MultigridSolver::Impl {
       auto size = [&](Block& B) {
         if (B.rows() != n || B.cols() != k) B.setZero(n, k);
       };
-      for (Block* B : {&L.x, &L.b, &L.d, &L.xn}) size(*B);
+      for (Block* B : {&L.x, &L.b, &L.r, &L.d, &L.xn}) size(*B);
       for (Block* B : {&L.kb, &L.kc, &L.kv, &L.kw}) {
         if (krylov) size(*B);
         else *B = Block();
@@ -1002,39 +999,6 @@ struct MultigridSolver::Impl {
       case 1: spmm_rows<1>(s, e, outer, inner, val, xp, yp, bp, accumulate, k); break;
       case 3: spmm_rows<3>(s, e, outer, inner, val, xp, yp, bp, accumulate, k); break;
       default: spmm_rows<0>(s, e, outer, inner, val, xp, yp, bp, accumulate, k); break;
-    }
-  }
-
-  /// One Chebyshev step on rows [s, e): r = b − A x (per row, not stored),
-  /// d = c1 d + c2 D⁻¹ r, xn = x + d.
-  template <int K>
-  static void chebyshev_rows_k(Index s, Index e, const SpMat& A, const double* dinv,
-                               const double* bp, const double* xp, double* dp, double* xn,
-                               double c1, double c2, int k) {
-    const int kk = K > 0 ? K : k;
-    const int* outer = A.outerIndexPtr();
-    const int* inner = A.innerIndexPtr();
-    const double* val = A.valuePtr();
-    for (Index i = s; i < e; ++i) {
-      double acc[kMaxBlock] = {0.0, 0.0, 0.0, 0.0};
-      for (int p = outer[i]; p < outer[i + 1]; ++p) {
-        const double v = val[p];
-        const double* xr = xp + static_cast<Index>(inner[p]) * kk;
-        for (int c = 0; c < kk; ++c) acc[c] += v * xr[c];
-      }
-      for (int c = 0; c < kk; ++c) {
-        const Index q = i * kk + c;
-        dp[q] = c1 * dp[q] + c2 * dinv[i] * (bp[q] - acc[c]);
-        xn[q] = xp[q] + dp[q];
-      }
-    }
-  }
-  static void chebyshev_rows(Index s, Index e, const SpMat& A, const double* dinv, const double* bp,
-                             const double* xp, double* dp, double* xn, double c1, double c2, int k) {
-    switch (k) {
-      case 1: chebyshev_rows_k<1>(s, e, A, dinv, bp, xp, dp, xn, c1, c2, k); break;
-      case 3: chebyshev_rows_k<3>(s, e, A, dinv, bp, xp, dp, xn, c1, c2, k); break;
-      default: chebyshev_rows_k<0>(s, e, A, dinv, bp, xp, dp, xn, c1, c2, k); break;
     }
   }
 
@@ -1078,6 +1042,7 @@ struct MultigridSolver::Impl {
       const double* xp = L.x.data();
       double* dp = L.d.data();
       double* xn = L.xn.data();
+      double* rp = L.r.data();
       if (step == 0 && zero_initial) {
         pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
           for (Index i = s; i < e; ++i)
@@ -1089,7 +1054,15 @@ struct MultigridSolver::Impl {
         });
       } else {
         pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
-          chebyshev_rows(s, e, L.A, dinv, bp, xp, dp, xn, c1, c2, k);
+          // r = b − A x for this chunk's rows, then the Chebyshev update.
+          spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), xp, rp, bp, false,
+               k);
+          for (Index i = s; i < e; ++i)
+            for (int c = 0; c < k; ++c) {
+              const Index q = i * k + c;
+              dp[q] = c1 * dp[q] + c2 * dinv[i] * rp[q];
+              xn[q] = xp[q] + dp[q];
+            }
         });
       }
       L.x.swap(L.xn);
@@ -1106,11 +1079,11 @@ struct MultigridSolver::Impl {
       return;
     }
     smooth(L, zero_initial);
-    residual(L, L.x, L.b, L.xn);  // the residual R, kept in the scratch block xn
+    residual(L, L.x, L.b, L.r);
     Level& C = levels[l + 1];
     if (L.implicit) {
       // C.b = Pᵀ R = Tᵀ (R − A (ω D⁻¹ R)).
-      const double* rp = L.xn.data();
+      const double* rp = L.r.data();
       double* dp = L.d.data();
       const double w = L.omega;
       pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
@@ -1118,9 +1091,8 @@ struct MultigridSolver::Impl {
           for (int c = 0; c < k; ++c) dp[i * k + c] = w * L.inv_diag[i] * rp[i * k + c];
       });
       pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
-        // xn = R − A d in place (each row reads its own R entries first)
         spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), L.d.data(),
-             L.xn.data(), L.xn.data(), false, k);
+             L.xn.data(), L.r.data(), false, k);
       });
       pool.run(L.T.cols(), L.parallel, [&](Index s, Index e) {
         spmm(s, e, L.T.outerIndexPtr(), L.T.innerIndexPtr(), L.T.valuePtr(), L.xn.data(),
@@ -1129,7 +1101,7 @@ struct MultigridSolver::Impl {
     } else {
       // C.b = Pᵀ R (P's CSC columns are the rows of Pᵀ).
       pool.run(L.P.cols(), L.parallel, [&](Index s, Index e) {
-        spmm(s, e, L.P.outerIndexPtr(), L.P.innerIndexPtr(), L.P.valuePtr(), L.xn.data(),
+        spmm(s, e, L.P.outerIndexPtr(), L.P.innerIndexPtr(), L.P.valuePtr(), L.r.data(),
              C.b.data(), nullptr, false, k);
       });
     }
@@ -1331,7 +1303,7 @@ std::size_t MultigridSolver::memory_bytes() const {
   };
   for (const auto& L : impl_->levels) {
     b += sp(L.A) + sp(L.P) + sp(L.Pr) + sp(L.T) + sp(L.Tr);
-    b += static_cast<std::size_t>(L.x.size() + L.b.size() + L.d.size() +
+    b += static_cast<std::size_t>(L.x.size() + L.b.size() + L.r.size() + L.d.size() +
                                   L.xn.size() + L.inv_diag.size() + L.kb.size() +
                                   L.kc.size() + L.kv.size() + L.kw.size()) *
          sizeof(double);
