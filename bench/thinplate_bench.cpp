@@ -71,6 +71,7 @@ void thin_plate_bench(benchmark::State& state, blend::ThinPlateMethod method) {
   state.counters["free"] = d.free_vertices;
   state.counters["rel_residual"] = d.relative_residual;
   state.counters["refinements"] = d.refinement_steps;
+  state.counters["iterations"] = d.iterations;
   state.counters["build_s"] = d.seconds_build;
   state.counters["factor_s"] = d.seconds_factor;
   state.counters["solve_s"] = d.seconds_solve;

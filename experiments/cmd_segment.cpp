@@ -268,6 +268,7 @@ void add_thinplate(CLI::App& app, Run& run) {
                           {"system_nonzeros", d.system_nonzeros},
                           {"relative_residual", d.relative_residual},
                           {"refinement_steps", d.refinement_steps},
+                          {"iterations", d.iterations},
                           {"converged", d.converged},
                           {"max_displacement", d.max_displacement},
                           {"warnings", tp.warnings},

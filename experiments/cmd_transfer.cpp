@@ -223,6 +223,7 @@ nlohmann::json transfer_diagnostics_json(const TransferResult& r) {
         {{"free_vertices", tp.free_vertices},
          {"relative_residual", tp.relative_residual},
          {"refinement_steps", tp.refinement_steps},
+         {"iterations", tp.iterations},
          {"max_displacement", tp.max_displacement}}},
        {"fit",
         {{"references", fit.references.size()},

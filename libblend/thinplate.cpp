@@ -65,6 +65,7 @@ SparseMatrix block(const SparseMatrix& L, const std::vector<int>& rows,
 void merge_report(ThinPlateDiagnostics& d, const solvers::SolveReport& r) {
   d.relative_residual = std::max(d.relative_residual, r.relative_residual);
   d.refinement_steps += r.refinement_steps;
+  d.iterations = std::max(d.iterations, r.iterations);
   d.converged = d.converged && r.converged;
 }
 
@@ -217,6 +218,7 @@ MatX3 ThinPlateSolver::solve(const Eigen::Ref<const MatX3>& V) {
   MatX3 X = V;  // fixed rows copied exactly
   diag_.relative_residual = 0.0;
   diag_.refinement_steps = 0;
+  diag_.iterations = 0;
   diag_.converged = true;
   if (!free_.empty()) {
     Eigen::MatrixXd Xf;

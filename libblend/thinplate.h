@@ -66,6 +66,9 @@ struct ThinPlateDiagnostics {
   /// for Split the larger of its two solves.
   double relative_residual = 0.0;
   int refinement_steps = 0;  ///< refinement steps of the last solve (sum for Split)
+  /// Iterations of the last solve, max over x, y, z (and over Split's two
+  /// solves): 1 for direct backends, CG / multigrid iterations otherwise.
+  int iterations = 0;
   bool converged = true;     ///< the backend's verdict (cg)
   double max_displacement = 0.0;  ///< max ‖𝒫_i − P_i‖
   double seconds_build = 0.0;     ///< operators and system assembly

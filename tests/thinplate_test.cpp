@@ -147,6 +147,16 @@ TEST_P(ThinPlateBackends, AgreeWithCholmod) {
   const double diag = bounding_box_diagonal(q.mesh);
   EXPECT_LT((r.positions - ref.positions).cwiseAbs().maxCoeff(), 1e-7 * diag);
   EXPECT_LT(r.diagnostics.relative_residual, 1e-6);
+  // Iterations are reported: 1 for a direct backend; cg needs several; the
+  // multigrid at least one (this system is below its coarsest size, so it
+  // is solved exactly on its one level).
+  if (GetParam() == "cholmod" || GetParam() == "ldlt") {
+    EXPECT_EQ(r.diagnostics.iterations, 1);
+  } else if (GetParam() == "cg") {
+    EXPECT_GT(r.diagnostics.iterations, 1);
+  } else {
+    EXPECT_GE(r.diagnostics.iterations, 1);
+  }
 }
 
 // mg-pcg: algebraic multigrid on Q_ff with the [1 x y z] near-null space
