@@ -373,7 +373,7 @@ SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, b
       c.emit(out, false);
     }
   });
-  return symmetric_from_lower(lower);
+  return full_from_lower(lower, {}, pool, parallel);
 }
 
 /// Pᵀ A P for the smoothed prolongation P = T − ω D⁻¹ A T of near-null
@@ -408,7 +408,7 @@ SpMat galerkin_smoothed(const SpMat& A, const Eigen::VectorXd& inv_diag, double 
       c.emit(out, false);
     }
   });
-  return symmetric_from_lower(lower);
+  return full_from_lower(lower, {}, pool, parallel);
 }
 
 Eigen::VectorXd diagonal(const SpMat& A) {
@@ -949,6 +949,15 @@ struct MultigridSolver::Impl {
   int smoothing_steps = 2;
   MultigridCycle cycle_kind = MultigridCycle::V;
 
+  /// An n × k zero block whose pages are advised huge before they are
+  /// first written (advise_huge_pages; large blocks only).
+  static Block zero_block(Index n, Index k) {
+    Block B(n, k);
+    advise_huge_pages(B.data(), static_cast<std::size_t>(B.size()) * sizeof(double));
+    B.setZero();
+    return B;
+  }
+
   /// Sizes every level's work blocks for k columns (and the K-cycle's on
   /// the levels between the finest and the coarsest; empty elsewhere).
   void set_width(int k) {
@@ -957,7 +966,7 @@ struct MultigridSolver::Impl {
       const Index n = L.A.rows();
       const bool krylov = cycle_kind == MultigridCycle::K && l > 0 && l + 1 < levels.size();
       auto size = [&](Block& B) {
-        if (B.rows() != n || B.cols() != k) B.setZero(n, k);
+        if (B.rows() != n || B.cols() != k) B = zero_block(n, k);
       };
       for (Block* B : {&L.x, &L.b, &L.r, &L.d, &L.xn}) size(*B);
       for (Block* B : {&L.kb, &L.kc, &L.kv, &L.kw}) {
@@ -1498,7 +1507,7 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   for (std::size_t first = 0; first < todo.size(); first += Impl::kMaxBlock) {
     const int k = static_cast<int>(std::min<std::size_t>(Impl::kMaxBlock, todo.size() - first));
     im.set_width(k);
-    Block b(n, k);
+    Block b = Impl::zero_block(n, k);
     for (int c = 0; c < k; ++c) b.col(c) = column_of_B(todo[first + c]);
     double bn[Impl::kMaxBlock], rr[Impl::kMaxBlock];
     Impl::column_dots(b, b, bn);
@@ -1561,7 +1570,7 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
       const bool flexible = mg_.cycle == MultigridCycle::K;
       F.b.swap(b);
       Block().swap(b);
-      Block x = Block::Zero(n, k), p(n, k), q(n, k);  // r = b is F.b; the true residual reads B itself
+      Block x = Impl::zero_block(n, k), p = Impl::zero_block(n, k), q = Impl::zero_block(n, k);  // r = b is F.b; the true residual reads B itself
       auto precondition = [&] {  // F.x = C F.b
         F.x.setZero();
         im.cycle(0, true);
