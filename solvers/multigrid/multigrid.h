@@ -253,8 +253,8 @@ class MultigridSolver final : public SpdSolverBase {
 /// aggregates: coarsening ≈ 4.8 instead of 3, 0.8× the memory) and the
 /// K-cycle. Measured on the thin-plate fill of generated grids
 /// (docs/multigrid.md): 27 → 36 → 27 → 33 iterations from 10k to 1M
-/// unknowns (the V-cycle: 53 → 146); at 1M 0.60× cholmod's time and 0.31×
-/// its memory.
+/// unknowns (the V-cycle: 53 → 146); at 1M 0.52× cholmod's time and 0.28×
+/// its peak memory.
 MultigridOptions fourth_order_multigrid_options(bool pcg = true);
 
 /// Polynomial near-null space of a surface's unknowns: columns 1, x, y, z
