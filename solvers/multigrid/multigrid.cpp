@@ -350,20 +350,19 @@ Matrix assemble_lines(Index lines, Index width, Pool& pool, bool parallel, Chunk
   return M;
 }
 
-/// Galerkin product Pᵀ A P (A full symmetric, P in both layouts), exactly
-/// symmetric: the lower triangle is computed column by column — column J
-/// is Pᵀ (A p_J) restricted to rows ≥ J, with sparse accumulators on both
-/// levels — and mirrored. Columns are split over the pool's threads, so the
-/// result does not depend on the thread count. No n × n_c intermediate
-/// (A·P) is formed.
-SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, bool parallel) {
-  const Index n = A.rows(), nc = P.cols();
+/// The Galerkin product's columns: make_form() gives each chunk of columns
+/// a callable form(J, w) that accumulates w = A p_J (p_J column J of P); the
+/// column's lower part is then Pᵀ w restricted to rows ≥ J (rows of P from
+/// Pr), and the result is mirrored to the full matrix.
+template <class MakeForm>
+SpMat galerkin_columns(Index n, const RowSpMat& Pr, Pool& pool, bool parallel, MakeForm&& make_form) {
+  const Index nc = Pr.cols();
   const SpMat lower = assemble_lines<SpMat>(nc, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
     SparseAccumulator w(n), c(nc);
+    auto form = make_form();
     for (Index J = s; J < e; ++J) {
       w.start(J);
-      for (SpMat::InnerIterator p(P, J); p; ++p)
-        for (SpMat::InnerIterator a(A, p.row()); a; ++a) w.add(a.row(), a.value() * p.value());
+      form(J, w);
       c.start(J);
       for (int k : w.touched()) {
         const double wk = w.value(k);
@@ -376,6 +375,21 @@ SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, b
   return full_from_lower(lower, {}, pool, parallel);
 }
 
+/// Galerkin product Pᵀ A P (A full symmetric, P in both layouts), exactly
+/// symmetric: the lower triangle is computed column by column — column J
+/// is Pᵀ (A p_J) restricted to rows ≥ J, with sparse accumulators on both
+/// levels — and mirrored. Columns are split over the pool's threads, so the
+/// result does not depend on the thread count. No n × n_c intermediate
+/// (A·P) is formed.
+SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, bool parallel) {
+  return galerkin_columns(A.rows(), Pr, pool, parallel, [&] {
+    return [&](Index J, SparseAccumulator& w) {
+      for (SpMat::InnerIterator p(P, J); p; ++p)
+        for (SpMat::InnerIterator a(A, p.row()); a; ++a) w.add(a.row(), a.value() * p.value());
+    };
+  });
+}
+
 /// Pᵀ A P for the smoothed prolongation P = T − ω D⁻¹ A T of near-null
 /// aggregation, with P given only by rows (Pr) and T by columns: column J
 /// of P is formed on the fly from t_J, with smooth_prolongation's
@@ -384,31 +398,21 @@ SpMat galerkin(const SpMat& A, const SpMat& P, const RowSpMat& Pr, Pool& pool, b
 /// P (120 MB at 1M fill unknowns, plus the conversion).
 SpMat galerkin_smoothed(const SpMat& A, const Eigen::VectorXd& inv_diag, double omega,
                         const SpMat& T, const RowSpMat& Pr, Pool& pool, bool parallel) {
-  const Index n = A.rows(), nc = Pr.cols();
-  const SpMat lower = assemble_lines<SpMat>(nc, nc, pool, parallel, [&](Index s, Index e, SparseLines& out) {
-    SparseAccumulator pj(n), w(n), c(nc);
-    for (Index J = s; J < e; ++J) {
+  const Index n = A.rows();
+  return galerkin_columns(n, Pr, pool, parallel, [&] {
+    return [&, pj = SparseAccumulator(n)](Index J, SparseAccumulator& w) mutable {
       pj.start(J);
       for (SpMat::InnerIterator t(T, J); t; ++t)
         for (SpMat::InnerIterator a(A, t.row()); a; ++a)
           pj.add(a.row(), -omega * inv_diag[a.row()] * a.value() * t.value());
       for (SpMat::InnerIterator t(T, J); t; ++t) pj.add(t.row(), t.value());
-      w.start(J);
       for (int i : pj.sorted_touched()) {
         const double v = pj.value(i);
         if (v == 0.0) continue;  // smooth_prolongation drops exact zeros
         for (SpMat::InnerIterator a(A, i); a; ++a) w.add(a.row(), a.value() * v);
       }
-      c.start(J);
-      for (int k : w.touched()) {
-        const double wk = w.value(k);
-        for (RowSpMat::InnerIterator r(Pr, k); r; ++r)
-          if (r.col() >= J) c.add(r.col(), r.value() * wk);
-      }
-      c.emit(out, false);
-    }
+    };
   });
-  return full_from_lower(lower, {}, pool, parallel);
 }
 
 Eigen::VectorXd diagonal(const SpMat& A) {
