@@ -14,9 +14,9 @@ std::string shape(Eigen::Index rows, Eigen::Index cols) {
 }
 
 /// Lower triangle of A, compressed, entries in A's order (sorted for a
-/// sorted A), its arrays exactly nnz long: Eigen's triangularView
-/// assignment reserves about 1.6× (a third of a large system's memory
-/// wasted for as long as the solver lives).
+/// sorted A), its arrays exactly nnz long. Eigen's triangularView
+/// assignment reserves about 1.6× the entries while it extracts, which
+/// raised every backend's peak.
 SpMat lower_triangle(const SpMat& A) {
   const Eigen::Index n = A.cols();
   SpMat L(A.rows(), n);

@@ -11,11 +11,12 @@
 //   * the true residual ‖AX−B‖/‖B‖ in last_report() and, for direct
 //     backends, iterative refinement of columns with a poor residual.
 //
-// A backend implements the four hooks below; they only ever see validated,
+// A backend implements the four hooks below (and may opt into keeping A
+// itself, keeps_matrix); they only ever see validated,
 // non-empty (n >= 1) input. Not thread-safe: one solver object per thread.
 #include <Eigen/Core>
-#include <cstdint>
 #include <Eigen/Sparse>
+#include <cstdint>
 #include <string>
 
 #include "solvers/linear_solver.h"
@@ -54,15 +55,14 @@ class SpdSolverBase : public LinearSolver {
   /// iterative refinement from the frame.
   virtual bool is_direct() const = 0;
 
-  /// Backends that keep A themselves after factor_lower() (an iterative
-  /// backend's own, possibly renumbered copy) return true and implement
-  /// own_residual(); the frame then frees its lower triangle once
-  /// factor_lower() succeeded (for `lower` that is the end of its life),
-  /// recognises a repeated pattern by a fingerprint (size, nonzeros and a
-  /// 64-bit hash of the index arrays) instead of the stored pattern, and
-  /// asks the backend for residuals. Such a backend's analyze_lower() must
-  /// not keep anything that a later factor_lower() relies on, since a hash
-  /// collision would skip it.
+  /// Optional. Backends that keep their own copy of A (an iterative
+  /// backend's, possibly renumbered) return true and implement
+  /// own_residual(). The frame then hands them the lower triangle
+  /// (factor_lower_owned) and keeps none itself. It recognises a repeated
+  /// pattern by a fingerprint (size, nonzeros and a 64-bit hash of the
+  /// index arrays) and asks the backend for residuals. Such a backend's
+  /// analyze_lower() must not keep anything that a later factor relies on,
+  /// since a hash collision would skip it.
   virtual bool keeps_matrix() const { return false; }
   /// factor_lower() for a backend that keeps_matrix(), called instead of it:
   /// `lower` is the backend's to free as soon as it has its own copy (the
