@@ -638,6 +638,34 @@ TEST(Multigrid, RefactorReusesTheAnalysisAndKeepsNoSecondCopyOfA) {
   s.factor(D);
   EXPECT_EQ(s.analysis_count(), 2);
   EXPECT_LT(rel_error(s.solve(B), B / 4.0), 1e-12);
+
+  // A failed factor() (the frame has already handed its lower triangle
+  // over) leaves no solver, and the next factor() of the same pattern
+  // recovers without a new analysis. Tridiagonal, diagonal 1, off-diagonal
+  // 2: indefinite with a positive diagonal (its coarsest Cholesky fails);
+  // then diagonal 5, SPD.
+  const int m = 30;
+  std::vector<Triplet> t;
+  for (int i = 0; i < m; ++i) {
+    t.emplace_back(i, i, 1.0);
+    if (i + 1 < m) {
+      t.emplace_back(i, i + 1, 2.0);
+      t.emplace_back(i + 1, i, 2.0);
+    }
+  }
+  SpMat bad(m, m);
+  bad.setFromTriplets(t.begin(), t.end());
+  MultigridSolver r(tight(), {.pcg = true});
+  r.analyze(bad);
+  EXPECT_THROW(r.factor(bad), solvers::SolverError);
+  EXPECT_THROW(r.solve(Eigen::MatrixXd::Ones(m, 1)), solvers::SolverError);
+  SpMat good = bad;
+  for (int i = 0; i < m; ++i) good.coeffRef(i, i) = 5.0;
+  r.factor(good);
+  EXPECT_EQ(r.analysis_count(), 1);
+  const Eigen::MatrixXd Bm = Eigen::MatrixXd::Ones(m, 1);
+  const Eigen::MatrixXd Xm = r.solve(Bm);
+  EXPECT_LE(true_residual(good, Xm, Bm), kTol);
 }
 
 TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {

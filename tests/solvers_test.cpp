@@ -12,6 +12,7 @@
 #include "solvers/cg_solver.h"
 #include "solvers/linear_solver.h"
 #include "solvers/quadratic.h"
+#include "solvers/spd_solver_base.h"
 
 namespace blend::solvers {
 namespace {
@@ -353,6 +354,58 @@ TEST_P(Backend, IterativeRefinementOnlyWhenNeededAndNeverHurts) {
   s->compute(grid_laplacian(10, 10, 1.0, 1.0));
   s->solve(smooth_block(100, 1));
   EXPECT_EQ(s->last_report().refinement_steps, 0);
+}
+
+/// A diagonal backend that says it keeps its own matrix (SpdSolverBase then
+/// frees its lower triangle) but, unlike the multigrid, forgets to compute
+/// residuals: the frame's guard must say so instead of using the freed copy.
+class DiagonalKeepsMatrix final : public SpdSolverBase {
+ public:
+  explicit DiagonalKeepsMatrix(bool implements_residual)
+      : SpdSolverBase({}), implements_residual_(implements_residual) {}
+  std::string name() const override { return "diagonal-keeps-matrix"; }
+
+ private:
+  void analyze_lower(const SpMat&) override {}
+  void factor_lower(const SpMat& lower) override { d_ = lower.diagonal(); }
+  Eigen::MatrixXd solve_factored(const Eigen::MatrixXd& B) override {
+    report_.converged = true;
+    report_.iterations = 1;
+    return d_.cwiseInverse().asDiagonal() * B;
+  }
+  bool is_direct() const override { return false; }
+  bool keeps_matrix() const override { return true; }
+  Eigen::MatrixXd own_residual(const Eigen::MatrixXd& B, const Eigen::MatrixXd& X) const override {
+    if (!implements_residual_) return SpdSolverBase::own_residual(B, X);
+    return B - d_.asDiagonal() * X;
+  }
+  bool implements_residual_;
+  Eigen::VectorXd d_;
+};
+
+TEST(SpdSolverBase, BackendThatKeepsItsMatrixGivesTheResidual) {
+  SpMat D(20, 20);
+  std::vector<Trip> t;
+  for (int i = 0; i < 20; ++i) t.emplace_back(i, i, 1.0 + i);
+  D.setFromTriplets(t.begin(), t.end());
+  const Eigen::MatrixXd B = smooth_block(20, 2);
+  // The default factor_lower_owned forwards to factor_lower; the residual
+  // comes from the backend (zero here: the diagonal solve is exact).
+  DiagonalKeepsMatrix good(true);
+  good.compute(D);
+  EXPECT_LT(rel_error(good.solve(B), D.diagonal().cwiseInverse().asDiagonal() * B), 1e-15);
+  EXPECT_LT(good.last_report().relative_residual, 1e-15);
+  good.factor(SpMat(2.0 * D));  // same pattern: recognised by its fingerprint
+  EXPECT_EQ(good.analysis_count(), 1);
+  DiagonalKeepsMatrix bad(false);
+  bad.compute(D);
+  try {
+    bad.solve(B);
+    FAIL() << "no SolverError from a backend that keeps its matrix but gives no residual";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not compute residuals"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("diagonal-keeps-matrix"), std::string::npos) << e.what();
+  }
 }
 
 TEST(CgSolver, IterationLimitIsReportedNotThrown) {

@@ -129,10 +129,25 @@ void take(Matrix& dst, Matrix&& src) {
   dst.swap(src);
 }
 
-SpMat symmetric_from_lower(const SpMat& lower) {
-  SpMat full = lower.selfadjointView<Eigen::Lower>();
-  full.makeCompressed();
-  return full;
+/// Column starts (n + 1 entries) of the full symmetric matrix of a lower
+/// triangle (compressed), its columns renumbered as new_of_old (identity
+/// when empty): every entry counts in its column, an off-diagonal one in
+/// its row's column too.
+std::vector<int> full_column_starts(const SpMat& lower, const std::vector<int>& new_of_old) {
+  const Index n = lower.cols();
+  const int* lo = lower.outerIndexPtr();
+  const int* li = lower.innerIndexPtr();
+  auto nw = [&](Index i) {
+    return static_cast<std::size_t>(new_of_old.empty() ? i : new_of_old[static_cast<std::size_t>(i)]);
+  };
+  std::vector<int> starts(static_cast<std::size_t>(n) + 1, 0);
+  for (Index j = 0; j < n; ++j)
+    for (int p = lo[j]; p < lo[j + 1]; ++p) {
+      ++starts[nw(j) + 1];
+      if (li[p] != j) ++starts[nw(li[p]) + 1];
+    }
+  for (Index j = 0; j < n; ++j) starts[static_cast<std::size_t>(j) + 1] += starts[static_cast<std::size_t>(j)];
+  return starts;
 }
 
 /// The full symmetric matrix of a lower triangle (compressed, sorted),
@@ -150,16 +165,8 @@ SpMat full_from_lower(const SpMat& lower, const std::vector<int>& new_of_old, Po
   const int* li = lower.innerIndexPtr();
   const double* lv = lower.valuePtr();
   SpMat F(n, n);
-  Index nnz = 0;
-  std::vector<int> pos(static_cast<std::size_t>(n) + 1, 0);
-  for (Index j = 0; j < n; ++j)
-    for (int p = lo[j]; p < lo[j + 1]; ++p) {
-      ++pos[static_cast<std::size_t>(nw(j)) + 1];
-      if (li[p] != j) ++pos[static_cast<std::size_t>(nw(li[p])) + 1];
-    }
-  for (Index j = 0; j < n; ++j) pos[static_cast<std::size_t>(j) + 1] += pos[static_cast<std::size_t>(j)];
-  nnz = pos[static_cast<std::size_t>(n)];
-  F.resizeNonZeros(nnz);
+  std::vector<int> pos = full_column_starts(lower, new_of_old);
+  F.resizeNonZeros(pos.back());
   advise_huge_pages(F);
   int* outer = F.outerIndexPtr();
   int* inner = F.innerIndexPtr();
@@ -205,17 +212,11 @@ SpMat full_from_lower(const SpMat& lower, const std::vector<int>& new_of_old, Po
 /// (indices only, a third of the full matrix) is built for the search.
 std::vector<int> breadth_first_order(const SpMat& lower) {
   const Index n = lower.rows();
-  std::vector<int> outer_v(static_cast<std::size_t>(n) + 1, 0), inner_v;
+  const std::vector<int> outer_v = full_column_starts(lower, {});
+  std::vector<int> inner_v(static_cast<std::size_t>(outer_v.back()));
   {
     const int* lo = lower.outerIndexPtr();
     const int* li = lower.innerIndexPtr();
-    for (Index j = 0; j < n; ++j)
-      for (int p = lo[j]; p < lo[j + 1]; ++p) {
-        ++outer_v[static_cast<std::size_t>(j) + 1];
-        if (li[p] != j) ++outer_v[static_cast<std::size_t>(li[p]) + 1];
-      }
-    for (Index j = 0; j < n; ++j) outer_v[static_cast<std::size_t>(j) + 1] += outer_v[static_cast<std::size_t>(j)];
-    inner_v.resize(static_cast<std::size_t>(outer_v.back()));
     std::vector<int> pos(outer_v.begin(), outer_v.end() - 1);
     // Column j: its mirrored entries (rows < j, met in increasing order)
     // before its own (rows >= j): sorted, as the full matrix's column.
@@ -750,8 +751,18 @@ struct Coarsening {
   RowSpMat Tr, Pr;
   double omega = 0.0;
   Index columns() const { return T.rows() > 0 ? T.cols() : P.cols(); }
-  /// P column-major (a copy for the block case).
-  SpMat prolongation() const { return T.rows() == 0 ? P : Pr.rows() > 0 ? SpMat(Pr) : T; }
+  /// P column-major, moved out (converted from Pr for the block case).
+  SpMat take_prolongation() {
+    SpMat out;
+    if (T.rows() == 0) {
+      out.swap(P);
+    } else if (Pr.rows() > 0) {
+      take(out, SpMat(Pr));
+    } else {
+      out.swap(T);
+    }
+    return out;
+  }
 };
 
 Coarsening coarsen(const SpMat& A, const Eigen::VectorXd& inv_diag, double lmax,
@@ -891,20 +902,21 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
                       " rows for " + std::to_string(A.rows()) + " unknowns");
   }
   SpMat lower = A.triangularView<Eigen::Lower>();
-  SpMat Al = symmetric_from_lower(lower);
+  lower.makeCompressed();
+  Pool serial(1);
+  SpMat Al = full_from_lower(lower, {}, serial, false);
   Eigen::MatrixXd null = near_null;
   std::vector<int> node_of(static_cast<std::size_t>(A.rows()));
   for (Index i = 0; i < A.rows(); ++i) node_of[static_cast<std::size_t>(i)] = static_cast<int>(i);
   int n_nodes = static_cast<int>(A.rows());
   MultigridHierarchy h;
-  Pool serial(1);
   while (Al.rows() > options.coarse_size && h.levels() < options.max_levels) {
     const Eigen::VectorXd d = diagonal(Al);
     if (!(d.minCoeff() > 0.0)) throw SolverError("aggregation_hierarchy: non-positive diagonal");
     const Eigen::VectorXd inv_diag = d.cwiseInverse();
     SpMat P = coarsen(Al, inv_diag, lambda_max_jacobi(Al, inv_diag), options, block, node_of,
                       n_nodes, null, serial, false)
-                  .prolongation();
+                  .take_prolongation();
     if (P.cols() == 0 || P.cols() >= Al.rows()) break;  // coarsening stalled
     take(Al, galerkin(Al, P, RowSpMat(P), serial, false));
     h.prolongations.emplace_back().swap(P);
@@ -1021,6 +1033,22 @@ struct MultigridSolver::Impl {
     pool.run(L.A.rows(), L.parallel, [&](Index s, Index e) {
       spmm(s, e, L.A.outerIndexPtr(), L.A.innerIndexPtr(), L.A.valuePtr(), X.data(), R.data(),
            B.data(), false, k);
+    });
+  }
+
+  /// r −= A x on the finest level for one column, x[i] = xp[i · stride]
+  /// (a column of a row-major block, or a vector for stride 1); O(n) memory.
+  void subtract_finest_product(const double* xp, Index stride, Eigen::VectorXd& r) {
+    const Level& F = levels.front();
+    const int* outer = F.A.outerIndexPtr();
+    const int* inner = F.A.innerIndexPtr();
+    const double* val = F.A.valuePtr();
+    pool.run(F.A.rows(), F.parallel, [&](Index s, Index e) {  // A symmetric: CSC columns are rows
+      for (Index i = s; i < e; ++i) {
+        double acc = 0.0;
+        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * xp[inner[p] * stride];
+        r[i] -= acc;
+      }
     });
   }
 
@@ -1458,29 +1486,15 @@ void MultigridSolver::factor_full(SpMat& A) {
 Eigen::MatrixXd MultigridSolver::own_residual(const Eigen::MatrixXd& B,
                                               const Eigen::MatrixXd& X) const {
   Impl& im = *impl_;
-  const Impl::Level& F = im.levels.front();
-  const Index n = F.A.rows();
-  const bool permuted = im.order.size() == n && n > 0;
-  Eigen::MatrixXd R = B;
-  Eigen::VectorXd x, y(n);
-  const int* outer = F.A.outerIndexPtr();
-  const int* inner = F.A.innerIndexPtr();
-  const double* val = F.A.valuePtr();
+  const bool permuted = im.order.size() == B.rows() && B.rows() > 0;
+  Eigen::MatrixXd R(B.rows(), B.cols());
+  Eigen::VectorXd x, r;
   for (Index c = 0; c < B.cols(); ++c) {  // one column at a time: O(n) extra memory
+    // In the solver's numbering: r = P b − A (P x), returned as Pᵀ r.
     x = permuted ? Eigen::VectorXd(im.order * X.col(c)) : Eigen::VectorXd(X.col(c));
-    im.pool.run(n, F.parallel, [&](Index s, Index e) {  // A symmetric: CSC columns are rows
-      for (Index i = s; i < e; ++i) {
-        double acc = 0.0;
-        for (int p = outer[i]; p < outer[i + 1]; ++p) acc += val[p] * x[inner[p]];
-        y[i] = acc;
-      }
-    });
-    if (permuted) {
-      x = im.order.inverse() * y;
-      R.col(c) -= x;
-    } else {
-      R.col(c) -= y;
-    }
+    r = permuted ? Eigen::VectorXd(im.order * B.col(c)) : Eigen::VectorXd(B.col(c));
+    im.subtract_finest_product(x.data(), 1, r);
+    R.col(c) = permuted ? Eigen::VectorXd(im.order.inverse() * r) : r;
   }
   return R;
 }
@@ -1572,9 +1586,9 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
       // F.b and the preconditioned z in its iterate F.x (the cycle reads and
       // writes them there anyway); besides them only x, p and q are n × k.
       const bool flexible = mg_.cycle == MultigridCycle::K;
-      F.b.swap(b);
+      F.b.swap(b);  // r = b lives in F.b; the true residual reads B itself
       Block().swap(b);
-      Block x = Impl::zero_block(n, k), p = Impl::zero_block(n, k), q = Impl::zero_block(n, k);  // r = b is F.b; the true residual reads B itself
+      Block x = Impl::zero_block(n, k), p = Impl::zero_block(n, k), q = Impl::zero_block(n, k);
       auto precondition = [&] {  // F.x = C F.b
         F.x.setZero();
         im.cycle(0, true);
@@ -1607,16 +1621,7 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
           if (!(active[c] && std::sqrt(rr[c]) / bn[c] <= tol)) continue;
           // Confirm with the true residual b − A x, one column at a time.
           rt = column_of_B(todo[first + c]);
-          im.pool.run(n, F.parallel, [&](Index s, Index e) {
-            const int* outer = F.A.outerIndexPtr();
-            const int* inner = F.A.innerIndexPtr();
-            const double* val = F.A.valuePtr();
-            for (Index i = s; i < e; ++i) {
-              double acc = 0.0;
-              for (int q2 = outer[i]; q2 < outer[i + 1]; ++q2) acc += val[q2] * x(inner[q2], c);
-              rt[i] -= acc;
-            }
-          });
+          im.subtract_finest_product(x.data() + c, k, rt);
           rr[c] = rt.squaredNorm();
           for (Index i = 0; i < n; ++i) rp[i * k + c] = rt[i];
         }
