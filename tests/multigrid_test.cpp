@@ -645,16 +645,7 @@ TEST(Multigrid, RefactorReusesTheAnalysisAndKeepsNoSecondCopyOfA) {
   // 2: indefinite with a positive diagonal (its coarsest Cholesky fails);
   // then diagonal 5, SPD.
   const int m = 30;
-  std::vector<Triplet> t;
-  for (int i = 0; i < m; ++i) {
-    t.emplace_back(i, i, 1.0);
-    if (i + 1 < m) {
-      t.emplace_back(i, i + 1, 2.0);
-      t.emplace_back(i + 1, i, 2.0);
-    }
-  }
-  SpMat bad(m, m);
-  bad.setFromTriplets(t.begin(), t.end());
+  const SpMat bad = test::tridiagonal(m, 1.0, 2.0);
   MultigridSolver r(tight(), {.pcg = true});
   r.analyze(bad);
   EXPECT_THROW(r.factor(bad), solvers::SolverError);

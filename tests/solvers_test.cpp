@@ -13,6 +13,7 @@
 #include "solvers/linear_solver.h"
 #include "solvers/quadratic.h"
 #include "solvers/spd_solver_base.h"
+#include "test_support.h"
 
 namespace blend::solvers {
 namespace {
@@ -203,16 +204,7 @@ TEST_P(Backend, IndefiniteWithPositiveDiagonalThrowsForDirectBackends) {
   // Tridiagonal, diagonal 1, off-diagonal 2: eigenvalues 1 + 4cos(kπ/(n+1)),
   // so indefinite although every diagonal entry is positive.
   const int n = 30;
-  std::vector<Trip> t;
-  for (int i = 0; i < n; ++i) {
-    t.emplace_back(i, i, 1.0);
-    if (i + 1 < n) {
-      t.emplace_back(i, i + 1, 2.0);
-      t.emplace_back(i + 1, i, 2.0);
-    }
-  }
-  SpMat A(n, n);
-  A.setFromTriplets(t.begin(), t.end());
+  const SpMat A = test::tridiagonal(n, 1.0, 2.0);
   auto s = make();
   s->analyze(A);
   if (!is_direct(GetParam())) {

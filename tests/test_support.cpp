@@ -124,6 +124,20 @@ void place(Mesh& patch, const Eigen::Vector3d& at, const Eigen::Vector3d& n,
   X = (X * R.transpose()).rowwise() + (at + gap * n).transpose();
 }
 
+Eigen::SparseMatrix<double> tridiagonal(int n, double diag, double off) {
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, diag);
+    if (i + 1 < n) {
+      t.emplace_back(i, i + 1, off);
+      t.emplace_back(i + 1, i, off);
+    }
+  }
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  return A;
+}
+
 void TempDirTest::SetUp() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   dir_ = std::filesystem::temp_directory_path() /

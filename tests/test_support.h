@@ -31,6 +31,11 @@ ProgramResult run_blend(const std::string& args);
 /// cell split into two triangles, counter-clockwise (normals +z).
 Mesh grid(int nx, int ny, double sx = 1.0, double sy = 1.0);
 
+/// Symmetric tridiagonal n×n matrix: `diag` on the diagonal, `off` beside
+/// it. Diagonal 1, off-diagonal 2 is indefinite with a positive diagonal
+/// (eigenvalues 1 + 4cos(kπ/(n+1))).
+Eigen::SparseMatrix<double> tridiagonal(int n, double diag, double off);
+
 /// Single triangle (0,0,0), (1,0,0), (0,1,0).
 Mesh triangle();
 
