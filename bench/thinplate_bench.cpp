@@ -35,6 +35,9 @@ const blend::SegmentResult& segmentation(int resolution) {
   return cache.emplace(resolution, blend::segment(patch(resolution).mesh)).first->second;
 }
 
+/// 0 cholmod, 1 ldlt, 2 mg-pcg (the thin-plate's defaults: components of at
+/// most ThinPlateOptions::multigrid_direct_size unknowns factored directly),
+/// 3 mg-pcg with every component in the multigrid.
 const char* backend(int64_t i) { return i == 0 ? "cholmod" : i == 1 ? "ldlt" : "mg-pcg"; }
 
 void BM_Segment(benchmark::State& state) {
@@ -60,12 +63,13 @@ void thin_plate_bench(benchmark::State& state, blend::ThinPlateMethod method) {
   o.solver = backend(state.range(1));
   o.method = method;
   o.tolerance = 1e-8;  // iterative backends (issue 8's target)
+  if (state.range(1) == 3) o.multigrid_direct_size = 0;
   blend::ThinPlateResult r;
   for (auto _ : state) {
     r = blend::thin_plate(p.mesh, seg.feature, o);
     benchmark::DoNotOptimize(r.positions.data());
   }
-  state.SetLabel(o.solver);
+  state.SetLabel(state.range(1) == 3 ? "mg-pcg, all multigrid" : o.solver);
   const auto& d = r.diagnostics;
   state.counters["vertices"] = static_cast<double>(p.mesh.n_vertices());
   state.counters["free"] = d.free_vertices;
@@ -93,9 +97,10 @@ void sizes(benchmark::internal::Benchmark* b, int backends) {
 }
 void sizes2(benchmark::internal::Benchmark* b) { sizes(b, 2); }
 void sizes3(benchmark::internal::Benchmark* b) { sizes(b, 3); }
+void sizes4(benchmark::internal::Benchmark* b) { sizes(b, 4); }
 
 BENCHMARK(BM_Segment)->Apply(sizes2);
-BENCHMARK(BM_ThinPlate)->Apply(sizes3);
+BENCHMARK(BM_ThinPlate)->Apply(sizes4);
 BENCHMARK(BM_ThinPlateSplit)->Apply(sizes3);
 
 }  // namespace

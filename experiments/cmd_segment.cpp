@@ -238,8 +238,14 @@ void add_thinplate(CLI::App& app, Run& run) {
                   "multigrid with the [1 x y z] near-null space)")
       ->check(CLI::IsMember(solvers::available_linear_solver_names()))
       ->capture_default_str();
-  cmd->callback([&run, o, method, tp_solver] {
-    run = [o, method, tp_solver] {
+  auto mg_direct = std::make_shared<int>(ThinPlateOptions{}.multigrid_direct_size);
+  cmd->add_option("--mg-direct-size", *mg_direct,
+                  "mg-pcg / multigrid: components of the system with at most this many "
+                  "unknowns are factored directly (0: all multigrid)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->callback([&run, o, method, tp_solver, mg_direct] {
+    run = [o, method, tp_solver, mg_direct] {
       StageTimer timer;
       Mesh patch;
       timer.time("read", [&] { patch = io::read_mesh(o->patch); });
@@ -250,6 +256,7 @@ void add_thinplate(CLI::App& app, Run& run) {
       ThinPlateOptions to;
       to.method = *method == "split" ? ThinPlateMethod::Split : ThinPlateMethod::Biharmonic;
       to.solver = *tp_solver;
+      to.multigrid_direct_size = *mg_direct;
       ThinPlateResult tp;
       timer.time("thinplate", [&] { tp = thin_plate(patch, seg, to); });
       log_warnings(tp.warnings);
@@ -261,7 +268,10 @@ void add_thinplate(CLI::App& app, Run& run) {
         auto j = manifest_header("thinplate");
         j["inputs"] = {file_entry(o->patch)};
         j["options"] = {{"segment", options_json(so)},
-                        {"thinplate", {{"method", *method}, {"solver", *tp_solver}}}};
+                        {"thinplate",
+                         {{"method", *method},
+                          {"solver", *tp_solver},
+                          {"multigrid_direct_size", *mg_direct}}}};
         j["segmentation"] = segment_json(seg);
         j["thinplate"] = {{"free_vertices", d.free_vertices},
                           {"fixed_vertices", d.fixed_vertices},

@@ -62,6 +62,22 @@ SparseMatrix block(const SparseMatrix& L, const std::vector<int>& rows,
   return out;
 }
 
+/// The backend named by options.solver. The built-in multigrid names get
+/// the fourth-order options for the bi-Laplacian, and factor the free set's
+/// components of at most options.multigrid_direct_size vertices directly.
+std::unique_ptr<solvers::LinearSolver> make_backend(const ThinPlateOptions& options,
+                                                    const solvers::LinearSolverOptions& lso,
+                                                    bool fourth_order) {
+  if (options.solver != "mg-pcg" && options.solver != "multigrid")
+    return solvers::make_linear_solver(options.solver, lso);
+  const bool pcg = options.solver == "mg-pcg";
+  solvers::MultigridOptions mo;
+  if (fourth_order) mo = solvers::fourth_order_multigrid_options(pcg);
+  mo.pcg = pcg;
+  mo.direct_component_size = options.multigrid_direct_size;
+  return std::make_unique<solvers::MultigridSolver>(lso, mo);
+}
+
 void merge_report(ThinPlateDiagnostics& d, const solvers::SolveReport& r) {
   d.relative_residual = std::max(d.relative_residual, r.relative_residual);
   d.refinement_steps += r.refinement_steps;
@@ -85,6 +101,8 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     throw InvalidInput("thin_plate: invalid option max_residual (must be > 0)");
   if (!(std::isfinite(options.tolerance) && options.tolerance > 0.0))
     throw InvalidInput("thin_plate: invalid option tolerance (must be finite, > 0)");
+  if (options.multigrid_direct_size < 0)
+    throw InvalidInput("thin_plate: invalid option multigrid_direct_size (must be >= 0)");
   const int n = static_cast<int>(patch.n_vertices());
   if (n == 0 || patch.n_faces() == 0) throw InvalidInput("thin_plate: the patch is empty");
   require_valid(validate(patch), "thin_plate: patch", /*allow_isolated=*/false);
@@ -145,12 +163,7 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     // An algebraic multigrid needs the bi-Laplacian's near-null space (locally
     // linear functions) to coarsen a fourth-order system, and the built-in
     // names get the fourth-order options; other backends ignore the space.
-    if (options.solver == "mg-pcg" || options.solver == "multigrid") {
-      solver = std::make_unique<solvers::MultigridSolver>(
-          lso, solvers::fourth_order_multigrid_options(options.solver == "mg-pcg"));
-    } else {
-      solver = solvers::make_linear_solver(options.solver, lso);
-    }
+    solver = make_backend(options, lso, /*fourth_order=*/true);
     if (solvers::uses_near_null_space(*solver)) {
       const Eigen::MatrixXd P = points(patch)(free_idx, Eigen::all);
       solvers::set_near_null_space(*solver, solvers::polynomial_near_null(P, 1));
@@ -179,9 +192,9 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     d.system_nonzeros = Luu.nonZeros() + Lff.nonZeros();
     d.seconds_build = seconds_since(t0);
     t0 = Clock::now();
-    y_solver = solvers::make_linear_solver(options.solver, lso);
+    y_solver = make_backend(options, lso, /*fourth_order=*/false);
     y_solver->compute(Luu);
-    solver = solvers::make_linear_solver(options.solver, lso);
+    solver = make_backend(options, lso, /*fourth_order=*/false);
     solver->compute(Lff);
     d.seconds_factor = seconds_since(t0);
   }

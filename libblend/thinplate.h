@@ -49,6 +49,13 @@ struct ThinPlateOptions {
   std::string solver = "cholmod";
   /// Relative residual target of iterative backends (finite, > 0).
   double tolerance = 1e-10;
+  /// "mg-pcg" / "multigrid": connected components of the system (free
+  /// vertices coupled through its stencil) with at most this many unknowns
+  /// are factored directly (CHOLMOD), the larger ones solved by the multigrid (solvers::MultigridOptions::
+  /// direct_component_size); 0 puts every component in the multigrid
+  /// (>= 0). Below about this size a direct factor is faster on the fill
+  /// (docs/multigrid.md, "Small components").
+  int multigrid_direct_size = 100000;
   /// Columns whose relative residual exceeds this get iterative refinement
   /// (direct backends), finite, ≥ 0.
   double refinement_threshold = 1e-10;

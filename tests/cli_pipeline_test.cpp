@@ -9,6 +9,7 @@
 
 #include "io/mesh_io.h"
 #include "libblend/geometry.h"
+#include "libblend/thinplate.h"
 #include "tests/test_support.h"
 
 namespace fs = std::filesystem;
@@ -128,6 +129,26 @@ TEST_F(CliPipeline, ThinPlateOnMultigridMatchesCholmod) {
   double worst = 0.0;
   for (auto v : a.vertices()) worst = std::max(worst, double((a.point(v) - b.point(v)).norm()));
   EXPECT_LT(worst, 1e-6 * blend::bounding_box_diagonal(a));
+  // --mg-direct-size reaches the thin-plate (echoed in the report) and the
+  // fill agrees either way (the library's test checks which path ran).
+  for (const char* size : {"", " --mg-direct-size 0"}) {
+    const auto m = run_blend(std::string("-q thinplate --thinplate-solver mg-pcg") + size +
+                             " --patch " + path("demo/patch.ply") + " --out " + path("tp-mg0.ply") +
+                             " --report " + path("tp.json"));
+    ASSERT_EQ(m.code, 0) << m.output;
+    const auto j = read(path("tp.json"));
+    EXPECT_EQ(j.at("options").at("thinplate").at("multigrid_direct_size").get<int>(),
+              *size ? 0 : blend::ThinPlateOptions{}.multigrid_direct_size);
+    const auto c = blend::io::read_mesh(path("tp-mg0.ply"));
+    double w = 0.0;
+    for (auto v : a.vertices()) w = std::max(w, double((a.point(v) - c.point(v)).norm()));
+    EXPECT_LT(w, 1e-6 * blend::bounding_box_diagonal(a)) << size;
+  }
+  EXPECT_NE(run_blend("thinplate --mg-direct-size -1 --patch " + path("demo/patch.ply") +
+                      " --out " + path("x.ply"))
+                .code,
+            0);
+  EXPECT_FALSE(fs::exists(path("x.ply")));
   // An unknown backend is refused by the command line, with the choices.
   const auto bad = run_blend("thinplate --thinplate-solver nope --patch " + path("demo/patch.ply") +
                              " --out " + path("x.ply"));

@@ -696,6 +696,127 @@ TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {
   std::printf("[mg] two components, renumbered: %d iterations\n", s.last_report().iterations);
 }
 
+/// Block-diagonal system of `blocks`, the unknowns of every block after the
+/// first in reverse order (interleaving nothing, but scrambling each small
+/// block's numbering); where[k] is the position of block unknown k.
+SpMat block_diagonal(const std::vector<SpMat>& blocks, std::vector<int>& where) {
+  Eigen::Index n = 0;
+  for (const SpMat& b : blocks) n += b.rows();
+  where.resize(static_cast<std::size_t>(n));
+  std::iota(where.begin(), where.end(), 0);
+  std::vector<Eigen::Triplet<double>> t;
+  Eigen::Index off = 0;
+  for (std::size_t k = 0; k < blocks.size(); ++k) {
+    const SpMat& b = blocks[k];
+    if (k > 0) std::reverse(where.begin() + off, where.begin() + off + b.rows());
+    for (Eigen::Index j = 0; j < b.outerSize(); ++j)
+      for (SpMat::InnerIterator it(b, j); it; ++it)
+        t.emplace_back(where[static_cast<std::size_t>(off + it.row())],
+                       where[static_cast<std::size_t>(off + it.col())], it.value());
+    off += b.rows();
+  }
+  SpMat A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  return A;
+}
+
+TEST(Multigrid, SmallComponentsAreFactoredDirectly) {
+  // One 10k-vertex component and three of 81 (8 × 8 grids): with
+  // direct_component_size 500 the small ones are factored by CHOLMOD, the
+  // large one alone enters the hierarchy. The large component's solve is
+  // then the one it gets by itself (same numbering, same right-hand side),
+  // and the small ones are exact.
+  const SpMat big = screened(meshes()[0].mesh, 100.0);
+  const Mesh small_mesh = test::grid(8, 8);
+  const SpMat small = screened(small_mesh, 3.0);
+  std::vector<int> where;
+  const SpMat A = block_diagonal({big, small, 2.0 * small, 0.5 * small}, where);
+  const Eigen::Index n = A.rows(), nb = big.rows(), ns = n - nb;
+  Eigen::MatrixXd B(n, 2);
+  for (Eigen::Index i = 0; i < n; ++i) B.row(i) << std::sin(0.01 * i), std::cos(0.003 * i);
+  auto ref = solvers::make_linear_solver("cholmod");
+  ref->compute(A);
+  const Eigen::MatrixXd Xref = ref->solve(B);
+
+  MultigridOptions mo{.pcg = true};
+  mo.direct_component_size = 500;
+  MultigridSolver s(tight(), mo);
+  s.compute(A);
+  EXPECT_EQ(s.direct_unknowns(), ns);
+  ASSERT_FALSE(s.level_sizes().empty());
+  EXPECT_EQ(s.level_sizes().front(), nb);
+  const Eigen::MatrixXd X = s.solve(B);
+  EXPECT_TRUE(s.last_report().converged);
+  EXPECT_LE(s.last_report().relative_residual, kTol);
+  EXPECT_NEAR(s.last_report().relative_residual, true_residual(A, X, B), 1e-12);
+  EXPECT_LT(rel_error(X, Xref), 1e-6);
+  // The small components' rows: a direct solve, exact to rounding.
+  const std::vector<int> small_rows(where.begin() + nb, where.end());
+  EXPECT_LT(rel_error(X(small_rows, Eigen::all), Xref(small_rows, Eigen::all)), 1e-12);
+  // The large component's rows: what the large component gets alone.
+  MultigridSolver alone(tight(), {.pcg = true});
+  alone.compute(big);
+  const Eigen::MatrixXd Xb = alone.solve(B.topRows(nb));
+  const int split_iterations = s.last_report().iterations;
+  EXPECT_EQ(split_iterations, alone.last_report().iterations);
+  EXPECT_LT(rel_error(X.topRows(nb), Xb), 1e-13);
+
+  // Same pattern, new values: the direct part is refactored with them.
+  const SpMat A2 = 2.0 * A;
+  s.factor(A2);
+  EXPECT_EQ(s.analysis_count(), 1);
+  const Eigen::MatrixXd X2 = s.solve(B);
+  EXPECT_LT(rel_error(X2(small_rows, Eigen::all), 0.5 * Xref(small_rows, Eigen::all)), 1e-12);
+  EXPECT_NEAR(s.last_report().relative_residual, true_residual(A2, X2, B), 1e-12);
+
+  // A near-null space in the caller's numbering: its rows of the large
+  // component go to the hierarchy.
+  Eigen::MatrixXd N(n, 2);
+  N.col(0).setOnes();
+  for (Eigen::Index i = 0; i < n; ++i) N(i, 1) = static_cast<double>(i) / static_cast<double>(n);
+  s.set_near_null_space(N);
+  s.factor(A);
+  const Eigen::MatrixXd Xn = s.solve(B);
+  EXPECT_TRUE(s.last_report().converged);
+  EXPECT_LT(rel_error(Xn, Xref), 1e-6);
+
+  // Everything below the size: no hierarchy, one direct solve.
+  mo.direct_component_size = static_cast<int>(n);
+  MultigridSolver d(tight(), mo);
+  d.compute(A);
+  EXPECT_EQ(d.direct_unknowns(), n);
+  EXPECT_TRUE(d.level_sizes().empty());
+  const Eigen::MatrixXd Xd = d.solve(B);
+  EXPECT_EQ(d.last_report().iterations, 1);
+  EXPECT_TRUE(d.last_report().converged);
+  EXPECT_LT(rel_error(Xd, Xref), 1e-12);
+  EXPECT_NEAR(d.last_report().relative_residual, true_residual(A, Xd, B), 1e-14);
+  std::printf("[mg] 10k + 3 × 81 unknowns, small ones direct: %d iterations (alone: %d)\n",
+              split_iterations, alone.last_report().iterations);
+}
+
+TEST(Multigrid, DirectComponentErrors) {
+  // An indefinite small component (positive diagonal, so the multigrid's
+  // checks pass) beside an SPD large one: factor() names the direct part.
+  MultigridOptions mo{.pcg = true};
+  mo.direct_component_size = 100;
+  std::vector<int> where;
+  const SpMat A = block_diagonal({screened(test::grid(30, 30), 3.0), test::tridiagonal(40, 1.0, 2.0)},
+                                 where);
+  MultigridSolver s(tight(), mo);
+  try {
+    s.compute(A);
+    ADD_FAILURE() << "an indefinite component was factored";
+  } catch (const solvers::SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("directly factored components (40 unknowns)"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(s.solve(Eigen::MatrixXd::Ones(A.rows(), 1)), solvers::SolverError);
+  mo.direct_component_size = -1;
+  EXPECT_THROW(MultigridSolver(tight(), mo), solvers::SolverError);
+}
+
 // ---- near-null spaces: multigrid on the bi-Laplacian itself -------------------
 
 TEST(NearNullSpace, TentativeProlongationIsOrthonormalAndSpansTheVectors) {

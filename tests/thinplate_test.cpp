@@ -164,6 +164,37 @@ TEST_P(ThinPlateBackends, AgreeWithCholmod) {
 INSTANTIATE_TEST_SUITE_P(Solvers, ThinPlateBackends,
                          ::testing::Values("cholmod", "ldlt", "cg", "mg-pcg"));
 
+TEST(ThinPlate, MultigridFactorsSmallComponentsDirectly) {
+  // A patch with several bumps: the free set is several components. With
+  // the default multigrid_direct_size they are all below it, so "mg-pcg"
+  // factors them directly (one iteration, cholmod's answer to rounding);
+  // with 0 they are solved by the multigrid (several iterations, the
+  // answer to the tolerance).
+  const auto p = synth::bump_patch({.patch = {.resolution = 100}});
+  const auto seg = segment(p.mesh);
+  ThinPlateOptions to;
+  const auto ref = thin_plate(p.mesh, seg.feature, to);
+  const double diag = bounding_box_diagonal(p.mesh);
+  for (const auto method : {ThinPlateMethod::Biharmonic, ThinPlateMethod::Split}) {
+    to.method = method;
+    const auto cholmod = thin_plate(p.mesh, seg.feature, to);
+    to.solver = "mg-pcg";
+    to.multigrid_direct_size = ThinPlateOptions{}.multigrid_direct_size;
+    const auto direct = thin_plate(p.mesh, seg.feature, to);
+    EXPECT_EQ(direct.diagnostics.iterations, 1);
+    EXPECT_LT((direct.positions - cholmod.positions).cwiseAbs().maxCoeff(), 1e-12 * diag);
+    to.multigrid_direct_size = 0;
+    const auto mg = thin_plate(p.mesh, seg.feature, to);
+    EXPECT_GT(mg.diagnostics.iterations, 1);
+    EXPECT_LT((mg.positions - cholmod.positions).cwiseAbs().maxCoeff(), 1e-7 * diag);
+    to = {};
+  }
+  EXPECT_LT((ref.positions - thin_plate(p.mesh, seg.feature, to).positions).cwiseAbs().maxCoeff(),
+            1e-12 * diag);
+  to.multigrid_direct_size = -1;
+  EXPECT_THROW(thin_plate(p.mesh, seg.feature, to), InvalidInput);
+}
+
 TEST(ThinPlate, SplitMethodOnAFlatPatchIsThePlane) {
   const auto p = tight_flat_bump(65);
   ThinPlateOptions to;

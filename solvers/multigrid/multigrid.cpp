@@ -6,10 +6,13 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <thread>
 
 #include <sys/mman.h>
+
+#include "solvers/cholmod_solver.h"
 
 namespace blend::solvers {
 
@@ -129,24 +132,37 @@ void take(Matrix& dst, Matrix&& src) {
   dst.swap(src);
 }
 
-/// Column starts (n + 1 entries) of the full symmetric matrix of a lower
-/// triangle (compressed), its columns renumbered as new_of_old (identity
-/// when empty): every entry counts in its column, an off-diagonal one in
+/// The unknowns [first, first + count) of a renumbering new_of_old
+/// (identity when empty), as indices from 0; -1 for the others.
+struct KeptRange {
+  const std::vector<int>& new_of_old;
+  Index first = 0;
+  Index count = 0;
+  int operator()(Index i) const {
+    const Index k = (new_of_old.empty() ? i : new_of_old[static_cast<std::size_t>(i)]) - first;
+    return k >= 0 && k < count ? static_cast<int>(k) : -1;
+  }
+};
+
+/// Column starts (count + 1 entries) of the full symmetric matrix of a
+/// lower triangle (compressed), its columns renumbered as `keep`: every
+/// entry with both ends kept counts in its column, an off-diagonal one in
 /// its row's column too.
-std::vector<int> full_column_starts(const SpMat& lower, const std::vector<int>& new_of_old) {
-  const Index n = lower.cols();
+std::vector<int> full_column_starts(const SpMat& lower, const KeptRange& keep) {
   const int* lo = lower.outerIndexPtr();
   const int* li = lower.innerIndexPtr();
-  auto nw = [&](Index i) {
-    return static_cast<std::size_t>(new_of_old.empty() ? i : new_of_old[static_cast<std::size_t>(i)]);
-  };
-  std::vector<int> starts(static_cast<std::size_t>(n) + 1, 0);
-  for (Index j = 0; j < n; ++j)
+  std::vector<int> starts(static_cast<std::size_t>(keep.count) + 1, 0);
+  for (Index j = 0; j < lower.cols(); ++j) {
+    const int cj = keep(j);
+    if (cj < 0) continue;
     for (int p = lo[j]; p < lo[j + 1]; ++p) {
-      ++starts[nw(j) + 1];
-      if (li[p] != j) ++starts[nw(li[p]) + 1];
+      const int ri = keep(li[p]);
+      if (ri < 0) continue;
+      ++starts[static_cast<std::size_t>(cj) + 1];
+      if (li[p] != j) ++starts[static_cast<std::size_t>(ri) + 1];
     }
-  for (Index j = 0; j < n; ++j) starts[static_cast<std::size_t>(j) + 1] += starts[static_cast<std::size_t>(j)];
+  }
+  for (Index j = 0; j < keep.count; ++j) starts[static_cast<std::size_t>(j) + 1] += starts[static_cast<std::size_t>(j)];
   return starts;
 }
 
@@ -155,27 +171,31 @@ std::vector<int> full_column_starts(const SpMat& lower, const std::vector<int>& 
 /// without the unpermuted full matrix (which at 1M fill unknowns is 230 MB
 /// more at the setup's start). Counts per column, scatters every entry and
 /// its mirror, then sorts the columns on the pool (already sorted without
-/// a renumbering).
+/// a renumbering). With count >= 0 only the new unknowns [first, first +
+/// count) are kept (a diagonal block; for a block-diagonal A split along
+/// its components nothing else is lost).
 SpMat full_from_lower(const SpMat& lower, const std::vector<int>& new_of_old, Pool& pool,
-                      bool parallel) {
-  const Index n = lower.cols();
+                      bool parallel, Index first = 0, Index count = -1) {
+  const KeptRange keep{new_of_old, first, count >= 0 ? count : lower.cols()};
+  const Index n = keep.count;
   const bool renumber = !new_of_old.empty();
-  auto nw = [&](Index i) { return renumber ? new_of_old[static_cast<std::size_t>(i)] : static_cast<int>(i); };
   const int* lo = lower.outerIndexPtr();
   const int* li = lower.innerIndexPtr();
   const double* lv = lower.valuePtr();
   SpMat F(n, n);
-  std::vector<int> pos = full_column_starts(lower, new_of_old);
+  std::vector<int> pos = full_column_starts(lower, keep);
   F.resizeNonZeros(pos.back());
   advise_huge_pages(F);
   int* outer = F.outerIndexPtr();
   int* inner = F.innerIndexPtr();
   double* val = F.valuePtr();
   std::copy(pos.begin(), pos.end(), outer);
-  for (Index j = 0; j < n; ++j) {
-    const int cj = nw(j);
+  for (Index j = 0; j < lower.cols(); ++j) {
+    const int cj = keep(j);
+    if (cj < 0) continue;
     for (int p = lo[j]; p < lo[j + 1]; ++p) {
-      const int ri = nw(li[p]);
+      const int ri = keep(li[p]);
+      if (ri < 0) continue;
       int& q = pos[static_cast<std::size_t>(cj)];
       inner[q] = ri;
       val[q++] = lv[p];
@@ -210,9 +230,9 @@ SpMat full_from_lower(const SpMat& lower, const std::vector<int>& new_of_old, Po
 /// unvisited index (a pseudo-peripheral vertex), so that neighbours get
 /// nearby indices. Returns new_of_old. O(nnz); the graph's full pattern
 /// (indices only, a third of the full matrix) is built for the search.
-std::vector<int> breadth_first_order(const SpMat& lower) {
+std::vector<int> breadth_first_order(const SpMat& lower, std::vector<int>* component_sizes = nullptr) {
   const Index n = lower.rows();
-  const std::vector<int> outer_v = full_column_starts(lower, {});
+  const std::vector<int> outer_v = full_column_starts(lower, KeptRange{{}, 0, n});
   std::vector<int> inner_v(static_cast<std::size_t>(outer_v.back()));
   {
     const int* lo = lower.outerIndexPtr();
@@ -257,8 +277,43 @@ std::vector<int> breadth_first_order(const SpMat& lower) {
     bfs(far, 2 * static_cast<int>(s) + 1, true);
     for (std::size_t q = first; q < queue.size(); ++q)
       new_of_old[static_cast<std::size_t>(queue[q])] = next++;
+    if (component_sizes) component_sizes->push_back(static_cast<int>(queue.size() - first));
   }
   return new_of_old;
+}
+
+/// Moves the components of a breadth-first order (contiguous, of the given
+/// sizes, in order) with at most `limit` unknowns behind the others, each
+/// keeping its internal order. Returns how many unknowns moved.
+Index move_small_components_last(std::vector<int>& new_of_old, const std::vector<int>& sizes,
+                                 int limit) {
+  const std::size_t m = sizes.size();
+  std::vector<int> start(m), target(m);
+  Index large = 0, small = 0;
+  for (std::size_t c = 0, s = 0; c < m; s += static_cast<std::size_t>(sizes[c]), ++c) {
+    start[c] = static_cast<int>(s);
+    if (sizes[c] > limit) large += sizes[c];
+  }
+  Index next_large = 0, next_small = large;
+  for (std::size_t c = 0; c < m; ++c) {
+    if (sizes[c] > limit) {
+      target[c] = static_cast<int>(next_large);
+      next_large += sizes[c];
+    } else {
+      target[c] = static_cast<int>(next_small);
+      next_small += sizes[c];
+      small += sizes[c];
+    }
+  }
+  if (small == 0) return 0;
+  std::vector<int> component_of(new_of_old.size());
+  for (std::size_t c = 0; c < m; ++c)
+    std::fill_n(component_of.begin() + start[c], sizes[c], static_cast<int>(c));
+  for (int& v : new_of_old) {
+    const int c = component_of[static_cast<std::size_t>(v)];
+    v = target[static_cast<std::size_t>(c)] + (v - start[static_cast<std::size_t>(c)]);
+  }
+  return small;
 }
 
 /// Lines (columns of a SpMat, rows of a RowSpMat) of a sparse matrix under
@@ -961,6 +1016,48 @@ struct MultigridSolver::Impl {
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
   Eigen::SimplicialLLT<SpMat, Eigen::Lower> coarse;
   Index coarse_nnz = 0;
+  /// Components factored directly (MultigridOptions::direct_component_size):
+  /// the last n_direct unknowns of the renumbering, their full matrix (for
+  /// the residuals) and their CHOLMOD factor (kept across factor() calls,
+  /// so a repeated pattern reuses its analysis).
+  Index n_direct = 0;
+  SpMat direct_A;
+  std::unique_ptr<LinearSolver> direct;
+  /// Unknowns of the multigrid part (the finest level; 0 without one).
+  Index mg_rows() const { return levels.empty() ? 0 : levels.front().A.rows(); }
+
+  /// A caller's column v in the solver's numbering, cut into the multigrid
+  /// part (mg, mg_rows()) and the direct part (direct, n_direct).
+  template <class Column>
+  void gather(const Column& v, Eigen::VectorXd& mg, Eigen::VectorXd& direct) const {
+    const Index n_mg = mg_rows();
+    mg.resize(n_mg);
+    direct.resize(n_direct);
+    if (order.size() == 0) {
+      mg = v;
+      return;
+    }
+    const int* nw = order.indices().data();
+    for (Index i = 0; i < v.size(); ++i) {
+      const Index j = nw[i];
+      if (j < n_mg) mg[j] = v[i];
+      else direct[j - n_mg] = v[i];
+    }
+  }
+  /// The inverse of gather: the caller's column from the two parts.
+  template <class Column>
+  void scatter(const Eigen::VectorXd& mg, const Eigen::VectorXd& direct, Column&& v) const {
+    const Index n_mg = mg_rows();
+    if (order.size() == 0) {
+      v = mg;
+      return;
+    }
+    const int* nw = order.indices().data();
+    for (Index i = 0; i < v.size(); ++i) {
+      const Index j = nw[i];
+      v[i] = j < n_mg ? mg[j] : direct[j - n_mg];
+    }
+  }
   double chebyshev_ratio = 30.0;
   int smoothing_steps = 2;
   MultigridCycle cycle_kind = MultigridCycle::V;
@@ -1258,6 +1355,9 @@ MultigridSolver::MultigridSolver(const LinearSolverOptions& options, const Multi
   }
   if (mg.threads < 1) throw SolverError("MultigridOptions: threads must be >= 1");
   if (mg.parallel_min_rows < 0) throw SolverError("MultigridOptions: parallel_min_rows must be >= 0");
+  if (mg.direct_component_size < 0) {
+    throw SolverError("MultigridOptions: direct_component_size must be >= 0");
+  }
   if (mg.default_max_iterations < 1) {
     throw SolverError("MultigridOptions: default_max_iterations must be >= 1");
   }
@@ -1323,6 +1423,8 @@ bool set_near_null_space(LinearSolver& solver, const Eigen::MatrixXd& near_null)
   return true;
 }
 
+Eigen::Index MultigridSolver::direct_unknowns() const { return impl_->n_direct; }
+
 std::vector<Eigen::Index> MultigridSolver::level_sizes() const {
   std::vector<Eigen::Index> s;
   for (const auto& L : impl_->levels) s.push_back(L.A.rows());
@@ -1351,6 +1453,7 @@ std::size_t MultigridSolver::memory_bytes() const {
   }
   b += static_cast<std::size_t>(impl_->order.size()) * sizeof(int);
   b += static_cast<std::size_t>(impl_->coarse_nnz) * (sizeof(double) + sizeof(int));
+  b += sp(impl_->direct_A);
   return b;
 }
 
@@ -1375,13 +1478,39 @@ SpMat MultigridSolver::full_matrix(const SpMat& lower) {
   // stay local in memory (Loop-subdivided and decimated meshes number their
   // vertices far from their neighbours).
   im.order.resize(0);
+  im.n_direct = 0;
+  SpMat().swap(im.direct_A);
+  const Index n = lower.rows();
+  const bool split = mg_.direct_component_size > 0 && !geometric_ && n > 0;
   std::vector<int> new_of_old;
-  if (mg_.reorder && !geometric_ && lower.rows() > 1) {
-    new_of_old = breadth_first_order(lower);
-    im.order.resize(lower.rows());
-    for (Index i = 0; i < lower.rows(); ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
+  if (split || (mg_.reorder && !geometric_ && n > 1)) {
+    std::vector<int> sizes;
+    new_of_old = breadth_first_order(lower, split ? &sizes : nullptr);
+    if (split) im.n_direct = move_small_components_last(new_of_old, sizes, mg_.direct_component_size);
+    im.order.resize(n);
+    for (Index i = 0; i < n; ++i) im.order.indices()[i] = new_of_old[static_cast<std::size_t>(i)];
   }
-  return full_from_lower(lower, new_of_old, im.pool, lower.rows() >= mg_.parallel_min_rows);
+  const bool parallel = n >= mg_.parallel_min_rows;
+  if (im.n_direct == 0) {
+    im.direct.reset();
+    return full_from_lower(lower, new_of_old, im.pool, parallel);
+  }
+  // The small components: the trailing unknowns, a diagonal block of their
+  // own (no entry couples components), factored by CHOLMOD.
+  const Index n_mg = n - im.n_direct;
+  {
+    SpMat Ad = full_from_lower(lower, new_of_old, im.pool, parallel, n_mg, im.n_direct);
+    if (!im.direct) im.direct = std::make_unique<CholmodSolver>(options());
+    try {
+      im.direct->compute(Ad);
+    } catch (const SolverError& e) {
+      im.n_direct = 0;
+      fail(std::string("directly factored components (") + std::to_string(Ad.rows()) +
+           " unknowns): " + e.what());
+    }
+    im.direct_A.swap(Ad);
+  }
+  return full_from_lower(lower, new_of_old, im.pool, parallel, 0, n_mg);
 }
 
 void MultigridSolver::factor_lower(const SpMat& lower) {
@@ -1407,15 +1536,20 @@ void MultigridSolver::factor_full(SpMat& A) {
   im.cycle_kind = mg_.cycle;
   const AggregationOptions& ag = mg_.aggregation;
   const bool block = !geometric_ && near_null_.size() > 0;
+  const Index n_all = A.rows() + im.n_direct;
+  if (block && near_null_.rows() != n_all) {
+    fail("near-null space has " + std::to_string(near_null_.rows()) + " rows for " +
+         std::to_string(n_all) + " unknowns");
+  }
+  if (A.rows() == 0) {  // every component factored directly (or a 0 × 0 system)
+    im.coarse_nnz = 0;
+    return;
+  }
   Eigen::MatrixXd null;
   std::vector<int> node_of;
   int n_nodes = static_cast<int>(A.rows());
   if (block) {
-    if (near_null_.rows() != A.rows()) {
-      fail("near-null space has " + std::to_string(near_null_.rows()) + " rows for " +
-           std::to_string(A.rows()) + " unknowns");
-    }
-    null = im.order.size() > 0 ? Eigen::MatrixXd(im.order * near_null_) : near_null_;
+    null = im.order.size() > 0 ? Eigen::MatrixXd((im.order * near_null_).topRows(A.rows())) : near_null_;
     node_of.resize(static_cast<std::size_t>(A.rows()));
     for (Index i = 0; i < A.rows(); ++i) node_of[static_cast<std::size_t>(i)] = static_cast<int>(i);
   }
@@ -1486,15 +1620,16 @@ void MultigridSolver::factor_full(SpMat& A) {
 Eigen::MatrixXd MultigridSolver::own_residual(const Eigen::MatrixXd& B,
                                               const Eigen::MatrixXd& X) const {
   Impl& im = *impl_;
-  const bool permuted = im.order.size() == B.rows() && B.rows() > 0;
+  const Index n_mg = im.mg_rows();
   Eigen::MatrixXd R(B.rows(), B.cols());
-  Eigen::VectorXd x, r;
+  Eigen::VectorXd x(n_mg), r(n_mg), xd(im.n_direct), rd(im.n_direct);
   for (Index c = 0; c < B.cols(); ++c) {  // one column at a time: O(n) extra memory
     // In the solver's numbering: r = P b − A (P x), returned as Pᵀ r.
-    x = permuted ? Eigen::VectorXd(im.order * X.col(c)) : Eigen::VectorXd(X.col(c));
-    r = permuted ? Eigen::VectorXd(im.order * B.col(c)) : Eigen::VectorXd(B.col(c));
-    im.subtract_finest_product(x.data(), 1, r);
-    R.col(c) = permuted ? Eigen::VectorXd(im.order.inverse() * r) : r;
+    im.gather(B.col(c), r, rd);
+    im.gather(X.col(c), x, xd);
+    if (n_mg > 0) im.subtract_finest_product(x.data(), 1, r);
+    if (im.n_direct > 0) rd.noalias() -= im.direct_A * xd;
+    im.scatter(r, rd, R.col(c));
   }
   return R;
 }
@@ -1505,23 +1640,42 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   const LinearSolverOptions& o = options();
   const int max_it = o.max_iterations > 0 ? o.max_iterations : mg_.default_max_iterations;
   const double tol = o.tolerance;
-  Impl::Level& F = im.levels.front();
-  const Index n = F.A.rows();
-  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, B.cols());
+  const Index n = im.mg_rows();
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(B.rows(), B.cols());
   history_.assign(static_cast<std::size_t>(B.cols()), {});
   report_.converged = true;
   report_.iterations = 0;
-  const bool permuted = im.order.size() == n && n > 0;
-  // Solved in the breadth-first numbering, returned in the caller's.
+  const bool permuted = im.order.size() > 0;
+  const int* nw = permuted ? im.order.indices().data() : nullptr;
+  if (im.n_direct > 0) {
+    // The directly factored components: one CHOLMOD solve of their rows
+    // (the trailing unknowns of the solver's numbering).
+    Eigen::MatrixXd Bd(im.n_direct, B.cols());
+    for (Index i = 0; i < B.rows(); ++i)
+      if (nw[i] >= n) Bd.row(nw[i] - n) = B.row(i);
+    const Eigen::MatrixXd Xd = im.direct->solve(Bd);
+    for (Index i = 0; i < B.rows(); ++i)
+      if (nw[i] >= n) X.row(i) = Xd.row(nw[i] - n);
+    report_.converged = im.direct->last_report().converged;
+    report_.iterations = 1;
+  }
+  if (n == 0) return X;
+  Impl::Level& F = im.levels.front();
+  // The multigrid part, solved in the breadth-first numbering (its first n
+  // unknowns), returned in the caller's.
   auto column_of_B = [&](Index c) -> Eigen::VectorXd {
-    return permuted ? Eigen::VectorXd(im.order * B.col(c)) : Eigen::VectorXd(B.col(c));
+    if (!permuted) return B.col(c);
+    Eigen::VectorXd v(n);
+    for (Index i = 0; i < B.rows(); ++i)
+      if (nw[i] < n) v[nw[i]] = B(i, c);
+    return v;
   };
   // Columns with a zero right-hand side are exact at x = 0; the others are
   // solved in blocks of up to kMaxBlock columns, each column with its own
   // iteration (scalars, stopping) but sharing every pass over the matrices.
   std::vector<Index> todo;
   for (Index c = 0; c < B.cols(); ++c)
-    if (B.col(c).norm() != 0.0) todo.push_back(c);
+    if (column_of_B(c).norm() != 0.0) todo.push_back(c);
   for (std::size_t first = 0; first < todo.size(); first += Impl::kMaxBlock) {
     const int k = static_cast<int>(std::min<std::size_t>(Impl::kMaxBlock, todo.size() - first));
     im.set_width(k);
@@ -1541,11 +1695,13 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
       return history_[static_cast<std::size_t>(todo[first + c])];
     };
     auto store = [&](int c, const Block& x) {
-      if (permuted) {
-        X.col(todo[first + c]) = im.order.inverse() * Eigen::VectorXd(x.col(c));
-      } else {
-        X.col(todo[first + c]) = x.col(c);
+      const Index col = todo[first + c];
+      if (!permuted) {
+        X.col(col) = x.col(c);
+        return;
       }
+      for (Index i = 0; i < X.rows(); ++i)
+        if (nw[i] < n) X(i, col) = x(nw[i], c);
     };
     auto any_active = [&] {
       for (int c = 0; c < k; ++c)

@@ -166,6 +166,17 @@ struct MultigridOptions {
   /// the aggregation (so iteration counts), not the answer beyond the
   /// tolerance. A geometric hierarchy keeps the caller's numbering.
   bool reorder = true;
+  /// Algebraic hierarchies: connected components of A's graph with at most
+  /// this many unknowns are factored directly (CHOLMOD) instead of entering
+  /// the hierarchy; 0 (the default) keeps every unknown in the multigrid.
+  /// Below a few hundred thousand unknowns a sparse Cholesky factor is
+  /// cheaper than the hierarchy plus its iterations (docs/multigrid.md,
+  /// "Small components"), so a system of several holes gets the faster
+  /// method per hole. The solves are exact on those components; iterations
+  /// and residual_history() count the multigrid part (1 when everything is
+  /// direct). Renumbers the unknowns breadth-first even when `reorder` is
+  /// off (the components are found that way).
+  int direct_component_size = 0;
   /// Aggregation parameters (used only without a geometric hierarchy).
   AggregationOptions aggregation{};
 };
@@ -207,12 +218,17 @@ class MultigridSolver final : public SpdSolverBase {
   void set_near_null_space(Eigen::MatrixXd near_null);
   const Eigen::MatrixXd& near_null_space() const { return near_null_; }
 
-  /// Unknowns per level of the last factor() (finest first).
+  /// Unknowns per level of the last factor() (finest first): the
+  /// multigrid part only (empty when every component was factored directly).
   std::vector<Eigen::Index> level_sizes() const;
+  /// Unknowns of the last factor() in components factored directly
+  /// (MultigridOptions::direct_component_size).
+  Eigen::Index direct_unknowns() const;
   /// Σ nnz(A_l) / nnz(A_0) of the last factor().
   double operator_complexity() const;
   /// Bytes held by the factored hierarchy (matrices, prolongations, work
-  /// vectors, coarsest factor). This is all the solver keeps of A: its
+  /// vectors, coarsest factor; for directly factored components their
+  /// matrix, not CHOLMOD's factor). This is all the solver keeps of A: its
   /// finest level (renumbered) also serves the frame's residuals, so no
   /// separate copy of A's lower triangle is held.
   std::size_t memory_bytes() const;
