@@ -22,7 +22,8 @@
 //
 // BLEND_BENCH_HUGE=1 adds the screened system at level 4 (2.9M vertices,
 // cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
-// bi-Laplacian solver's inner tolerance (default 1e-6); BLEND_MG_STRENGTH=s
+// bi-Laplacian solver's inner tolerance (default 1e-8) and BLEND_MG_REPLACE=k
+// its residual replacement period (default 5; 0 off); BLEND_MG_STRENGTH=s
 // and BLEND_MG_STEPS=d set the aggregation strength (default 0.08) and the
 // smoother degree (default 2) of the near-null variants 3–6; with
 // BLEND_BENCH_LARGE=1 / BLEND_BENCH_HUGE=1 the fill adds 1.0M / 4.0M unknowns.
@@ -319,6 +320,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       if (which == 1) h = solvers::restrict_hierarchy(hierarchy(level).prolongation, sys.free);
       solvers::SplitBiLaplacianOptions so;
       if (const char* e = std::getenv("BLEND_MG_INNER_TOL")) so.inner_tolerance = std::atof(e);
+      if (const char* e = std::getenv("BLEND_MG_REPLACE")) so.residual_replacement = std::atoi(e);
       s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h), so);
     } else if (which == 1) {
       s = make_geometric_multigrid(hierarchy(level), sys.free, tight(), tuned({.pcg = true}));

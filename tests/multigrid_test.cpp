@@ -551,6 +551,47 @@ TEST(Multigrid, NonConvergenceIsReportedNotThrown) {
   EXPECT_EQ(split.last_report().iterations, 1);
 }
 
+TEST(Multigrid, SplitSolverReplacesTheRecurrenceResidual) {
+  // With residual_replacement = k the recurrence residual is recomputed as
+  // b − Q x every k outer iterations: a solve stopped after k iterations
+  // then records, as its last history entry, exactly the true residual
+  // that the frame reports. Either way the solve converges to cholmod's
+  // answer; a negative period is refused.
+  const Mesh& mesh = meshes()[0].mesh;
+  const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
+  const SpMat K = submatrix(SpMat(-cotan_laplacian(mesh)), free, free);
+  const Eigen::VectorXd mass = mass_diagonal(mesh)(free);
+  const SpMat Q = submatrix(bilaplacian(mesh), free, free);
+  const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
+  auto ref = solvers::make_linear_solver("cholmod");
+  ref->compute(Q);
+  const Eigen::MatrixXd Xref = ref->solve(B);
+  for (int period : {0, 3}) {
+    solvers::SplitBiLaplacianOptions so;
+    so.residual_replacement = period;
+    LinearSolverOptions stop = tight();
+    stop.max_iterations = 6;
+    solvers::SplitBiLaplacianSolver cut(stop, K, mass, std::nullopt, so);
+    cut.compute(Q);
+    const Eigen::MatrixXd Xc = cut.solve(B.col(0));
+    ASSERT_FALSE(cut.last_report().converged);
+    const double last = cut.residual_history()[0].back();
+    const double truth = true_residual(Q, Xc, B.col(0));
+    std::printf("[mg] split, replacement every %d: after 6 iterations recurrence %.6e, true %.6e\n",
+                period, last, truth);
+    if (period > 0) EXPECT_NEAR(last, truth, 1e-12 * truth);
+    solvers::SplitBiLaplacianSolver full(tight(), K, mass, std::nullopt, so);
+    full.compute(Q);
+    const Eigen::MatrixXd X = full.solve(B);
+    EXPECT_TRUE(full.last_report().converged) << period;
+    EXPECT_LT(rel_error(X, Xref), 1e-4) << period;
+  }
+  solvers::SplitBiLaplacianOptions bad;
+  bad.residual_replacement = -1;
+  EXPECT_THROW(solvers::SplitBiLaplacianSolver(tight(), K, mass, std::nullopt, bad),
+               solvers::SolverError);
+}
+
 TEST(Multigrid, ParallelSmootherIsDeterministic) {
   const Mesh& mesh = meshes()[1].mesh;
   const SpMat A = screened(mesh, 100.0);

@@ -22,6 +22,7 @@ SplitBiLaplacianSolver::SplitBiLaplacianSolver(const LinearSolverOptions& option
     fail("inner_tolerance must be in (0, 1)");
   }
   if (split.default_max_iterations < 1) fail("default_max_iterations must be >= 1");
+  if (split.residual_replacement < 0) fail("residual_replacement must be >= 0");
   if (hierarchy_) hierarchy_->validate();
 }
 
@@ -83,6 +84,9 @@ Eigen::MatrixXd SplitBiLaplacianSolver::solve_factored(const Eigen::MatrixXd& B)
       r_old = r;
       r.noalias() -= alpha * q;
       ++it;
+      if (split_.residual_replacement > 0 && it % split_.residual_replacement == 0) {
+        r = b - Q_ * x;  // keeps the recurrence from drifting off the true residual
+      }
       double rel = r.norm() / bn;
       if (rel <= o.tolerance) {  // confirm with the true residual
         r = b - Q_ * x;

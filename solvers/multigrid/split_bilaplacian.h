@@ -16,10 +16,13 @@
 // Q_ff = K M_f⁻¹ K + L_fk M_k⁻¹ L_kf, the preconditioned operator is the
 // identity plus a positive semi-definite term of rank ≤ the number of fixed
 // vertices adjacent to free ones, whose spectrum clusters well in practice
-// (16 outer iterations on camelhead with exact inner solves). Each K⁻¹ is an
-// inner "mg-pcg" solve to `inner_tolerance` — geometric on a restricted
-// hierarchy when given, else algebraic — and the outer CG uses the
-// Polak–Ribière β, which tolerates the slightly variable preconditioner.
+// (17 outer iterations on camelhead with exact inner solves; κ(Z Q_ff) = 54,
+// growing like 1/h: 103 and 192 after one and two subdivisions). Each K⁻¹
+// is an inner "mg-pcg" solve to `inner_tolerance` — geometric on a
+// restricted hierarchy when given, else algebraic — and the outer CG uses
+// the Polak–Ribière β, which tolerates the slightly variable
+// preconditioner, and replaces its recurrence residual by the true one
+// every `residual_replacement` iterations.
 //
 // The solver reads Q (the matrix given to factor()) only for products; K and
 // M_f are fixed at construction, so factor() of a new Q with the same free
@@ -40,12 +43,23 @@
 namespace blend::solvers {
 
 struct SplitBiLaplacianOptions {
-  /// Relative residual of each inner K⁻¹ solve (finite, in (0, 1)).
-  double inner_tolerance = 1e-6;
+  /// Relative residual of each inner K⁻¹ solve (finite, in (0, 1)). On
+  /// camelhead (3 right-hand sides, with the residual replacement below)
+  /// 1e-6 / 1e-7 / 1e-8 need 29 / 25 / 25 outer iterations at 45k and
+  /// 44 / 40 / 37 at 181k (docs/multigrid.md).
+  double inner_tolerance = 1e-7;
   /// Options of the inner multigrid (its pcg flag is forced on).
   MultigridOptions inner{};
   /// Outer iterations when LinearSolverOptions::max_iterations is 0.
   int default_max_iterations = 500;
+  /// Every this many outer iterations the recurrence residual is replaced
+  /// by the true one, b − Q x (one product with Q; 0: only when the
+  /// recurrence meets the tolerance). On ill-conditioned systems (camelhead:
+  /// κ(Q_ff) = 7.8e15 at 181k) the recurrence drifts off the true residual,
+  /// and the check at the tolerance then restarts the iteration far from it
+  /// (at 45k with inner tolerance 1e-6: 124 outer iterations without, 29
+  /// with a period of 5). Must be >= 0.
+  int residual_replacement = 5;
 };
 
 class SplitBiLaplacianSolver final : public SpdSolverBase {
