@@ -23,7 +23,8 @@
 // BLEND_BENCH_HUGE=1 adds the screened system at level 4 (2.9M vertices,
 // cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
 // bi-Laplacian solver's inner tolerance (default 1e-8) and BLEND_MG_REPLACE=k
-// its residual replacement period (default 5; 0 off); BLEND_MG_STRENGTH=s
+// its residual replacement period (default 5; 0 off), BLEND_MG_BOUNDARY=0
+// turns its boundary correction (set_boundary) off; BLEND_MG_STRENGTH=s
 // and BLEND_MG_STEPS=d set the aggregation strength (default 0.08) and the
 // smoother degree (default 2) of the near-null variants 3–6; with
 // BLEND_BENCH_LARGE=1 / BLEND_BENCH_HUGE=1 the fill adds 1.0M / 4.0M unknowns.
@@ -122,20 +123,24 @@ using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-SpMat submatrix(const SpMat& A, const std::vector<int>& idx) {
-  std::vector<int> map(static_cast<std::size_t>(A.rows()), -1);
-  for (std::size_t k = 0; k < idx.size(); ++k) map[static_cast<std::size_t>(idx[k])] = static_cast<int>(k);
+/// A(rows, cols).
+SpMat submatrix(const SpMat& A, const std::vector<int>& rows, const std::vector<int>& cols) {
+  std::vector<int> rmap(static_cast<std::size_t>(A.rows()), -1), cmap(static_cast<std::size_t>(A.cols()), -1);
+  for (std::size_t k = 0; k < rows.size(); ++k) rmap[static_cast<std::size_t>(rows[k])] = static_cast<int>(k);
+  for (std::size_t k = 0; k < cols.size(); ++k) cmap[static_cast<std::size_t>(cols[k])] = static_cast<int>(k);
   std::vector<Triplet> t;
   for (Eigen::Index j = 0; j < A.outerSize(); ++j) {
     for (SpMat::InnerIterator it(A, j); it; ++it) {
-      const int r = map[static_cast<std::size_t>(it.row())], c = map[static_cast<std::size_t>(j)];
+      const int r = rmap[static_cast<std::size_t>(it.row())], c = cmap[static_cast<std::size_t>(j)];
       if (r >= 0 && c >= 0) t.emplace_back(r, c, it.value());
     }
   }
-  SpMat S(static_cast<Eigen::Index>(idx.size()), static_cast<Eigen::Index>(idx.size()));
+  SpMat S(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(cols.size()));
   S.setFromTriplets(t.begin(), t.end());
   return S;
 }
+
+SpMat submatrix(const SpMat& A, const std::vector<int>& idx) { return submatrix(A, idx, idx); }
 
 const MeshHierarchy& hierarchy(int level) {
   static std::map<int, std::unique_ptr<MeshHierarchy>> cache;
@@ -151,6 +156,8 @@ struct System {
   Eigen::VectorXd mass;
   std::vector<int> free;
   Eigen::MatrixXd points;  ///< bi-Laplacian only: positions of the free vertices
+  SpMat Lfk;                 ///< bi-Laplacian only: L(free, fixed)
+  Eigen::VectorXd mass_fixed;  ///< bi-Laplacian only: masses of the fixed vertices
 };
 
 System screened_system(int level) {
@@ -188,6 +195,8 @@ System bilaplacian_system(int level) {
   s.A = submatrix(Q, s.free);
   s.K = submatrix(SpMat(-L), s.free);
   s.mass = md(s.free);
+  s.Lfk = submatrix(L, s.free, known);
+  s.mass_fixed = md(known);
   // −Q_fk y_k for y = the positions of the fixed ring (thin-plate fill).
   MatX3 Y = MatX3::Zero(static_cast<Eigen::Index>(m.n_vertices()), 3);
   const ConstPointsMap V = points(m);
@@ -321,7 +330,10 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
       solvers::SplitBiLaplacianOptions so;
       if (const char* e = std::getenv("BLEND_MG_INNER_TOL")) so.inner_tolerance = std::atof(e);
       if (const char* e = std::getenv("BLEND_MG_REPLACE")) so.residual_replacement = std::atoi(e);
-      s = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h), so);
+      auto split = std::make_unique<solvers::SplitBiLaplacianSolver>(tight(), sys.K, sys.mass, std::move(h), so);
+      const char* boundary = std::getenv("BLEND_MG_BOUNDARY");
+      if (!(boundary && std::string(boundary) == "0")) split->set_boundary(sys.Lfk, sys.mass_fixed);
+      s = std::move(split);
     } else if (which == 1) {
       s = make_geometric_multigrid(hierarchy(level), sys.free, tight(), tuned({.pcg = true}));
     } else {
@@ -347,6 +359,7 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
                                 static_cast<double>(X.size() * 8) / 1e6;
     if (const auto* split = dynamic_cast<const solvers::SplitBiLaplacianSolver*>(s.get())) {
       state.counters["inner_iterations"] = static_cast<double>(split->inner_iterations());
+      state.counters["boundary_columns"] = static_cast<double>(split->boundary_columns());
     }
     if (const auto* mg = dynamic_cast<const solvers::MultigridSolver*>(s.get())) {
       state.counters["levels"] = static_cast<double>(mg->level_sizes().size());

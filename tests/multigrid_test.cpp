@@ -325,11 +325,18 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
   const Eigen::VectorXd mass = mass_diagonal(mesh)(free);
   const solvers::MultigridHierarchy restricted =
       solvers::restrict_hierarchy(hierarchy_of(GetParam()).prolongation, free);
+  // With the boundary correction: L_fk and the fixed vertices' masses.
+  const SpMat Lfk = submatrix(cotan_laplacian(mesh), free, known);
+  const Eigen::VectorXd mass_fixed = mass_diagonal(mesh)(known);
   solvers::register_linear_solver("mg-split-geo", [&](const LinearSolverOptions& o) {
-    return std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass, restricted);
+    auto s = std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass, restricted);
+    s->set_boundary(Lfk, mass_fixed);
+    return s;
   });
   solvers::register_linear_solver("mg-split-amg", [&](const LinearSolverOptions& o) {
-    return std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass);
+    auto s = std::make_unique<solvers::SplitBiLaplacianSolver>(o, K, mass);
+    s->set_boundary(Lfk, mass_fixed);
+    return s;
   });
   // Multigrid on Q_ff itself with the constant as the only near-null vector
   // converges slowly (150–1000 iterations; on camelhead the algebraic one
@@ -350,8 +357,8 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
     EXPECT_TRUE(r.converged) << backend;
     EXPECT_LE(r.relative_residual, kTol) << backend;
     EXPECT_LT(rel_error(X, Xref), 1e-4) << backend;
-    if (split) {
-      EXPECT_LE(r.iterations, 60) << backend << ": outer iterations";
+    if (split) {  // with the boundary correction: 10–14 on these meshes
+      EXPECT_LE(r.iterations, 20) << backend << ": outer iterations";
     }
   }
   solvers::unregister_linear_solver("mg-geo-test");
@@ -363,7 +370,8 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
 
 /// Iterations to 1e-8 on the 2.5k- and 10k-vertex planes.
 TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
-  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo, qff_near_null, qff_k_cycle;
+  std::vector<int> screened_amg, screened_geo, constrained_amg, split_geo, split_boundary,
+      qff_near_null, qff_k_cycle;
   for (int nx : {50, 100}) {
     const Mesh mesh = synth::plane({.nx = nx, .ny = nx});
     const MeshHierarchy h = build_hierarchy(mesh);
@@ -398,6 +406,19 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
     ASSERT_TRUE(split.last_report().converged);
     split_geo.push_back(split.last_report().iterations);
 
+    // The same with the boundary correction (L_fk and the fixed masses).
+    solvers::SplitBiLaplacianSolver corrected(tight(), K, mass_diagonal(mesh)(free),
+                                              solvers::restrict_hierarchy(h.prolongation, free));
+    corrected.set_boundary(submatrix(cotan_laplacian(mesh), free, known), mass_diagonal(mesh)(known));
+    corrected.compute(Q);
+    const Eigen::MatrixXd Xc = corrected.solve(Bf);
+    ASSERT_TRUE(corrected.last_report().converged);
+    EXPECT_GT(corrected.boundary_columns(), 0);
+    auto direct = solvers::make_linear_solver("cholmod");
+    direct->compute(Q);
+    EXPECT_LT(rel_error(Xc, direct->solve(Bf)), 1e-5);
+    split_boundary.push_back(corrected.last_report().iterations);
+
     MultigridSolver qff(tight(), {.pcg = true});
     qff.set_near_null_space(solvers::polynomial_near_null(positions(mesh, free), 1));
     qff.compute(Q);
@@ -420,6 +441,8 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
   check("screened mg-pcg/geo", screened_geo);
   check("constrained Lap amg", constrained_amg);
   check("bi-Lap split/geo", split_geo);
+  check("bi-Lap split/geo+boundary", split_boundary);
+  EXPECT_LT(split_boundary[1], split_geo[1]) << "the boundary correction saves outer iterations";
   check("bi-Lap Q_ff [1 x y z]", qff_near_null);
   check("bi-Lap Q_ff K-cycle", qff_k_cycle);
 }
@@ -590,6 +613,32 @@ TEST(Multigrid, SplitSolverReplacesTheRecurrenceResidual) {
   bad.residual_replacement = -1;
   EXPECT_THROW(solvers::SplitBiLaplacianSolver(tight(), K, mass, std::nullopt, bad),
                solvers::SolverError);
+  bad = {};
+  bad.boundary_aggregate = 0;
+  EXPECT_THROW(solvers::SplitBiLaplacianSolver(tight(), K, mass, std::nullopt, bad),
+               solvers::SolverError);
+  // set_boundary: the coupling's rows must be K's, one positive mass per
+  // fixed vertex.
+  const std::vector<int> known = fixed_set(mesh, 2);
+  const SpMat Lfk = submatrix(cotan_laplacian(mesh), free, known);
+  const Eigen::VectorXd mk = mass_diagonal(mesh)(known);
+  solvers::SplitBiLaplacianSolver s(tight(), K, mass);
+  EXPECT_THROW(s.set_boundary(SpMat(Lfk.topRows(10)), mk), solvers::SolverError);
+  EXPECT_THROW(s.set_boundary(Lfk, Eigen::VectorXd(mk.head(3))), solvers::SolverError);
+  Eigen::VectorXd negative = mk;
+  negative[0] = -1.0;
+  EXPECT_THROW(s.set_boundary(Lfk, negative), solvers::SolverError);
+  // Accepted after factor() too: the correction is built at once.
+  s.compute(Q);
+  const int plain = (s.solve(B), s.last_report().iterations);
+  s.set_boundary(Lfk, mk);
+  EXPECT_GT(s.boundary_columns(), 0);
+  const Eigen::MatrixXd Xb = s.solve(B);
+  EXPECT_TRUE(s.last_report().converged);
+  EXPECT_LT(rel_error(Xb, Xref), 1e-4);
+  EXPECT_LT(s.last_report().iterations, plain);
+  std::printf("[mg] split on plane100: %d outer iterations, %d with the boundary correction\n", plain,
+              s.last_report().iterations);
 }
 
 TEST(Multigrid, ParallelSmootherIsDeterministic) {

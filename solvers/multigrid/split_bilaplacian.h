@@ -35,6 +35,7 @@
 // inner_iterations() totals the inner PCG iterations of the last solve().
 // Errors (SolverError, "mg-split: ..."): K not square or not matching M_f,
 // M_f not finite and positive, a system whose size differs from K's.
+#include <Eigen/Cholesky>
 #include <memory>
 #include <optional>
 
@@ -60,6 +61,13 @@ struct SplitBiLaplacianOptions {
   /// (at 45k with inner tolerance 1e-6: 124 outer iterations without, 29
   /// with a period of 5). Must be >= 0.
   int residual_replacement = 5;
+  /// Boundary correction (set_boundary): fixed boundary vertices per
+  /// aggregate of the coarse boundary space (>= 1).
+  int boundary_aggregate = 8;
+  /// At most this many coarse boundary functions (aggregates grow beyond
+  /// boundary_aggregate to stay below it); each costs two inner solves in
+  /// the first factor() and 8 bytes per free unknown (>= 1).
+  int max_boundary_columns = 64;
 };
 
 class SplitBiLaplacianSolver final : public SpdSolverBase {
@@ -76,6 +84,26 @@ class SplitBiLaplacianSolver final : public SpdSolverBase {
   SplitBiLaplacianSolver& operator=(const SplitBiLaplacianSolver&) = delete;
 
   std::string name() const override { return "mg-split"; }
+
+  /// Boundary correction. Q_ff = K M_f⁻¹ K + L_fk M_k⁻¹ L_kf: the second
+  /// term, which Z = K⁻¹ M_f K⁻¹ misses, makes κ(Z Q_ff) grow like 1/h
+  /// (54 → 103 → 192 on camelhead from 11k to 181k), so the outer count
+  /// grows. Given L_fk (free rows × fixed columns, the Laplacian's coupling;
+  /// columns without entries are ignored) and the fixed vertices' masses
+  /// M_k, the fixed vertices next to free ones are grouped into aggregates
+  /// of boundary_aggregate neighbours (along the boundary: two share a free
+  /// neighbour), P their indicator vectors, and the preconditioner becomes
+  /// the exact inverse of Z⁻¹ + L_fk P (Pᵀ M_k P)⁻¹ Pᵀ L_kf (Woodbury):
+  ///     Ẑ r = Z r − W H⁻¹ Wᵀ r,  W = Z L_fk P,  H = Pᵀ L_kf W + Pᵀ M_k P.
+  /// That is SPD and between Z⁻¹ and Q_ff, so the smooth part of the
+  /// boundary term is resolved and the outer count stays flat (camelhead:
+  /// 9 → 10 → 10 outer iterations with exact inner solves). W is computed in
+  /// the first factor() after this call: 2 × columns inner solves, and W is
+  /// kept (columns × 8 bytes per free unknown). Throws SolverError when the
+  /// sizes disagree with K or a mass is not finite and positive.
+  void set_boundary(const SpMat& L_fk, const Eigen::VectorXd& mass_fixed);
+  /// Coarse boundary functions of the correction (0 without one).
+  Eigen::Index boundary_columns() const { return W_.cols(); }
   /// Inner mg-pcg iterations summed over the last solve().
   long long inner_iterations() const { return inner_iterations_; }
   /// The inner Laplacian solver (nullptr before the first factor()).
@@ -100,7 +128,18 @@ class SplitBiLaplacianSolver final : public SpdSolverBase {
   std::optional<MultigridHierarchy> hierarchy_;
   SplitBiLaplacianOptions split_;
   std::unique_ptr<MultigridSolver> inner_;
+  /// Z r (two inner solves), then the boundary correction when set.
+  Eigen::VectorXd precondition(const Eigen::VectorXd& r);
+  /// W and H's factor from the boundary coupling (first factor() after
+  /// set_boundary).
+  void build_boundary();
+
   SpMat Q_;
+  SpMat boundary_coupling_;         ///< L_fk P (free rows × aggregates)
+  Eigen::VectorXd boundary_mass_;   ///< Pᵀ M_k P (diagonal: aggregate masses)
+  Eigen::MatrixXd W_;               ///< Z L_fk P
+  Eigen::LLT<Eigen::MatrixXd> H_;   ///< H = Pᵀ L_kf W + Pᵀ M_k P
+  bool boundary_pending_ = false;
   long long inner_iterations_ = 0;
   std::vector<std::vector<double>> history_;
 };
