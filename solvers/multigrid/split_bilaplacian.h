@@ -24,6 +24,11 @@
 // preconditioner, and replaces its recurrence residual by the true one
 // every `residual_replacement` iterations.
 //
+// set_boundary(L_fk, M_k) adds a coarse boundary correction (Woodbury on
+// aggregates of the fixed vertices next to free ones) that removes the
+// smooth part of the boundary term: the outer count is then flat (camelhead
+// 10 → 10 → 10 from 11k to 181k, against 18 → 25 → 40 without).
+//
 // The solver reads Q (the matrix given to factor()) only for products; K and
 // M_f are fixed at construction, so factor() of a new Q with the same free
 // set reuses the inner hierarchy (built in the first factor()). Q must be
