@@ -53,15 +53,17 @@ void SplitBiLaplacianSolver::set_boundary(const SpMat& L_fk, const Eigen::Vector
   const auto r = static_cast<Eigen::Index>(active.size());
   std::vector<int> slot(static_cast<std::size_t>(U.cols()), -1);
   for (Eigen::Index a = 0; a < r; ++a) slot[static_cast<std::size_t>(active[a])] = static_cast<int>(a);
-  std::vector<std::vector<int>> by_row(static_cast<std::size_t>(U.rows()));
-  for (int j : active)
-    for (SpMat::InnerIterator it(U, j); it; ++it)
-      by_row[static_cast<std::size_t>(it.row())].push_back(slot[static_cast<std::size_t>(j)]);
+  const Eigen::SparseMatrix<double, Eigen::RowMajor> rows = U;  // a free vertex's fixed neighbours
   std::vector<std::vector<int>> neighbours(static_cast<std::size_t>(r));
-  for (const auto& row : by_row)
+  std::vector<int> row;
+  for (Eigen::Index i = 0; i < rows.outerSize(); ++i) {
+    row.clear();
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(rows, i); it; ++it)
+      row.push_back(slot[static_cast<std::size_t>(it.col())]);
     for (int a : row)
       for (int b : row)
         if (a != b) neighbours[static_cast<std::size_t>(a)].push_back(b);
+  }
   // Greedy breadth-first aggregates of `size` boundary vertices.
   const Eigen::Index size = std::max<Eigen::Index>(
       split_.boundary_aggregate, (r + split_.max_boundary_columns - 1) / split_.max_boundary_columns);
