@@ -599,10 +599,14 @@ TEST(Multigrid, SplitSolverReplacesTheRecurrenceResidual) {
     const Eigen::MatrixXd Xc = cut.solve(B.col(0));
     ASSERT_FALSE(cut.last_report().converged);
     const double last = cut.residual_history()[0].back();
-    const double truth = true_residual(Q, Xc, B.col(0));
-    std::printf("[mg] split, replacement every %d: after 6 iterations recurrence %.6e, true %.6e\n",
+    // The frame's true residual, from the solver's own copy of Q (the
+    // test's Q differs from it in the last bits: its upper triangle).
+    const double truth = cut.last_report().relative_residual;
+    EXPECT_NEAR(truth, true_residual(Q, Xc, B.col(0)), 1e-12 * truth);
+    std::printf("[mg] split, replacement every %d: after 6 iterations recurrence %.17e, true %.17e\n",
                 period, last, truth);
-    if (period > 0) EXPECT_NEAR(last, truth, 1e-12 * truth);
+    // Without replacement the recurrence is 5e-14 (relative) off here.
+    if (period > 0) EXPECT_NEAR(last, truth, 1e-15 * truth);
     solvers::SplitBiLaplacianSolver full(tight(), K, mass, std::nullopt, so);
     full.compute(Q);
     const Eigen::MatrixXd X = full.solve(B);
@@ -628,6 +632,9 @@ TEST(Multigrid, SplitSolverReplacesTheRecurrenceResidual) {
   Eigen::VectorXd negative = mk;
   negative[0] = -1.0;
   EXPECT_THROW(s.set_boundary(Lfk, negative), solvers::SolverError);
+  SpMat not_finite = Lfk;
+  not_finite.valuePtr()[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(s.set_boundary(not_finite, mk), solvers::SolverError);
   // Accepted after factor() too: the correction is built at once.
   s.compute(Q);
   const int plain = (s.solve(B), s.last_report().iterations);
@@ -855,6 +862,8 @@ TEST(Multigrid, SmallComponentsAreFactoredDirectly) {
   const SpMat A2 = 2.0 * A;
   s.factor(A2);
   EXPECT_EQ(s.analysis_count(), 1);
+  ASSERT_NE(s.direct_solver(), nullptr);
+  EXPECT_EQ(s.direct_solver()->analysis_count(), 1) << "the direct part re-analysed";
   const Eigen::MatrixXd X2 = s.solve(B);
   EXPECT_LT(rel_error(X2(small_rows, Eigen::all), 0.5 * Xref(small_rows, Eigen::all)), 1e-12);
   EXPECT_NEAR(s.last_report().relative_residual, true_residual(A2, X2, B), 1e-12);

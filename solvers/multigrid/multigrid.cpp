@@ -1017,8 +1017,8 @@ struct MultigridSolver::Impl {
   Eigen::SimplicialLLT<SpMat, Eigen::Lower> coarse;
   Index coarse_nnz = 0;
   /// Components factored directly (MultigridOptions::direct_component_size):
-  /// the last n_direct unknowns of the renumbering, their full matrix (for
-  /// the residuals) and their CHOLMOD factor (kept across factor() calls,
+  /// the last n_direct unknowns of the renumbering, their lower triangle
+  /// (for the residuals) and their CHOLMOD factor (kept across factor() calls,
   /// so a repeated pattern reuses its analysis).
   Index n_direct = 0;
   SpMat direct_A;
@@ -1027,35 +1027,46 @@ struct MultigridSolver::Impl {
   Index mg_rows() const { return levels.empty() ? 0 : levels.front().A.rows(); }
 
   /// A caller's column v in the solver's numbering, cut into the multigrid
-  /// part (mg, mg_rows()) and the direct part (direct, n_direct).
+  /// part (mg, mg_rows()) and the direct part (direct, n_direct); a null
+  /// part is skipped.
   template <class Column>
-  void gather(const Column& v, Eigen::VectorXd& mg, Eigen::VectorXd& direct) const {
+  void gather(const Column& v, Eigen::VectorXd* mg, Eigen::VectorXd* direct) const {
     const Index n_mg = mg_rows();
-    mg.resize(n_mg);
-    direct.resize(n_direct);
-    if (order.size() == 0) {
-      mg = v;
+    if (mg) mg->resize(n_mg);
+    if (direct) direct->resize(n_direct);
+    if (order.size() == 0) {  // no renumbering, so no direct part
+      if (mg) *mg = v;
       return;
     }
     const int* nw = order.indices().data();
     for (Index i = 0; i < v.size(); ++i) {
       const Index j = nw[i];
-      if (j < n_mg) mg[j] = v[i];
-      else direct[j - n_mg] = v[i];
+      if (j < n_mg) {
+        if (mg) (*mg)[j] = v[i];
+      } else if (direct) {
+        (*direct)[j - n_mg] = v[i];
+      }
     }
   }
-  /// The inverse of gather: the caller's column from the two parts.
+  /// The inverse of gather: the caller's column v from the multigrid part
+  /// (mg[j · mg_stride], a column of a row-major block or a vector) and the
+  /// direct part; the rows of a null part are left as they are.
   template <class Column>
-  void scatter(const Eigen::VectorXd& mg, const Eigen::VectorXd& direct, Column&& v) const {
+  void scatter(const double* mg, Index mg_stride, const double* direct, Column&& v) const {
     const Index n_mg = mg_rows();
     if (order.size() == 0) {
-      v = mg;
+      if (mg)
+        for (Index i = 0; i < v.size(); ++i) v[i] = mg[i * mg_stride];
       return;
     }
     const int* nw = order.indices().data();
     for (Index i = 0; i < v.size(); ++i) {
       const Index j = nw[i];
-      v[i] = j < n_mg ? mg[j] : direct[j - n_mg];
+      if (j < n_mg) {
+        if (mg) v[i] = mg[j * mg_stride];
+      } else if (direct) {
+        v[i] = direct[j - n_mg];
+      }
     }
   }
   double chebyshev_ratio = 30.0;
@@ -1425,6 +1436,8 @@ bool set_near_null_space(LinearSolver& solver, const Eigen::MatrixXd& near_null)
 
 Eigen::Index MultigridSolver::direct_unknowns() const { return impl_->n_direct; }
 
+const LinearSolver* MultigridSolver::direct_solver() const { return impl_->direct.get(); }
+
 std::vector<Eigen::Index> MultigridSolver::level_sizes() const {
   std::vector<Eigen::Index> s;
   for (const auto& L : impl_->levels) s.push_back(L.A.rows());
@@ -1502,13 +1515,14 @@ SpMat MultigridSolver::full_matrix(const SpMat& lower) {
     SpMat Ad = full_from_lower(lower, new_of_old, im.pool, parallel, n_mg, im.n_direct);
     if (!im.direct) im.direct = std::make_unique<CholmodSolver>(options());
     try {
-      im.direct->compute(Ad);
+      im.direct->factor(Ad);  // analyses only when the pattern changed
     } catch (const SolverError& e) {
       im.n_direct = 0;
       fail(std::string("directly factored components (") + std::to_string(Ad.rows()) +
            " unknowns): " + e.what());
     }
-    im.direct_A.swap(Ad);
+    SpMat lower_d = Ad.triangularView<Eigen::Lower>();  // what the residuals need
+    im.direct_A.swap(lower_d);
   }
   return full_from_lower(lower, new_of_old, im.pool, parallel, 0, n_mg);
 }
@@ -1625,11 +1639,11 @@ Eigen::MatrixXd MultigridSolver::own_residual(const Eigen::MatrixXd& B,
   Eigen::VectorXd x(n_mg), r(n_mg), xd(im.n_direct), rd(im.n_direct);
   for (Index c = 0; c < B.cols(); ++c) {  // one column at a time: O(n) extra memory
     // In the solver's numbering: r = P b − A (P x), returned as Pᵀ r.
-    im.gather(B.col(c), r, rd);
-    im.gather(X.col(c), x, xd);
+    im.gather(B.col(c), &r, &rd);
+    im.gather(X.col(c), &x, &xd);
     if (n_mg > 0) im.subtract_finest_product(x.data(), 1, r);
-    if (im.n_direct > 0) rd.noalias() -= im.direct_A * xd;
-    im.scatter(r, rd, R.col(c));
+    if (im.n_direct > 0) rd.noalias() -= im.direct_A.selfadjointView<Eigen::Lower>() * xd;
+    im.scatter(r.data(), 1, rd.data(), R.col(c));
   }
   return R;
 }
@@ -1645,17 +1659,17 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   history_.assign(static_cast<std::size_t>(B.cols()), {});
   report_.converged = true;
   report_.iterations = 0;
-  const bool permuted = im.order.size() > 0;
-  const int* nw = permuted ? im.order.indices().data() : nullptr;
   if (im.n_direct > 0) {
     // The directly factored components: one CHOLMOD solve of their rows
     // (the trailing unknowns of the solver's numbering).
     Eigen::MatrixXd Bd(im.n_direct, B.cols());
-    for (Index i = 0; i < B.rows(); ++i)
-      if (nw[i] >= n) Bd.row(nw[i] - n) = B.row(i);
+    Eigen::VectorXd d;
+    for (Index c = 0; c < B.cols(); ++c) {
+      im.gather(B.col(c), nullptr, &d);
+      Bd.col(c) = d;
+    }
     const Eigen::MatrixXd Xd = im.direct->solve(Bd);
-    for (Index i = 0; i < B.rows(); ++i)
-      if (nw[i] >= n) X.row(i) = Xd.row(nw[i] - n);
+    for (Index c = 0; c < B.cols(); ++c) im.scatter(nullptr, 0, Xd.col(c).data(), X.col(c));
     report_.converged = im.direct->last_report().converged;
     report_.iterations = 1;
   }
@@ -1663,11 +1677,9 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
   Impl::Level& F = im.levels.front();
   // The multigrid part, solved in the breadth-first numbering (its first n
   // unknowns), returned in the caller's.
-  auto column_of_B = [&](Index c) -> Eigen::VectorXd {
-    if (!permuted) return B.col(c);
-    Eigen::VectorXd v(n);
-    for (Index i = 0; i < B.rows(); ++i)
-      if (nw[i] < n) v[nw[i]] = B(i, c);
+  auto column_of_B = [&](Index c) {
+    Eigen::VectorXd v;
+    im.gather(B.col(c), &v, nullptr);
     return v;
   };
   // Columns with a zero right-hand side are exact at x = 0; the others are
@@ -1695,13 +1707,7 @@ Eigen::MatrixXd MultigridSolver::solve_factored(const Eigen::MatrixXd& B) {
       return history_[static_cast<std::size_t>(todo[first + c])];
     };
     auto store = [&](int c, const Block& x) {
-      const Index col = todo[first + c];
-      if (!permuted) {
-        X.col(col) = x.col(c);
-        return;
-      }
-      for (Index i = 0; i < X.rows(); ++i)
-        if (nw[i] < n) X(i, col) = x(nw[i], c);
+      im.scatter(x.data() + c, k, nullptr, X.col(todo[first + c]));
     };
     auto any_active = [&] {
       for (int c = 0; c < k; ++c)

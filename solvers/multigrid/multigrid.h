@@ -224,13 +224,18 @@ class MultigridSolver final : public SpdSolverBase {
   /// Unknowns of the last factor() in components factored directly
   /// (MultigridOptions::direct_component_size).
   Eigen::Index direct_unknowns() const;
+  /// The CHOLMOD solver of those components (nullptr without any). It is
+  /// kept across factor() calls and re-analyses only when their pattern
+  /// changes.
+  const LinearSolver* direct_solver() const;
   /// Σ nnz(A_l) / nnz(A_0) of the last factor().
   double operator_complexity() const;
   /// Bytes held by the factored hierarchy (matrices, prolongations, work
   /// vectors, coarsest factor; for directly factored components their
-  /// matrix, not CHOLMOD's factor). This is all the solver keeps of A: its
-  /// finest level (renumbered) also serves the frame's residuals, so no
-  /// separate copy of A's lower triangle is held.
+  /// lower triangle, which CHOLMOD's solver also holds with its factor,
+  /// neither counted). Of the multigrid part this is all the solver keeps
+  /// of A: its finest level (renumbered) also serves the frame's residuals,
+  /// so no separate copy of A's lower triangle is held.
   std::size_t memory_bytes() const;
   /// Wall-clock seconds of the last factor() (hierarchy + Galerkin + smoother
   /// setup + coarsest factorization).

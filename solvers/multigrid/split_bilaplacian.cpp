@@ -180,11 +180,10 @@ Eigen::MatrixXd SplitBiLaplacianSolver::solve_factored(const Eigen::MatrixXd& B)
       r_old = r;
       r.noalias() -= alpha * q;
       ++it;
-      if (split_.residual_replacement > 0 && it % split_.residual_replacement == 0) {
-        r = b - Q_ * x;  // keeps the recurrence from drifting off the true residual
-      }
+      const bool replace = split_.residual_replacement > 0 && it % split_.residual_replacement == 0;
+      if (replace) r = b - Q_ * x;  // keeps the recurrence from drifting off the true residual
       double rel = r.norm() / bn;
-      if (rel <= o.tolerance) {  // confirm with the true residual
+      if (rel <= o.tolerance && !replace) {  // confirm with the true residual
         r = b - Q_ * x;
         rel = r.norm() / bn;
       }
