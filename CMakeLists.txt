@@ -52,15 +52,22 @@ find_package(CGAL 5 REQUIRED)
 find_package(OpenEXR 3 REQUIRED)
 find_package(PNG REQUIRED)
 
+include(BlendLibrary)
 add_subdirectory(solvers)
 add_subdirectory(libblend)
 add_subdirectory(io)
+add_subdirectory(render)
 
 # Umbrella target: what find_package(libblend) consumers link.
 add_library(libblend INTERFACE)
 add_library(libblend::libblend ALIAS libblend)
-target_link_libraries(libblend INTERFACE blend_core blend_solvers blend_io)
+set(BLEND_LIBRARIES blend_solvers blend_core blend_pipeline blend_analysis blend_maps
+                    blend_merge blend_synth blend_io blend_render)
+target_link_libraries(libblend INTERFACE ${BLEND_LIBRARIES})
 
+if(BLEND_BUILD_EXPERIMENTS OR BLEND_BUILD_TESTS OR BLEND_BUILD_BENCH)
+  add_subdirectory(examples)
+endif()
 if(BLEND_BUILD_EXPERIMENTS)
   add_subdirectory(experiments)
 endif()
@@ -74,13 +81,13 @@ endif()
 
 # ---- install + package config ------------------------------------------------
 include(CMakePackageConfigHelpers)
-install(TARGETS blend_solvers blend_core blend_io libblend
+install(TARGETS ${BLEND_LIBRARIES} libblend
         EXPORT libblendTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-foreach(dir libblend solvers io)
+foreach(dir libblend solvers io render)
   install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/libblend/${dir}
           FILES_MATCHING PATTERN "*.h")
 endforeach()

@@ -29,8 +29,8 @@
 #include <vector>
 
 #include "bench/bench_support.h"
-#include "solvers/arap.h"
-#include "solvers/biharmonic.h"
+#include "solvers/deform/arap.h"
+#include "solvers/deform/biharmonic.h"
 
 namespace {
 

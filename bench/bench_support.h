@@ -31,11 +31,11 @@
 
 #include "io/atomic_file.h"
 #include "io/mesh_io.h"
-#include "libblend/fit.h"
-#include "libblend/mesh.h"
-#include "libblend/segment.h"
-#include "libblend/synth.h"
-#include "libblend/thinplate.h"
+#include "libblend/pipeline/fit.h"
+#include "libblend/core/mesh.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/synth/synth.h"
+#include "libblend/pipeline/thinplate.h"
 
 namespace blend::bench {
 

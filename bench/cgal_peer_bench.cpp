@@ -81,11 +81,11 @@
 #include <vector>
 
 #include "bench/bench_support.h"
-#include "libblend/geometry.h"
-#include "libblend/synth.h"
-#include "solvers/align.h"
-#include "solvers/arap.h"
-#include "solvers/arap_param.h"
+#include "libblend/core/geometry.h"
+#include "libblend/synth/synth.h"
+#include "libblend/pipeline/align.h"
+#include "solvers/deform/arap.h"
+#include "solvers/deform/arap_param.h"
 
 namespace {
 

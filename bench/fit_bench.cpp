@@ -1,4 +1,4 @@
-// The whole fit (libblend/fit.h: placement, region, both parameterizations,
+// The whole fit (libblend/pipeline/fit.h: placement, region, both parameterizations,
 // alignment, mapping) of a flat thin-plate of n vertices onto a cylinder
 // whose resolution matches the thin-plate's, n ≈ 10k and 100k (1M with
 // BLEND_BENCH_LARGE=1). Counters give the per-stage seconds of the last run.
@@ -15,8 +15,8 @@
 #include <string>
 
 #include "bench/bench_support.h"
-#include "libblend/fit.h"
-#include "libblend/synth.h"
+#include "libblend/pipeline/fit.h"
+#include "libblend/synth/synth.h"
 
 namespace {
 

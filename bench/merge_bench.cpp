@@ -1,5 +1,5 @@
 // Merging the blended patch into the base (stage 9): stitch
-// (libblend/merge_stitch.h) and morph (libblend/merge_morph.h), for generated
+// (libblend/merge/stitch.h) and morph (libblend/merge/morph.h), for generated
 // flat bump patches of about 10k and 100k vertices (1M with
 // BLEND_BENCH_LARGE=1) transferred onto generated open cylinders (radius 1,
 // height 3) of about the same vertex count. The patch (side 1, tangent to
@@ -31,10 +31,10 @@
 #include <vector>
 
 #include "bench/bench_support.h"
-#include "libblend/merge_morph.h"
-#include "libblend/merge_stitch.h"
-#include "libblend/synth.h"
-#include "libblend/transfer.h"
+#include "libblend/merge/morph.h"
+#include "libblend/merge/stitch.h"
+#include "libblend/synth/synth.h"
+#include "libblend/pipeline/transfer.h"
 
 namespace {
 

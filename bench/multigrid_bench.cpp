@@ -42,12 +42,12 @@
 #include <string>
 
 #include "bench/bench_support.h"
-#include "libblend/geometry.h"
-#include "libblend/hierarchy.h"
-#include "libblend/laplacian.h"
-#include "libblend/synth.h"
-#include "libblend/topology.h"
-#include "solvers/linear_solver.h"
+#include "libblend/core/geometry.h"
+#include "libblend/core/hierarchy.h"
+#include "libblend/core/laplacian.h"
+#include "libblend/synth/synth.h"
+#include "libblend/core/topology.h"
+#include "solvers/linear/linear_solver.h"
 #include "solvers/multigrid/multigrid.h"
 #include "solvers/multigrid/split_bilaplacian.h"
 

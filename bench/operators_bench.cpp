@@ -2,7 +2,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench/bench_support.h"
-#include "libblend/laplacian.h"
+#include "libblend/core/laplacian.h"
 
 namespace {
 

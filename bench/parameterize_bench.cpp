@@ -1,4 +1,4 @@
-// ARAP parameterization (solvers/arap_param.h) on camelhead.off
+// ARAP parameterization (solvers/deform/arap_param.h) on camelhead.off
 // Loop-subdivided 0–2 times (11k, 45k, 181k vertices): Tutte
 // initialisation, precompute (frames, stiffness, analysis + factorization)
 // and one local-global iteration (local step + 2-column back-substitution +
@@ -18,8 +18,8 @@
 #include <benchmark/benchmark.h>
 
 #include "bench/bench_support.h"
-#include "libblend/mesh.h"
-#include "solvers/arap_param.h"
+#include "libblend/core/mesh.h"
+#include "solvers/deform/arap_param.h"
 
 namespace {
 

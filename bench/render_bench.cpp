@@ -1,4 +1,4 @@
-// The software renderer (io/render.h) on a generated torus of about 10k,
+// The software renderer (render/render.h) on a generated torus of about 10k,
 // 100k and 1M triangles, default options (800×600, supersample 2, so
 // 1600×1200 samples), plain grey and with a per-vertex scalar + wireframe;
 // plus write_png of the resulting image. The mesh is built once per size
@@ -18,8 +18,8 @@
 #include <map>
 #include <memory>
 
-#include "io/render.h"
-#include "libblend/mesh.h"
+#include "render/render.h"
+#include "libblend/core/mesh.h"
 
 namespace {
 

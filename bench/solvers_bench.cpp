@@ -4,9 +4,9 @@
 #include <benchmark/benchmark.h>
 
 #include "bench/bench_support.h"
-#include "libblend/geometry.h"
-#include "libblend/laplacian.h"
-#include "solvers/linear_solver.h"
+#include "libblend/core/geometry.h"
+#include "libblend/core/laplacian.h"
+#include "solvers/linear/linear_solver.h"
 
 namespace {
 

@@ -41,17 +41,17 @@
 
 #include "bench/bench_support.h"
 #include "bench/heap_stats.h"
-#include "libblend/fit.h"
-#include "libblend/geometry.h"
-#include "libblend/mapping.h"
-#include "libblend/parameterize.h"
-#include "libblend/placement.h"
-#include "libblend/reconstruct.h"
-#include "libblend/region.h"
-#include "libblend/segment.h"
-#include "libblend/spatial.h"
-#include "libblend/thinplate.h"
-#include "solvers/align.h"
+#include "libblend/pipeline/fit.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/mapping.h"
+#include "libblend/pipeline/parameterize.h"
+#include "libblend/pipeline/placement.h"
+#include "libblend/pipeline/reconstruct.h"
+#include "libblend/pipeline/region.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/core/spatial.h"
+#include "libblend/pipeline/thinplate.h"
+#include "libblend/pipeline/align.h"
 
 namespace {
 

@@ -13,9 +13,9 @@
 #include <map>
 
 #include "bench/bench_support.h"
-#include "libblend/segment.h"
-#include "libblend/synth.h"
-#include "libblend/thinplate.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/synth/synth.h"
+#include "libblend/pipeline/thinplate.h"
 
 namespace {
 

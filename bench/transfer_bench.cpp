@@ -1,4 +1,4 @@
-// The whole transfer (libblend/transfer.h: segment → thin-plate → fit →
+// The whole transfer (libblend/pipeline/transfer.h: segment → thin-plate → fit →
 // reconstruct) of the generated pipeline problem of bench/bench_support.h
 // (a flat bump patch tangent to a cylinder base of about as many vertices,
 // wrapped over ~57°), at 10,000 and 100,489 patch vertices (1M with
@@ -37,8 +37,8 @@
 
 #include "bench/bench_support.h"
 #include "bench/heap_stats.h"
-#include "libblend/reconstruct.h"
-#include "libblend/transfer.h"
+#include "libblend/pipeline/reconstruct.h"
+#include "libblend/pipeline/transfer.h"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "libblend/mesh.h"
+#include "libblend/core/mesh.h"
 
 namespace blend::cli {
 

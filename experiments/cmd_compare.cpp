@@ -1,6 +1,6 @@
 // blend compare: runs the transfer with several reconstruction methods on
 // the same inputs and prints one table of run time and distortion metrics
-// (libblend/metrics.h, docs/metrics.md).
+// (libblend/analysis/metrics.h, docs/metrics.md).
 // GCC 12 reports a false -Wmaybe-uninitialized inside the options aggregates
 // (as in cmd_transfer.cpp).
 #if defined(__GNUC__) && !defined(__clang__)
@@ -17,9 +17,9 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/references.h"
-#include "libblend/errors.h"
-#include "libblend/metrics.h"
-#include "libblend/transfer.h"
+#include "libblend/core/errors.h"
+#include "libblend/analysis/metrics.h"
+#include "libblend/pipeline/transfer.h"
 
 namespace blend::cli {
 

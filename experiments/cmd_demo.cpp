@@ -1,7 +1,7 @@
 // blend demo [--out DIR]: the embedded default. Generates a turbine-blade
 // base, a bump patch and a scratch patch placed just off its leading edge at
 // mid-span, runs the full transfer (segment → thin-plate → fit → reconstruct,
-// libblend/transfer.h) of each — the paper's figures 17 (bumps bent around
+// libblend/pipeline/transfer.h) of each — the paper's figures 17 (bumps bent around
 // the leading edge) and 18 (scratches bending around it) — and writes the
 // inputs, the blended patches and a JSON manifest (inputs, options, version,
 // outputs with sha256, per-stage seconds, diagnostics).
@@ -12,6 +12,7 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
 #include <cmath>
+#include <Eigen/Geometry>
 #include <filesystem>
 
 #include "experiments/cli.h"
@@ -19,9 +20,9 @@
 #include "experiments/synth_cli.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
-#include "libblend/geometry.h"
-#include "libblend/transfer.h"
-#include "libblend/validate.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/transfer.h"
+#include "libblend/core/validate.h"
 
 namespace blend::cli {
 

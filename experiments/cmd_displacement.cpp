@@ -17,11 +17,11 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/sha256.h"
-#include "libblend/displacement.h"
-#include "libblend/errors.h"
-#include "libblend/geometry.h"
-#include "libblend/segment.h"
-#include "libblend/thinplate.h"
+#include "libblend/maps/displacement.h"
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/pipeline/thinplate.h"
 
 namespace blend::cli {
 

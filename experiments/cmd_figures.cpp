@@ -6,7 +6,7 @@
 
 #include "experiments/cli.h"
 #include "experiments/figures.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::cli {
 

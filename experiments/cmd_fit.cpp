@@ -7,8 +7,8 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/references.h"
-#include "libblend/errors.h"
-#include "libblend/fit.h"
+#include "libblend/core/errors.h"
+#include "libblend/pipeline/fit.h"
 
 namespace blend::cli {
 

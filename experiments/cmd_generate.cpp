@@ -2,7 +2,7 @@
 #include "experiments/cli.h"
 #include "experiments/synth_cli.h"
 #include "io/mesh_io.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::cli {
 

@@ -3,8 +3,8 @@
 
 #include "experiments/cli.h"
 #include "io/mesh_io.h"
-#include "libblend/geometry.h"
-#include "libblend/validate.h"
+#include "libblend/core/geometry.h"
+#include "libblend/core/validate.h"
 
 namespace blend::cli {
 

@@ -1,5 +1,5 @@
 // blend quality MESH [--against PATCH] [--json]: the mesh-quality report
-// (libblend/quality.h) and, with --against, the distance between PATCH and
+// (libblend/analysis/quality.h) and, with --against, the distance between PATCH and
 // the part of MESH over it.
 #include <cstdio>
 #include <iostream>
@@ -9,7 +9,7 @@
 #include "experiments/cli.h"
 #include "experiments/quality_report.h"
 #include "io/mesh_io.h"
-#include "libblend/geometry.h"
+#include "libblend/core/geometry.h"
 
 namespace blend {
 

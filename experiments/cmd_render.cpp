@@ -1,5 +1,5 @@
 // blend render MESH... --out IMG.png: headless PNG image of one or more
-// meshes (io/render.h, docs/rendering.md).
+// meshes (render/render.h, docs/rendering.md).
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -10,8 +10,8 @@
 
 #include "experiments/cli.h"
 #include "io/mesh_io.h"
-#include "io/render.h"
-#include "libblend/errors.h"
+#include "render/render.h"
+#include "libblend/core/errors.h"
 
 namespace blend::cli {
 

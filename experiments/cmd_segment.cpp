@@ -12,9 +12,9 @@
 #include "experiments/cli.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
-#include "libblend/errors.h"
-#include "libblend/segment.h"
-#include "libblend/thinplate.h"
+#include "libblend/core/errors.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/pipeline/thinplate.h"
 
 namespace blend::cli {
 

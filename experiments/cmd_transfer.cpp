@@ -1,7 +1,7 @@
 // blend transfer: the whole pipeline (segment → thin-plate → placement →
-// region → parameterize → align → map → reconstruct), libblend/transfer.h,
-// optionally merged into the base (--merge stitch|morph: libblend/merge_stitch.h,
-// libblend/merge_morph.h). See docs/transfer.md and docs/morph.md.
+// region → parameterize → align → map → reconstruct), libblend/pipeline/transfer.h,
+// optionally merged into the base (--merge stitch|morph: libblend/merge/stitch.h,
+// libblend/merge/morph.h). See docs/transfer.md and docs/morph.md.
 //
 // GCC 12 reports a false -Wmaybe-uninitialized inside OpenMesh's
 // PropertyT<Vec3uc>::push_back, instantiated by request_vertex_colors().
@@ -20,12 +20,12 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/references.h"
-#include "libblend/errors.h"
-#include "libblend/merge_morph.h"
-#include "libblend/merge_stitch.h"
-#include "libblend/metrics.h"
-#include "libblend/quality.h"
-#include "libblend/transfer.h"
+#include "libblend/core/errors.h"
+#include "libblend/merge/morph.h"
+#include "libblend/merge/stitch.h"
+#include "libblend/analysis/metrics.h"
+#include "libblend/analysis/quality.h"
+#include "libblend/pipeline/transfer.h"
 
 namespace blend::cli {
 
@@ -483,7 +483,7 @@ void add_transfer(CLI::App& app, Run& run) {
         j["timings"] = timer.to_json();
         j["diagnostics"] = transfer_diagnostics_json(r);
         if (merging) j["merge"] = merged.report;
-        // Distortion metrics (libblend/metrics.h, docs/metrics.md); a
+        // Distortion metrics (libblend/analysis/metrics.h, docs/metrics.md); a
         // failure to measure is reported, not fatal: P′ is already written.
         try {
           j["metrics"] = distortion_json(measure_distortion(

@@ -9,6 +9,7 @@
 #include "experiments/figures.h"
 
 #include <unistd.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <chrono>
@@ -25,10 +26,10 @@
 #include "io/atomic_file.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
-#include "libblend/errors.h"
-#include "libblend/geometry.h"
-#include "libblend/region.h"
-#include "solvers/arap.h"
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/region.h"
+#include "solvers/deform/arap.h"
 
 namespace blend::cli::figures {
 
@@ -462,7 +463,7 @@ std::string names_line() {
 }
 
 // <source root>: the nearest ancestor of the running program that holds
-// the sources (libblend/mesh.h, experiments/figures.cpp): a build tree inside
+// the sources (libblend/core/mesh.h, experiments/figures.cpp): a build tree inside
 // the checkout.
 fs::path source_root() {
   std::error_code ec;

@@ -8,12 +8,12 @@
 #include <cmath>
 
 #include "experiments/figures_support.h"
-#include "libblend/errors.h"
-#include "libblend/geometry.h"
-#include "libblend/merge_morph.h"
-#include "libblend/merge_stitch.h"
-#include "libblend/quality.h"
-#include "libblend/segment.h"
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/merge/morph.h"
+#include "libblend/merge/stitch.h"
+#include "libblend/analysis/quality.h"
+#include "libblend/pipeline/segment.h"
 
 namespace blend::cli::figures {
 

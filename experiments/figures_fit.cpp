@@ -11,10 +11,10 @@
 #include <map>
 
 #include "experiments/figures_support.h"
-#include "libblend/errors.h"
-#include "libblend/geometry.h"
-#include "libblend/parameterize.h"
-#include "libblend/placement.h"
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/parameterize.h"
+#include "libblend/pipeline/placement.h"
 
 namespace blend::cli::figures {
 

@@ -5,15 +5,16 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
 #include <algorithm>
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "experiments/figures_support.h"
-#include "libblend/errors.h"
-#include "libblend/geometry.h"
-#include "libblend/segment.h"
-#include "libblend/thinplate.h"
-#include "libblend/topology.h"
-#include "solvers/biharmonic.h"
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/pipeline/thinplate.h"
+#include "libblend/core/topology.h"
+#include "solvers/deform/biharmonic.h"
 
 namespace blend::cli::figures {
 

@@ -10,8 +10,8 @@
 #include <map>
 
 #include "experiments/figures_support.h"
-#include "libblend/errors.h"
-#include "libblend/geometry.h"
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
 
 namespace blend::cli::figures {
 

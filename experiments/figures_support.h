@@ -7,7 +7,7 @@
 // Determinism: every number that goes into a CSV is written with
 // fmt() (%.6g); scenes are generated from fixed seeds; the transfers run
 // with a fixed thread count (the stages' results do not depend on it, see
-// solvers/arap.h) and no timing enters a CSV — wall times go to the
+// solvers/deform/arap.h) and no timing enters a CSV — wall times go to the
 // manifest and timings.csv only.
 #include <Eigen/Core>
 #include <filesystem>
@@ -21,11 +21,11 @@
 
 #include "experiments/cli.h"
 #include "experiments/figures.h"
-#include "io/render.h"
-#include "libblend/mesh.h"
-#include "libblend/metrics.h"
-#include "libblend/synth.h"
-#include "libblend/transfer.h"
+#include "render/render.h"
+#include "libblend/core/mesh.h"
+#include "libblend/analysis/metrics.h"
+#include "libblend/synth/synth.h"
+#include "libblend/pipeline/transfer.h"
 
 namespace blend::cli::figures {
 

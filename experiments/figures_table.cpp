@@ -1,5 +1,5 @@
 // The results table of `blend figures`: reconstruction methods × patches ×
-// bases with the distortion metrics of libblend/metrics.h (docs/metrics.md),
+// bases with the distortion metrics of libblend/analysis/metrics.h (docs/metrics.md),
 // as results.csv (every column) and results.md (the main columns and a
 // summary of ARAP's tilt against biharmonic's). Run times are a column of
 // results.md (and in DIR/timings.csv and the manifest), never of
@@ -13,7 +13,7 @@
 
 #include "experiments/figures_support.h"
 #include "io/atomic_file.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::cli::figures {
 

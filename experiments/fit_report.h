@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "libblend/fit.h"
+#include "libblend/pipeline/fit.h"
 
 namespace blend::cli {
 

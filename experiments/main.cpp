@@ -4,8 +4,9 @@
 #include <exception>
 #include <iostream>
 
+#include "examples/laplacian_coords_method.h"
 #include "experiments/cli.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 // OpenBLAS (CHOLMOD's BLAS when libblend is built against it) starts one
 // thread per core. Its idle threads spin and compete with libblend's own
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
   using namespace blend::cli;
   if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
     openblas_set_num_threads(1);
+  blend::examples::register_laplacian_coords_method();
   CLI::App app{"blend: transfer localized surface detail from a patch onto a base mesh"};
   app.require_subcommand(1);
   app.set_version_flag("--version", version());

@@ -3,7 +3,7 @@
 // the other subcommands that report mesh quality.
 #include <nlohmann/json.hpp>
 
-#include "libblend/quality.h"
+#include "libblend/analysis/quality.h"
 
 namespace blend {
 

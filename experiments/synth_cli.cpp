@@ -4,7 +4,7 @@
 
 #include "io/json_io.h"
 #include "io/mesh_io.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::cli {
 

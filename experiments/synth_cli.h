@@ -1,11 +1,11 @@
 #pragma once
 // Synthetic inputs for the blend program (generate, demo): the command-line
-// view of libblend/synth.h and the writer of a patch with its ground truth.
+// view of libblend/synth/synth.h and the writer of a patch with its ground truth.
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "libblend/synth.h"
+#include "libblend/synth/synth.h"
 
 namespace blend::cli {
 

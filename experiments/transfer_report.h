@@ -3,7 +3,7 @@
 // with blend demo.
 #include <nlohmann/json.hpp>
 
-#include "libblend/transfer.h"
+#include "libblend/pipeline/transfer.h"
 
 namespace blend::cli {
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <system_error>
 
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::io {
 namespace fs = std::filesystem;

@@ -19,7 +19,7 @@
 #include <system_error>
 
 #include "io/atomic_file.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::io {
 

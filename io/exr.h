@@ -1,7 +1,7 @@
 #pragma once
 // OpenEXR files: float images with named channels and typed header
 // attributes (ExrImage), and libblend's displacement maps on top of them
-// (libblend/displacement.h has the layout, frame and units; docs/
+// (libblend/maps/displacement.h has the layout, frame and units; docs/
 // displacement-maps.md the file format).
 //
 // Displacement map files. One scan-line part, ZIP-compressed (lossless),
@@ -36,7 +36,7 @@
 
 #include <Eigen/Core>
 
-#include "libblend/displacement.h"
+#include "libblend/maps/displacement.h"
 
 namespace blend::io {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <system_error>
 
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::io::detail {
 namespace {

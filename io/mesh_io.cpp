@@ -6,7 +6,7 @@
 
 // OpenMesh IO must be included before any mesh type header in this
 // translation unit (it registers the readers/writers and the importer and
-// exporter templates); io/mesh_io.h pulls in libblend/mesh.h.
+// exporter templates); io/mesh_io.h pulls in libblend/core/mesh.h.
 #include <OpenMesh/Core/IO/MeshIO.hh>
 
 #include "io/mesh_io.h"
@@ -25,7 +25,7 @@
 
 #include "io/atomic_file.h"
 #include "io/mesh_formats.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::io {
 namespace fs = std::filesystem;

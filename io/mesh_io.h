@@ -77,7 +77,7 @@
 #include <string>
 #include <vector>
 
-#include "libblend/mesh.h"
+#include "libblend/core/mesh.h"
 
 namespace blend::io {
 

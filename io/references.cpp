@@ -1,7 +1,7 @@
 #include "io/references.h"
 
 #include "io/json_io.h"
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::io {
 

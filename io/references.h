@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "libblend/placement.h"
+#include "libblend/pipeline/placement.h"
 
 namespace blend::io {
 

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "libblend/errors.h"
+#include "libblend/core/errors.h"
 
 namespace blend::io {
 

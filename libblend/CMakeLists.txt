@@ -1,11 +1,26 @@
-# Geometry on OpenMesh: mesh type, operators, pipeline stages, synthetic data.
-file(GLOB BLEND_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(blend_core ${BLEND_CORE_SOURCES})
-add_library(libblend::blend_core ALIAS blend_core)
-target_include_directories(blend_core PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/libblend>)
-target_link_libraries(blend_core PUBLIC blend_solvers OpenMeshCore OpenMeshTools Eigen3::Eigen
-                      PRIVATE Threads::Threads CGAL::CGAL)
+# Geometry on OpenMesh, one library per room (docs/architecture.md).
+find_package(Ceres REQUIRED)
+
+# core/: the mesh type, validation, topology, operators, spatial queries.
+blend_add_library(blend_core libblend/core
+  PUBLIC blend_solvers OpenMeshCore OpenMeshTools Eigen3::Eigen
+  PRIVATE Threads::Threads)
 target_compile_definitions(blend_core PUBLIC _USE_MATH_DEFINES)
-target_compile_options(blend_core PRIVATE -Wall -Wextra)
+
+# pipeline/: the transfer's stages, from segmentation to reconstruction.
+blend_add_library(blend_pipeline libblend/pipeline
+  PUBLIC blend_core PRIVATE Threads::Threads Ceres::ceres)
+
+# analysis/: distortion metrics and the mesh-quality report.
+blend_add_library(blend_analysis libblend/analysis
+  PUBLIC blend_pipeline PRIVATE CGAL::CGAL)
+
+# maps/: the detail layer as a displacement map.
+blend_add_library(blend_maps libblend/maps PUBLIC blend_pipeline)
+
+# merge/: one mesh out (stitching, morphing).
+blend_add_library(blend_merge libblend/merge
+  PUBLIC blend_pipeline blend_analysis PRIVATE CGAL::CGAL)
+
+# synth/: generated bases and patches with ground truth.
+blend_add_library(blend_synth libblend/synth PUBLIC blend_core)

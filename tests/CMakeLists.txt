@@ -1,34 +1,38 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test executable per *_test.cpp: one algorithm, one test file.
-file(GLOB BLEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# One test executable per room (tests/ROOM/*_test.cpp → ROOM_tests), one
+# test file per algorithm inside it: few executables to link.
 add_library(blend_test_support STATIC test_support.cpp)
-target_link_libraries(blend_test_support PUBLIC libblend GTest::gtest)
+target_link_libraries(blend_test_support PUBLIC libblend blend_examples GTest::gtest)
 target_compile_definitions(blend_test_support PUBLIC
   BLEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BLEND_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
-foreach(src ${BLEND_TEST_SOURCES})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
+file(GLOB BLEND_TEST_ROOMS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${BLEND_TEST_ROOMS})
+  if(NOT IS_DIRECTORY ${dir})
+    continue()
+  endif()
+  get_filename_component(room ${dir} NAME)
+  file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*_test.cpp)
+  if(NOT srcs)
+    continue()
+  endif()
+  set(name ${room}_tests)
+  add_executable(${name} ${srcs})
   target_link_libraries(${name} PRIVATE blend_test_support GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "BLEND_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# The CLI tests run the blend program.
+if(TARGET cli_tests AND TARGET blend)
+  add_dependencies(cli_tests blend)
+endif()
 
 # find_package(libblend) from an installed tree (cmake --install).
 add_test(NAME install_consumer
          COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
-
-# The CLI tests (cli_*_test.cpp) run the blend program.
-if(TARGET blend)
-  foreach(src ${BLEND_TEST_SOURCES})
-    get_filename_component(name ${src} NAME_WE)
-    if(name MATCHES "^cli_")
-      add_dependencies(${name} blend)
-    endif()
-  endforeach()
-endif()

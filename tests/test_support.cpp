@@ -1,6 +1,7 @@
 #include "tests/test_support.h"
 
 #include <array>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <sys/wait.h>

@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-#include "libblend/mesh.h"
+#include "libblend/core/mesh.h"
 
 namespace blend::test {
 

@@ -12,7 +12,7 @@
 
 #include <sys/mman.h>
 
-#include "solvers/cholmod_solver.h"
+#include "solvers/linear/cholmod_solver.h"
 
 namespace blend::solvers {
 

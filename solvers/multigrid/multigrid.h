@@ -14,7 +14,7 @@
 // Cholesky solve on the coarsest level. The prolongations come from one of:
 //
 //   * geometry: a MultigridHierarchy handed to the constructor, e.g.
-//     blend::build_hierarchy() (libblend/hierarchy.h: mesh decimation plus
+//     blend::build_hierarchy() (libblend/core/hierarchy.h: mesh decimation plus
 //     barycentric prolongation by projection, in the spirit of Liu et al.
 //     2021 and Wiersma et al. 2023). Its finest size must equal the system
 //     size; for a system restricted to free unknowns (Dirichlet constraints)
@@ -62,7 +62,7 @@
 #include <string>
 #include <vector>
 
-#include "solvers/spd_solver_base.h"
+#include "solvers/linear/spd_solver_base.h"
 
 namespace blend::solvers {
 

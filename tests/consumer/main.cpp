@@ -1,9 +1,9 @@
 // Links against the installed libblend and checks one property end to end:
 // the cotangent Laplacian of a generated mesh annihilates constants, and a
 // solver backend from the installed solver layer solves a system with it.
-#include <libblend/laplacian.h>
-#include <libblend/mesh.h>
-#include <solvers/linear_solver.h>
+#include <libblend/core/laplacian.h>
+#include <libblend/core/mesh.h>
+#include <solvers/linear/linear_solver.h>
 
 #include <cstdio>
 

@@ -1,0 +1,106 @@
+#pragma once
+// Fitting the thin-plate onto the base (paper §3.2, figures 9–12; DESIGN.md
+// stages 3–7): placement references → base region → ARAP parameterization of
+// thin-plate and region → 2-D alignment → barycentric mapping. The result is
+// the fitted thin-plate 𝒫′: the thin-plate's connectivity with every vertex
+// on the base surface.
+//
+// Automatic growth: when aligned thin-plate vertices fall outside the region's
+// UV map, the region is grown (rings × grow_factor, or the geodesic radius ×
+// grow_factor) and the region is flattened, aligned and mapped again, at most
+// max_growths times; FitResult::region_growths says how many it took. Still
+// outside after that: InvalidInput with the count.
+//
+// Orientation: when the patch's normals face away from the base's at the
+// references (mean cosine < 0), the thin-plate's faces are reversed before
+// flattening, so that its UV map is not the mirror image of the region's;
+// FitResult::patch_flipped says so and `fitted` carries the reversed faces.
+//
+// Errors carry the stage's name: "placement: ...", "region: ...",
+// "parameterize (patch): ...", "align: ...", "map: ...".
+#include <string>
+#include <vector>
+
+#include "libblend/pipeline/mapping.h"
+#include "libblend/core/mesh.h"
+#include "libblend/pipeline/parameterize.h"
+#include "libblend/pipeline/placement.h"
+#include "libblend/pipeline/region.h"
+#include "libblend/pipeline/align.h"
+
+namespace blend {
+
+enum class AlignMethod {
+  Procrustes,  ///< closed-form rigid (the paper)
+  Ceres,       ///< solvers::align_2d with options.align (scale / stretch / warp, robust loss)
+};
+
+struct FitOptions {
+  /// Used when no references are given.
+  AutoReferenceOptions auto_references{};
+  /// Region method; for Geodesic the radius is set from the thin-plate (see
+  /// geodesic_margin), for Rings `region.rings` is the starting ring count.
+  RegionOptions region{};
+  /// Geodesic radius = (1 + margin) × the thin-plate's largest edge-path
+  /// distance from its reference vertices.
+  double geodesic_margin = 0.25;
+  /// Geodesic only: seed the region from the thin-plate's footprint (the
+  /// nearest base vertex of every thin-plate vertex, plus the references'
+  /// seeds), each with radius footprint_margin × the thin-plate's bounding-box
+  /// diagonal, instead of from the references alone. The region then hugs the
+  /// patch (references clustered along a line of contact otherwise give a
+  /// region several times the footprint); where the projection underestimates
+  /// the wrapped extent (a flat patch on a curved base) automatic growth
+  /// makes up for it.
+  bool footprint_region = true;
+  double footprint_margin = 0.1;
+  int max_growths = 4;
+  double grow_factor = 1.5;
+  /// Options of both flattenings. LSCM start for the base region (exact for
+  /// developable pieces, so ARAP needs few iterations; falls back to Tutte
+  /// when it flips a triangle); Anderson-accelerated ARAP iterations
+  /// (history 5; docs/parameterization.md), anderson = 0 for the plain ones.
+  ParameterizeOptions parameterize{.arap = {.init = solvers::ArapInit::lscm, .anderson = 5}};
+  /// The thin-plate's start, replacing parameterize.arap.init for it: the
+  /// projection onto its least-squares plane (a thin-plate is nearly flat,
+  /// so this is nearly an isometry and costs no linear solve; it falls back
+  /// to LSCM, then Tutte, if a triangle flips). At 1M vertices it saves the
+  /// LSCM factorization of a 2n × 2n system (docs/fitting.md).
+  solvers::ArapInit patch_init = solvers::ArapInit::plane;
+  AlignMethod align_method = AlignMethod::Procrustes;
+  solvers::AlignOptions align{};
+  MapOptions map{};
+};
+
+struct FitTimings {
+  double placement = 0, region = 0, parameterize_patch = 0, parameterize_region = 0, align = 0,
+         map = 0, total = 0;
+};
+
+struct FitResult {
+  Mesh fitted;                       ///< 𝒫′ (thin-plate connectivity, on the base)
+  std::vector<Reference> references;
+  bool auto_references = false;
+  bool patch_flipped = false;
+  Region region;
+  int region_growths = 0;
+  double region_radius = 0.0;        ///< geodesic radius used (Geodesic)
+  int region_rings = 0;              ///< rings used (Rings)
+  ParameterizeResult patch_uv, region_uv;
+  MatX2 aligned_uv;                  ///< 𝒫′_uv (thin-plate UV after alignment)
+  solvers::AlignResult alignment;    ///< Procrustes results are reported in the same form
+  MapResult map;
+  FitTimings seconds;
+};
+
+/// Fits `thin_plate` onto `base`. `references` empty: automatic ones
+/// (options.auto_references). The thin-plate must be a topological disk;
+/// the base a valid manifold mesh.
+FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base,
+                         std::vector<Reference> references = {},
+                         const FitOptions& options = {});
+
+/// Reverses every face's vertex order (same vertices).
+Mesh reversed_faces(const Mesh& mesh);
+
+}  // namespace blend

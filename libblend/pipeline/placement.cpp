@@ -1,0 +1,102 @@
+#include "libblend/pipeline/placement.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/core/spatial.h"
+
+namespace blend {
+
+std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
+                                       const AutoReferenceOptions& options) {
+  if (options.k < 2)
+    throw InvalidInput("auto references: k must be at least 2, got " + std::to_string(options.k));
+  if (patch.n_vertices() == 0 || base.n_vertices() == 0)
+    throw InvalidInput("auto references: empty patch or base");
+  const PointTree tree(points(base));
+  const auto P = points(patch);
+  struct Pair {
+    double d2;
+    int p, b;
+  };
+  std::vector<Pair> pairs(static_cast<size_t>(P.rows()));
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const auto hit = tree.nearest(P.row(i).transpose());
+    pairs[static_cast<size_t>(i)] = {hit.squared_distance, static_cast<int>(i), hit.index};
+  }
+  const auto k = std::min<size_t>(static_cast<size_t>(options.k), pairs.size());
+  std::partial_sort(pairs.begin(), pairs.begin() + static_cast<std::ptrdiff_t>(k), pairs.end(),
+                    [](const Pair& a, const Pair& b) {
+                      return a.d2 < b.d2 || (a.d2 == b.d2 && a.p < b.p);
+                    });
+  const double size = bounding_box_diagonal(patch);
+  const double closest = std::sqrt(pairs.front().d2);
+  if (closest > options.max_distance * size) {
+    throw InvalidInput("the patch is " + std::to_string(closest) +
+                       " away from the base, more than " + std::to_string(options.max_distance) +
+                       " × its size (" + std::to_string(size) +
+                       "): place it near the base or give references explicitly");
+  }
+  std::vector<Reference> refs;
+  for (size_t i = 0; i < k; ++i) refs.push_back({pairs[i].p, pairs[i].b, -1, {}});
+  return refs;
+}
+
+void check_references(const std::vector<Reference>& refs, const Mesh& patch, const Mesh& base) {
+  if (refs.size() < 2)
+    throw InvalidInput("at least 2 placement references are needed, got " +
+                       std::to_string(refs.size()));
+  const int np = static_cast<int>(patch.n_vertices());
+  const int nv = static_cast<int>(base.n_vertices());
+  const int nf = static_cast<int>(base.n_faces());
+  std::set<int> used;
+  for (size_t r = 0; r < refs.size(); ++r) {
+    const auto& ref = refs[r];
+    const std::string who = "reference " + std::to_string(r) + ": ";
+    if (ref.patch_vertex < 0 || ref.patch_vertex >= np)
+      throw InvalidInput(who + "patch vertex " + std::to_string(ref.patch_vertex) +
+                         " out of range [0, " + std::to_string(np) + ")");
+    if (!used.insert(ref.patch_vertex).second)
+      throw InvalidInput(who + "patch vertex " + std::to_string(ref.patch_vertex) +
+                         " is referenced twice");
+    if ((ref.base_vertex >= 0) == (ref.base_face >= 0))
+      throw InvalidInput(who + "give exactly one of a base vertex or a base face");
+    if (ref.base_vertex >= nv)
+      throw InvalidInput(who + "base vertex " + std::to_string(ref.base_vertex) +
+                         " out of range [0, " + std::to_string(nv) + ")");
+    if (ref.base_face >= nf)
+      throw InvalidInput(who + "base face " + std::to_string(ref.base_face) +
+                         " out of range [0, " + std::to_string(nf) + ")");
+    if (ref.base_face >= 0 && (!ref.bary.allFinite() || ref.bary.minCoeff() < -1e-9 ||
+                               std::abs(ref.bary.sum() - 1.0) > 1e-6))
+      throw InvalidInput(who + "barycentric weights must be non-negative and sum to 1");
+  }
+}
+
+Eigen::Vector3d reference_point(const Mesh& base, const Reference& ref) {
+  const auto X = points(base);
+  if (ref.base_vertex >= 0) return X.row(ref.base_vertex).transpose();
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  int k = 0;
+  for (auto v : base.fv_range(FH(ref.base_face))) p += ref.bary[k++] * X.row(v.idx()).transpose();
+  return p;
+}
+
+std::vector<int> reference_seeds(const Mesh& base, const std::vector<Reference>& refs) {
+  std::vector<int> seeds;
+  for (const auto& r : refs) {
+    if (r.base_vertex >= 0) {
+      seeds.push_back(r.base_vertex);
+    } else {
+      for (auto v : base.fv_range(FH(r.base_face))) seeds.push_back(v.idx());
+    }
+  }
+  std::sort(seeds.begin(), seeds.end());
+  seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+  return seeds;
+}
+
+}  // namespace blend

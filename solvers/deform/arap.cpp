@@ -1,0 +1,775 @@
+#include "solvers/deform/arap.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <future>
+#include <limits>
+#include <sstream>
+#include <thread>
+#include <utility>
+
+#include "solvers/deform/anderson.h"
+#include "solvers/common/parallel.h"
+
+namespace blend::solvers {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+[[noreturn]] void fail(const std::string& what) { throw SolverError("ARAP: " + what); }
+
+/// One edge (j, k) of a cell with its weight c and rest vector e = p_j − p_k.
+struct CellEdge {
+  int j, k;
+  double c;
+  double e[3];
+};
+
+/// Vertices per block of the parallel loops. Fixed (independent of the
+/// thread count) so that per-block energy sums, added in block order, give
+/// the same result for any number of threads.
+constexpr std::size_t kBlock = 1024;
+
+int resolve_threads(int requested) {
+  if (requested > 0) return requested;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return static_cast<int>(std::clamp(hw, 1u, 8u));
+}
+
+void check_iteration_options(const ArapOptions& o) {
+  if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance)) {
+    fail("options.tolerance must be finite and >= 0 (got " + std::to_string(o.tolerance) + ")");
+  }
+  if (o.max_iterations < 0) {
+    fail("options.max_iterations must be >= 0 (got " + std::to_string(o.max_iterations) + ")");
+  }
+  if (o.anderson < 0 || o.anderson > 50) {
+    fail("options.anderson must be in [0, 50] (got " + std::to_string(o.anderson) + ")");
+  }
+  if (o.num_threads < 0) {
+    fail("options.num_threads must be >= 0 (got " + std::to_string(o.num_threads) + ")");
+  }
+}
+
+bool same_structure(const ArapOptions& a, const ArapOptions& b) {
+  const auto& x = a.linear_solver;
+  const auto& y = b.linear_solver;
+  return a.energy == b.energy && a.backend == b.backend && a.cotan.max_cot == b.cotan.max_cot &&
+         a.cotan.degenerate_area_ratio == b.cotan.degenerate_area_ratio &&
+         x.tolerance == y.tolerance && x.max_iterations == y.max_iterations &&
+         x.refinement_threshold == y.refinement_threshold &&
+         x.max_refinement_steps == y.max_refinement_steps;
+}
+
+// ---------------------------------------------------------------------------
+// Closest rotation (McAdams et al. 2011 structure, exact Jacobi rotations):
+// eigen-decomposition S = CᵀC = V Λ Vᵀ by cyclic Jacobi, columns sorted by
+// decreasing eigenvalue with det V = +1, then B = C V = U R by Givens QR with
+// det U = +1; R ≈ diag(σ1, σ2, ±σ3) and the rotation is U Vᵀ. A negative
+// R33 is exactly the "flip the smallest singular vector" reflection fix, and
+// rank-deficient C (a flat cell: rank 2) needs no special case because u3
+// follows from u1, u2.
+// ---------------------------------------------------------------------------
+
+inline void jacobi_eigen(double S[3][3], double V[3][3]) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) V[r][c] = r == c ? 1.0 : 0.0;
+  constexpr int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+  for (int sweep = 0; sweep < 12; ++sweep) {
+    const double off = S[0][1] * S[0][1] + S[0][2] * S[0][2] + S[1][2] * S[1][2];
+    const double diag = S[0][0] * S[0][0] + S[1][1] * S[1][1] + S[2][2] * S[2][2];
+    if (!(off > 1e-28 * diag)) break;  // also stops on off == 0 and on NaN
+    for (const auto& pq : pairs) {
+      const int p = pq[0], q = pq[1], r = 3 - p - q;
+      const double apq = S[p][q];
+      if (apq == 0.0) continue;
+      const double theta = (S[q][q] - S[p][p]) / (2.0 * apq);
+      const double t = std::abs(theta) > 1e150
+                           ? 0.5 / theta
+                           : std::copysign(1.0, theta) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+      const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+      S[p][p] -= t * apq;
+      S[q][q] += t * apq;
+      S[p][q] = S[q][p] = 0.0;
+      const double srp = S[r][p], srq = S[r][q];
+      S[r][p] = S[p][r] = c * srp - s * srq;
+      S[r][q] = S[q][r] = s * srp + c * srq;
+      for (int k = 0; k < 3; ++k) {
+        const double vp = V[k][p], vq = V[k][q];
+        V[k][p] = c * vp - s * vq;
+        V[k][q] = s * vp + c * vq;
+      }
+    }
+  }
+}
+
+/// Givens rotation zeroing b against a: [c s; −s c]·[a; b] = [r; 0], r ≥ 0.
+inline void givens(double a, double b, double& c, double& s) {
+  // sqrt(a² + b²), not std::hypot (several times slower): the entries are
+  // products of edge vectors and weights, far from overflow or underflow.
+  const double r = std::sqrt(a * a + b * b);
+  if (r == 0.0) {
+    c = 1.0;
+    s = 0.0;
+  } else {
+    c = a / r;
+    s = b / r;
+  }
+}
+
+/// From the eigen-decomposition S = CᵀC = V diag(lam) Vᵀ (V orthonormal,
+/// any order and sign): sorts the pairs by decreasing eigenvalue with
+/// det V = +1 (V and lam updated in place) and writes the closest rotation
+/// R = U Vᵀ (row-major) from the Givens QR of C V.
+inline void rotation_from_eigen(const double C[9], double V[3][3], double lam[3], double R[9]) {
+  // Sort eigen-pairs by decreasing eigenvalue; each swap negates a column to
+  // keep det V = +1.
+  auto swap_cols = [&](int a, int b) {
+    std::swap(lam[a], lam[b]);
+    for (int k = 0; k < 3; ++k) {
+      std::swap(V[k][a], V[k][b]);
+      V[k][b] = -V[k][b];
+    }
+  };
+  if (lam[0] < lam[1]) swap_cols(0, 1);
+  if (lam[0] < lam[2]) swap_cols(0, 2);
+  if (lam[1] < lam[2]) swap_cols(1, 2);
+  // B = C V.
+  double B[3][3];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      B[r][c] = C[3 * r] * V[0][c] + C[3 * r + 1] * V[1][c] + C[3 * r + 2] * V[2][c];
+  // Givens QR: U accumulates Gᵀ so that B = U R; every G is a proper rotation.
+  double U[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  auto apply = [&](int p, int q, int col) {
+    double c, s;
+    givens(B[p][col], B[q][col], c, s);
+    for (int k = 0; k < 3; ++k) {
+      const double bp = B[p][k], bq = B[q][k];
+      B[p][k] = c * bp + s * bq;
+      B[q][k] = -s * bp + c * bq;
+      const double up = U[k][p], uq = U[k][q];  // U ← U Gᵀ
+      U[k][p] = c * up + s * uq;
+      U[k][q] = -s * up + c * uq;
+    }
+  };
+  apply(0, 1, 0);
+  apply(0, 2, 0);
+  apply(1, 2, 1);
+  // Rotation = U Vᵀ.
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R[3 * r + c] = U[r][0] * V[c][0] + U[r][1] * V[c][1] + U[r][2] * V[c][2];
+}
+
+/// S = CᵀC (symmetric, full).
+inline void gram(const double C[9], double S[3][3]) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = r; c < 3; ++c) {
+      S[r][c] = C[r] * C[c] + C[3 + r] * C[3 + c] + C[6 + r] * C[6 + c];
+      S[c][r] = S[r][c];
+    }
+}
+
+/// R (row-major 3×3) = closest rotation to C (row-major 3×3).
+inline void closest_rotation_raw(const double C[9], double R[9]) {
+  double S[3][3];
+  gram(C, S);
+  double V[3][3];
+  jacobi_eigen(S, V);
+  double lam[3] = {S[0][0], S[1][1], S[2][2]};
+  rotation_from_eigen(C, V, lam, R);
+}
+
+/// The same, warm-started: W (row-major 3×3, in/out) holds the eigenvectors
+/// of the previous call for this cell (start: the identity). Jacobi then
+/// runs on WᵀSW, which is nearly diagonal when C changed little, and takes
+/// fewer sweeps; the result is the same rotation to rounding.
+inline void closest_rotation_warm(const double C[9], double R[9], double W[9]) {
+  double S[3][3];
+  gram(C, S);
+  double T[3][3];  // S W
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) T[r][c] = S[r][0] * W[c] + S[r][1] * W[3 + c] + S[r][2] * W[6 + c];
+  double Sp[3][3];  // Wᵀ S W
+  for (int r = 0; r < 3; ++r)
+    for (int c = r; c < 3; ++c) {
+      Sp[r][c] = W[r] * T[0][c] + W[3 + r] * T[1][c] + W[6 + r] * T[2][c];
+      Sp[c][r] = Sp[r][c];
+    }
+  double Vp[3][3];
+  jacobi_eigen(Sp, Vp);
+  double V[3][3];  // W Vp
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      V[r][c] = W[3 * r] * Vp[0][c] + W[3 * r + 1] * Vp[1][c] + W[3 * r + 2] * Vp[2][c];
+  double lam[3] = {Sp[0][0], Sp[1][1], Sp[2][2]};
+  rotation_from_eigen(C, V, lam, R);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) W[3 * r + c] = V[r][c];
+}
+
+}  // namespace
+
+Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& C) {
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> Cr = C;
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R;
+  closest_rotation_raw(Cr.data(), R.data());
+  return R;
+}
+
+// ---------------------------------------------------------------------------
+
+struct ArapDeformer::Impl {
+  // --- mesh data (precompute) ---
+  ArapOptions options;
+  Eigen::Index n = 0;
+  RowMatX3 V0;
+  double alpha = 3.0;                 ///< 3 (spokes and rims) or 2 (spokes)
+  std::vector<int> cell_begin;        ///< n + 1 offsets into cell_edges
+  std::vector<CellEdge> cell_edges;   ///< per cell, flat
+  double weight_sum = 0.0;            ///< Σ |c| over all cell edges
+  double rest_energy_scale = 0.0;     ///< Σ |c| ‖e‖²
+  std::vector<double> cell_rest;      ///< per cell Σ c ‖e‖²
+  std::vector<double> cell_rest_abs;  ///< per cell Σ |c| ‖e‖²
+  SpMat K;                            ///< −L, full storage; its pattern indexes rhs_a
+  std::vector<double> rhs_a;          ///< 3 per nonzero of K: a_iv / α for (row i, column v)
+  Eigen::VectorXi component;          ///< component label per vertex
+  int num_components = 0;
+
+  // --- constrained set ---
+  std::vector<int> constrained;
+  std::vector<int> slot;              ///< ≥ 0: free index; < 0: −1 − (position in sorted set)
+  std::vector<int> sorted_constrained;
+  std::vector<int> free_vertices;
+  std::vector<int> active_cells;      ///< cells with a free vertex in {i} ∪ N(i)
+  std::vector<int> frozen_cells;      ///< cells whose vertices are all constrained
+  SpMat Kfk;                          ///< free × constrained (sorted order)
+  std::unique_ptr<LinearSolver> solver;
+  int factorizations = 0;
+  double precompute_seconds = 0.0;
+  double mesh_seconds = 0.0;
+
+  // --- per-solve scratch, kept between solves to avoid re-allocation ---
+  std::vector<Eigen::Matrix3d> R;
+  /// Per cell, the eigenvectors of CᵀC from its last rotation fit (row-major
+  /// 3×3), the warm start of the next; reset to the identity by solve(), so
+  /// a solve's result does not depend on earlier solves.
+  std::vector<double> eig_v;
+  std::vector<double> block_energy;
+  Eigen::MatrixXd rhs;
+
+  /// Cotangent half weights (returned), K = −L and the components;
+  /// validates V and F.
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> build_operator(
+      const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F);
+  /// Per-cell rest data and the right-hand-side stencil (needs K's pattern;
+  /// independent of the constrained set, so it can run while K_ff is
+  /// factored).
+  void build_cells(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
+                   const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W);
+  void factor_constrained(const std::vector<int>& c);
+  double local_step(const RowMatX3& P, const std::vector<int>& cells, int threads);
+  void assemble_rhs(const Eigen::MatrixXd& KfkY, int threads);
+};
+
+Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> ArapDeformer::Impl::build_operator(
+    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F) {
+  n = V.rows();
+  V0 = V;
+  alpha = options.energy == ArapEnergy::SpokesAndRims ? 3.0 : 2.0;
+  auto W = cotan_half_weights(V, F, options.cotan);  // validates V, F
+  K = -laplacian_from_half_weights(n, F, W);
+  K.makeCompressed();
+  component = vertex_components(n, F, num_components);
+  return W;
+}
+
+void ArapDeformer::Impl::build_cells(
+    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
+    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W) {
+  // Cell edge tuples bucketed by cell (counting sort), then merged per cell.
+  const Eigen::Index m = F.rows();
+  struct Raw {
+    int j, k;
+    double c;
+  };
+  std::vector<int> count(static_cast<std::size_t>(n) + 1, 0);
+  const bool rims = options.energy == ArapEnergy::SpokesAndRims;
+  for (Eigen::Index f = 0; f < m; ++f)
+    for (int q = 0; q < 3; ++q) count[F(f, q) + 1] += rims ? 3 : 2;
+  for (Eigen::Index i = 0; i < n; ++i) count[i + 1] += count[i];
+  std::vector<Raw> raw(static_cast<std::size_t>(count[n]));
+  std::vector<int> fill(count.begin(), count.end() - 1);
+  for (Eigen::Index f = 0; f < m; ++f) {
+    for (int q = 0; q < 3; ++q) {  // edge opposite corner q
+      const int a = F(f, (q + 1) % 3), b = F(f, (q + 2) % 3);
+      const double w = W(f, q);
+      const Raw r{std::min(a, b), std::max(a, b), w};
+      if (rims) {
+        for (int t = 0; t < 3; ++t) raw[fill[F(f, t)]++] = r;
+      } else {
+        raw[fill[a]++] = r;
+        raw[fill[b]++] = r;
+      }
+    }
+  }
+  cell_begin.assign(static_cast<std::size_t>(n) + 1, 0);
+  cell_edges.clear();
+  cell_edges.reserve(raw.size() * 2 / 3 + 16);
+  weight_sum = 0.0;
+  rest_energy_scale = 0.0;
+  cell_rest.assign(static_cast<std::size_t>(n), 0.0);
+  cell_rest_abs.assign(static_cast<std::size_t>(n), 0.0);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    auto first = raw.begin() + count[i], last = raw.begin() + count[i + 1];
+    std::sort(first, last, [](const Raw& x, const Raw& y) {
+      return x.j != y.j ? x.j < y.j : x.k < y.k;
+    });
+    for (auto it = first; it != last;) {
+      CellEdge e{it->j, it->k, 0.0, {0, 0, 0}};
+      for (; it != last && it->j == e.j && it->k == e.k; ++it) e.c += it->c;
+      if (e.c == 0.0) continue;
+      for (int d = 0; d < 3; ++d) e.e[d] = V(e.j, d) - V(e.k, d);
+      const double sq = e.e[0] * e.e[0] + e.e[1] * e.e[1] + e.e[2] * e.e[2];
+      weight_sum += std::abs(e.c);
+      cell_rest[static_cast<std::size_t>(i)] += e.c * sq;
+      cell_rest_abs[static_cast<std::size_t>(i)] += std::abs(e.c) * sq;
+      rest_energy_scale += std::abs(e.c) * sq;
+      cell_edges.push_back(e);
+    }
+    cell_begin[i + 1] = static_cast<int>(cell_edges.size());
+  }
+
+  // Right-hand-side stencil on K's pattern: b_v = Σ_i R_i a_iv with
+  // a_iv = Σ_{(v,k) ∈ cell(i)} c (p_v − p_k); stored divided by α.
+  rhs_a.assign(static_cast<std::size_t>(K.nonZeros()) * 3, 0.0);
+  const int* outer = K.outerIndexPtr();
+  const int* inner = K.innerIndexPtr();
+  auto entry = [&](int row, int col) -> double* {
+    const int* b = inner + outer[col];
+    const int* e = inner + outer[col + 1];
+    const int* p = std::lower_bound(b, e, row);
+    // Every cell vertex shares a face with the cell's centre, so it is in K's pattern.
+    return rhs_a.data() + 3 * static_cast<std::size_t>(p - inner);
+  };
+  const double inv_alpha = 1.0 / alpha;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (int q = cell_begin[i]; q < cell_begin[i + 1]; ++q) {
+      const CellEdge& e = cell_edges[q];
+      double* aj = entry(static_cast<int>(i), e.j);
+      double* ak = entry(static_cast<int>(i), e.k);
+      for (int d = 0; d < 3; ++d) {
+        aj[d] += inv_alpha * e.c * e.e[d];
+        ak[d] -= inv_alpha * e.c * e.e[d];
+      }
+    }
+  }
+}
+
+void ArapDeformer::Impl::factor_constrained(const std::vector<int>& c) {
+  if (c.empty()) fail("the constrained set is empty: ARAP needs at least one constrained vertex");
+  std::vector<char> is_constrained(static_cast<std::size_t>(n), 0);
+  for (std::size_t q = 0; q < c.size(); ++q) {
+    const int i = c[q];
+    if (i < 0 || i >= n) {
+      fail("constrained index " + std::to_string(i) + " (entry " + std::to_string(q) +
+           ") is outside [0, " + std::to_string(n) + ")");
+    }
+    if (is_constrained[i]) fail("constrained index " + std::to_string(i) + " is listed twice");
+    is_constrained[i] = 1;
+  }
+  // One constrained vertex per component (a vertex in no face is its own).
+  std::vector<char> has(static_cast<std::size_t>(num_components), 0);
+  for (int i : c) has[component[i]] = 1;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!has[component[i]]) {
+      const bool isolated = K.outerIndexPtr()[i + 1] == K.outerIndexPtr()[i];
+      if (isolated) {
+        fail("vertex " + std::to_string(i) +
+             " is in no triangle and not constrained: its position is undetermined");
+      }
+      int size = 0;
+      for (Eigen::Index v = 0; v < n; ++v) size += component[v] == component[i] ? 1 : 0;
+      fail("the connected component containing vertex " + std::to_string(i) + " (" +
+           std::to_string(size) +
+           " vertices) has no constrained vertex: ARAP leaves its rigid motion undetermined");
+    }
+  }
+
+  std::vector<int> sorted = c;
+  std::sort(sorted.begin(), sorted.end());
+  if (solver && sorted == sorted_constrained) {  // same set: renumber only
+    constrained = c;
+    return;
+  }
+  // slot: free vertices numbered in increasing order, constrained ones by
+  // their position in the sorted set.
+  std::vector<int> new_slot(static_cast<std::size_t>(n), 0);
+  std::vector<int> free_idx;
+  free_idx.reserve(static_cast<std::size_t>(n) - c.size());
+  for (std::size_t q = 0; q < sorted.size(); ++q) new_slot[sorted[q]] = -1 - static_cast<int>(q);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (is_constrained[i]) continue;
+    new_slot[i] = static_cast<int>(free_idx.size());
+    free_idx.push_back(static_cast<int>(i));
+  }
+  // Split K (full storage) into K_ff (lower triangle) and K_fk, column by column.
+  const auto nf = static_cast<Eigen::Index>(free_idx.size());
+  const auto nk = static_cast<Eigen::Index>(sorted.size());
+  std::vector<Eigen::Triplet<double>> ff, fk;
+  ff.reserve(static_cast<std::size_t>(K.nonZeros() / 2 + n));
+  fk.reserve(sorted.size() * 8);
+  std::vector<int> active, frozen;
+  for (Eigen::Index col = 0; col < n; ++col) {
+    const int sc = new_slot[col];
+    bool any_free = sc >= 0;
+    for (SpMat::InnerIterator it(K, col); it; ++it) {
+      const int sr = new_slot[it.row()];
+      any_free = any_free || sr >= 0;
+      if (sr >= 0 && sc >= 0) {
+        if (sr >= sc) ff.emplace_back(sr, sc, it.value());
+      } else if (sr >= 0) {
+        fk.emplace_back(sr, -1 - sc, it.value());
+      }
+    }
+    (any_free ? active : frozen).push_back(static_cast<int>(col));
+  }
+  SpMat Kff(nf, nf), Kfk_new(nf, nk);
+  Kff.setFromTriplets(ff.begin(), ff.end());
+  Kfk_new.setFromTriplets(fk.begin(), fk.end());
+
+  // Re-use the solver (and its symbolic analysis when the pattern is equal).
+  std::unique_ptr<LinearSolver> s = std::move(solver);
+  if (!s) {
+    try {
+      s = make_linear_solver(options.backend, options.linear_solver);
+    } catch (const SolverError& e) {
+      fail(e.what());
+    }
+  }
+  try {
+    s->factor(Kff);
+  } catch (const SolverError& e) {
+    fail("the constrained system K_ff (" + std::to_string(nf) + " free, " + std::to_string(nk) +
+         " constrained vertices) could not be factored; it is singular when a part of the mesh "
+         "is connected to the constraints only through zero-weight (degenerate) triangles: " +
+         e.what());
+  }
+  ++factorizations;
+  constrained = c;
+  sorted_constrained = std::move(sorted);
+  slot = std::move(new_slot);
+  free_vertices = std::move(free_idx);
+  active_cells = std::move(active);
+  frozen_cells = std::move(frozen);
+  Kfk = std::move(Kfk_new);
+  solver = std::move(s);
+}
+
+double ArapDeformer::Impl::local_step(const RowMatX3& P, const std::vector<int>& cells,
+                                      int threads) {
+  const std::size_t num_blocks = (cells.size() + kBlock - 1) / kBlock;
+  if (block_energy.size() < num_blocks) block_energy.resize(num_blocks);
+  const double* X = P.data();
+  parallel_blocks(threads, num_blocks, [&](std::size_t b) {
+    const std::size_t end = std::min(cells.size(), (b + 1) * kBlock);
+    double energy = 0.0;
+    for (std::size_t q = b * kBlock; q < end; ++q) {
+      const int i = cells[q];
+      const CellEdge* first = cell_edges.data() + cell_begin[i];
+      const CellEdge* last = cell_edges.data() + cell_begin[i + 1];
+      double C[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+      double dd = 0.0;  // Σ c‖d‖²
+      for (const CellEdge* e = first; e != last; ++e) {
+        const double* pj = X + 3 * static_cast<std::size_t>(e->j);
+        const double* pk = X + 3 * static_cast<std::size_t>(e->k);
+        const double d[3] = {pj[0] - pk[0], pj[1] - pk[1], pj[2] - pk[2]};
+        const double cd[3] = {e->c * d[0], e->c * d[1], e->c * d[2]};
+        dd += cd[0] * d[0] + cd[1] * d[1] + cd[2] * d[2];
+        for (int r = 0; r < 3; ++r)
+          for (int s = 0; s < 3; ++s) C[3 * r + s] += cd[r] * e->e[s];
+      }
+      double Rm[9];
+      closest_rotation_warm(C, Rm, eig_v.data() + 9 * static_cast<std::size_t>(i));
+      Eigen::Matrix3d& Ri = R[static_cast<std::size_t>(i)];
+      for (int r = 0; r < 3; ++r)
+        for (int s = 0; s < 3; ++s) Ri(r, s) = Rm[3 * r + s];
+      // E_i = Σ c‖d‖² − 2 tr(R_iᵀ C_i) + Σ c‖e‖²: cheap, but it cancels when
+      // the cell is nearly rigid; then sum the residuals directly.
+      double trace = 0.0;
+      for (int k = 0; k < 9; ++k) trace += Rm[k] * C[k];
+      const double rest = cell_rest[static_cast<std::size_t>(i)];
+      const double cheap = dd + rest - 2.0 * trace;
+      if (cheap > 1e-4 * (std::abs(dd) + cell_rest_abs[static_cast<std::size_t>(i)])) {
+        energy += cheap;
+        continue;
+      }
+      double cell_energy = 0.0;
+      for (const CellEdge* e = first; e != last; ++e) {
+        const double* pj = X + 3 * static_cast<std::size_t>(e->j);
+        const double* pk = X + 3 * static_cast<std::size_t>(e->k);
+        double sq = 0.0;
+        for (int r = 0; r < 3; ++r) {
+          const double res = (pj[r] - pk[r]) -
+                             (Rm[3 * r] * e->e[0] + Rm[3 * r + 1] * e->e[1] + Rm[3 * r + 2] * e->e[2]);
+          sq += res * res;
+        }
+        cell_energy += e->c * sq;
+      }
+      energy += cell_energy;
+    }
+    block_energy[b] = energy;
+  });
+  double total = 0.0;
+  for (std::size_t b = 0; b < num_blocks; ++b) total += block_energy[b];
+  return total;
+}
+
+void ArapDeformer::Impl::assemble_rhs(const Eigen::MatrixXd& KfkY, int threads) {
+  const auto nf = free_vertices.size();
+  const std::size_t num_blocks = (nf + kBlock - 1) / kBlock;
+  const int* outer = K.outerIndexPtr();
+  const int* inner = K.innerIndexPtr();
+  const bool has_known = KfkY.size() != 0;
+  parallel_blocks(threads, num_blocks, [&](std::size_t b) {
+    const std::size_t end = std::min(nf, (b + 1) * kBlock);
+    for (std::size_t f = b * kBlock; f < end; ++f) {
+      const int v = free_vertices[f];
+      double acc[3] = {0, 0, 0};
+      for (int p = outer[v]; p < outer[v + 1]; ++p) {
+        const Eigen::Matrix3d& Ri = R[static_cast<std::size_t>(inner[p])];
+        const double* a = rhs_a.data() + 3 * static_cast<std::size_t>(p);
+        for (int r = 0; r < 3; ++r) acc[r] += Ri(r, 0) * a[0] + Ri(r, 1) * a[1] + Ri(r, 2) * a[2];
+      }
+      const auto fi = static_cast<Eigen::Index>(f);
+      for (int r = 0; r < 3; ++r) rhs(fi, r) = has_known ? acc[r] - KfkY(fi, r) : acc[r];
+    }
+  });
+}
+
+// ---------------------------------------------------------------------------
+
+ArapDeformer::ArapDeformer() = default;
+ArapDeformer::~ArapDeformer() = default;
+ArapDeformer::ArapDeformer(ArapDeformer&&) noexcept = default;
+ArapDeformer& ArapDeformer::operator=(ArapDeformer&&) noexcept = default;
+
+void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
+                              const Eigen::Ref<const RowMatX3i>& F,
+                              const std::vector<int>& constrained, const ArapOptions& options) {
+  const auto t0 = Clock::now();
+  impl_.reset();
+  check_iteration_options(options);
+  if (V0.rows() == 0) fail("V0 has no vertices");
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> W;
+  try {
+    W = impl->build_operator(V0, F);
+  } catch (const SolverError& e) {
+    const std::string what = e.what();
+    if (what.rfind("ARAP: ", 0) == 0) throw;
+    fail(what);  // cotan validation errors, re-prefixed
+  }
+  const double operator_seconds = seconds_since(t0);
+  // The cell data does not depend on the constrained set: with a second
+  // thread it is built while K_ff is analysed and factored (the results are
+  // the same either way).
+  double cells_seconds = 0.0;
+  Impl& im = *impl;
+  auto cells = [&] {
+    const auto tc = Clock::now();
+    im.build_cells(V0, F, W);
+    cells_seconds = seconds_since(tc);
+  };
+  if (resolve_threads(options.num_threads) >= 2) {
+    auto pending = std::async(std::launch::async, cells);
+    try {
+      impl->factor_constrained(constrained);
+    } catch (...) {
+      pending.wait();
+      throw;
+    }
+    pending.get();
+  } else {
+    cells();
+    impl->factor_constrained(constrained);
+  }
+  impl->mesh_seconds = operator_seconds + cells_seconds;
+  impl->precompute_seconds = seconds_since(t0);
+  impl_ = std::move(impl);
+}
+
+void ArapDeformer::set_constrained(const std::vector<int>& constrained) {
+  if (!impl_) fail("set_constrained() called before a successful precompute()");
+  const auto t0 = Clock::now();
+  try {
+    impl_->factor_constrained(constrained);
+  } catch (...) {
+    impl_.reset();
+    throw;
+  }
+  impl_->precompute_seconds = impl_->mesh_seconds + seconds_since(t0);
+}
+
+void ArapDeformer::set_options(const ArapOptions& options) {
+  if (!impl_) fail("set_options() called before a successful precompute()");
+  check_iteration_options(options);
+  if (!same_structure(options, impl_->options)) {
+    fail("set_options() can only change tolerance, max_iterations, anderson and num_threads; "
+         "energy, "
+         "backend, linear_solver and cotan need a new precompute()");
+  }
+  impl_->options.tolerance = options.tolerance;
+  impl_->options.max_iterations = options.max_iterations;
+  impl_->options.anderson = options.anderson;
+  impl_->options.num_threads = options.num_threads;
+}
+
+ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
+                               const Eigen::Ref<const RowMatX3>& initial_guess) {
+  if (!impl_) fail("solve() called before a successful precompute()");
+  Impl& d = *impl_;
+  const auto t_start = Clock::now();
+  const auto nk = static_cast<Eigen::Index>(d.constrained.size());
+  if (targets.rows() != nk) {
+    fail("targets has " + std::to_string(targets.rows()) +
+         " rows, expected one per constrained vertex (" + std::to_string(nk) + ")");
+  }
+  if (!targets.allFinite()) {
+    for (Eigen::Index k = 0; k < nk; ++k)
+      if (!targets.row(k).allFinite())
+        fail("target " + std::to_string(k) + " (vertex " + std::to_string(d.constrained[k]) +
+             ") is not finite");
+  }
+  if (initial_guess.rows() != 0 && initial_guess.rows() != d.n) {
+    fail("initial_guess has " + std::to_string(initial_guess.rows()) + " rows, expected " +
+         std::to_string(d.n) + " (#V) or none");
+  }
+  if (!initial_guess.allFinite()) fail("initial_guess has non-finite entries");
+
+  const int threads = resolve_threads(d.options.num_threads);
+  ArapResult result;
+  result.precompute_seconds = d.precompute_seconds;
+  RowMatX3& P = result.positions;
+  P = initial_guess.rows() != 0 ? RowMatX3(initial_guess) : d.V0;
+  Eigen::MatrixXd Y(nk, 3);  // targets in sorted-constrained order
+  for (Eigen::Index k = 0; k < nk; ++k) {
+    const int v = d.constrained[k];
+    P.row(v) = targets.row(k);
+    Y.row(-1 - d.slot[v]) = targets.row(k);
+  }
+  const Eigen::MatrixXd KfkY = d.Kfk * Y;
+  d.R.resize(static_cast<std::size_t>(d.n));
+  d.eig_v.assign(9 * static_cast<std::size_t>(d.n), 0.0);
+  for (Eigen::Index v = 0; v < d.n; ++v)
+    for (int k = 0; k < 3; ++k) d.eig_v[9 * static_cast<std::size_t>(v) + 4 * k] = 1.0;
+  d.rhs.resize(static_cast<Eigen::Index>(d.free_vertices.size()), 3);
+
+  // Rounding floor of the energy: residuals of size 64·ε·(edge + position scale).
+  const double rho = std::max(P.cwiseAbs().maxCoeff(), 0.0);
+  const double eps64 = 64.0 * std::numeric_limits<double>::epsilon();
+  const double floor = eps64 * eps64 * (d.rest_energy_scale + d.weight_sum * rho * rho);
+
+  // Cells with only constrained vertices keep their rotation and energy.
+  auto t_local = Clock::now();
+  const double frozen_energy = d.local_step(P, d.frozen_cells, threads);
+  double energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+  result.local_step_seconds += seconds_since(t_local);
+  result.energy.push_back(energy);
+  result.converged = std::abs(energy) <= floor;
+  const bool has_free = !d.free_vertices.empty();
+  // Anderson acceleration works on the free positions, column-major (all x,
+  // then y, then z), the layout of the global step's solution.
+  const auto nf = static_cast<Eigen::Index>(d.free_vertices.size());
+  std::unique_ptr<AndersonAccelerator> anderson;
+  Eigen::VectorXd x_cur;  // the accepted iterate's free positions
+  if (d.options.anderson > 0 && has_free && d.options.max_iterations > 0) {
+    anderson = std::make_unique<AndersonAccelerator>(3 * nf, d.options.anderson, threads);
+    x_cur.resize(3 * nf);
+    for (Eigen::Index f = 0; f < nf; ++f)
+      for (int c = 0; c < 3; ++c) x_cur[c * nf + f] = P(d.free_vertices[f], c);
+  }
+  auto scatter = [&](const double* cols) {
+    for (Eigen::Index f = 0; f < nf; ++f)
+      for (int c = 0; c < 3; ++c) P(d.free_vertices[f], c) = cols[c * nf + f];
+  };
+  for (int it = 0; it < d.options.max_iterations && !result.converged && has_free; ++it) {
+    const auto t_it = Clock::now();
+    d.assemble_rhs(KfkY, threads);
+    const Eigen::MatrixXd Xf = d.solver->solve(d.rhs);
+    result.max_relative_residual =
+        std::max(result.max_relative_residual, d.solver->last_report().relative_residual);
+    const double previous = energy;
+    // The next iterate: the global step's solution, or its Anderson
+    // extrapolation when there is a history.
+    const Eigen::Map<const Eigen::VectorXd> g(Xf.data(), 3 * nf);
+    const double* next = Xf.data();
+    bool extrapolated = false;
+    if (anderson) {
+      const Eigen::VectorXd& proposal = anderson->step(x_cur, g);
+      extrapolated = anderson->history_used() > 0;
+      next = proposal.data();
+    }
+    scatter(next);
+    result.global_step_seconds += seconds_since(t_it);
+    t_local = Clock::now();
+    energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+    if (extrapolated && !(energy < previous)) {
+      // Safeguard: the plain global step never raises the energy.
+      ++result.anderson_rejected;
+      next = Xf.data();
+      scatter(next);
+      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+    }
+    result.local_step_seconds += seconds_since(t_local);
+    if (anderson) x_cur = Eigen::Map<const Eigen::VectorXd>(next, 3 * nf);
+    result.energy.push_back(energy);
+    result.iterations = it + 1;
+    result.iteration_seconds.push_back(seconds_since(t_it));
+    if (std::abs(energy) <= floor ||
+        std::abs(previous - energy) <= d.options.tolerance * std::abs(previous)) {
+      result.converged = true;
+    }
+  }
+  if (!has_free) result.converged = true;
+  result.solve_seconds = seconds_since(t_start);
+  return result;
+}
+
+bool ArapDeformer::ready() const { return impl_ != nullptr; }
+
+const std::vector<int>& ArapDeformer::constrained() const {
+  static const std::vector<int> none;
+  return impl_ ? impl_->constrained : none;
+}
+
+const ArapOptions& ArapDeformer::options() const {
+  static const ArapOptions defaults;
+  return impl_ ? impl_->options : defaults;
+}
+
+Eigen::Index ArapDeformer::num_vertices() const { return impl_ ? impl_->n : 0; }
+
+int ArapDeformer::factorization_count() const { return impl_ ? impl_->factorizations : 0; }
+
+double ArapDeformer::precompute_seconds() const { return impl_ ? impl_->precompute_seconds : 0.0; }
+
+ArapResult arap_deform(const Eigen::Ref<const RowMatX3>& V0, const Eigen::Ref<const RowMatX3i>& F,
+                       const std::vector<int>& constrained,
+                       const Eigen::Ref<const RowMatX3>& targets,
+                       const Eigen::Ref<const RowMatX3>& initial_guess,
+                       const ArapOptions& options) {
+  ArapDeformer deformer;
+  deformer.precompute(V0, F, constrained, options);
+  return deformer.solve(targets, initial_guess);
+}
+
+}  // namespace blend::solvers

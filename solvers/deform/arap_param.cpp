@@ -1,0 +1,1121 @@
+#include "solvers/deform/arap_param.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <future>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <sstream>
+#include <thread>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include "solvers/deform/anderson.h"
+#include "solvers/common/parallel.h"
+#include "solvers/linear/quadratic.h"
+
+namespace blend::solvers {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+[[noreturn]] void fail(const std::string& what) { throw SolverError("arap_param: " + what); }
+
+/// Block size of the parallel passes: fixed, so the reduction order (block
+/// partial sums added in block order) does not depend on the thread count.
+constexpr int kBlock = 4096;
+
+int resolve_threads(int threads) {
+  if (threads > 0) return threads;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? static_cast<int>(hw) : 1;
+}
+
+inline double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
+
+/// Isometric 2-D frame of a 3-D triangle: p0 = (0,0), p1 = (l1, 0),
+/// p2 = (x2, y2) with y2 > 0; area and barycentric gradients g (g0x, g0y,
+/// g1x, g1y, g2x, g2y) in that frame.
+struct Frame {
+  double area = 0.0;
+  double l1 = 0.0, x2 = 0.0, y2 = 0.0;
+  double g[6] = {0, 0, 0, 0, 0, 0};
+};
+
+/// Returns false for a degenerate (or non-finite) triangle.
+bool make_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                Frame& fr) {
+  const Eigen::Vector3d e1 = b - a, e2 = c - a;
+  const double l1 = e1.norm();
+  const double cr = e1.cross(e2).norm();
+  const double longest2 = std::max({e1.squaredNorm(), e2.squaredNorm(), (c - b).squaredNorm()});
+  if (!(l1 > 0.0) || !(cr > 1e-14 * longest2) || !std::isfinite(cr)) return false;
+  fr.l1 = l1;
+  fr.x2 = e1.dot(e2) / l1;
+  fr.y2 = cr / l1;
+  fr.area = 0.5 * cr;
+  const double inv = 1.0 / cr;  // 1 / (2A)
+  fr.g[0] = -fr.y2 * inv;
+  fr.g[1] = (fr.x2 - l1) * inv;
+  fr.g[2] = fr.y2 * inv;
+  fr.g[3] = -fr.x2 * inv;
+  fr.g[4] = 0.0;
+  fr.g[5] = l1 * inv;
+  return true;
+}
+
+/// Closest rotation (c, s) to J = [[a, b], [c_, d]] in Frobenius norm.
+inline void closest_rotation(double a, double b, double c, double d, double& cs, double& sn) {
+  const double p = a + d, q = c - b;
+  const double h = std::sqrt(p * p + q * q);  // not std::hypot: several times slower
+  if (h > 0.0) {
+    cs = p / h;
+    sn = q / h;
+  } else {
+    cs = 1.0;
+    sn = 0.0;
+  }
+}
+
+/// Smallest positive root of a0 + a1 τ + a2 τ² (a0 > 0), +inf if none.
+inline double first_positive_root(double a0, double a1, double a2) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  if (a2 == 0.0) return a1 < 0.0 ? -a0 / a1 : inf;
+  const double disc = a1 * a1 - 4.0 * a2 * a0;
+  if (disc < 0.0) return inf;
+  const double q = -0.5 * (a1 + (a1 >= 0.0 ? 1.0 : -1.0) * std::sqrt(disc));
+  double best = inf;
+  const double r1 = q / a2;
+  if (r1 > 0.0) best = r1;
+  if (q != 0.0) {
+    const double r2 = a0 / q;
+    if (r2 > 0.0 && r2 < best) best = r2;
+  }
+  return best;
+}
+
+struct Topology {
+  std::vector<int> boundary;  // the single loop, surface on the left
+  int edges = 0;
+};
+
+/// Validates F against n vertices and extracts the single boundary loop.
+Topology check_disk(Eigen::Index n, const Eigen::Ref<const MatX3int>& F) {
+  const Eigen::Index m = F.rows();
+  if (m < 1) fail("no triangles");
+  std::vector<int> used(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index t = 0; t < m; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = F(t, k);
+      if (v < 0 || v >= n) {
+        fail("triangle " + std::to_string(t) + " has vertex index " + std::to_string(v) +
+             " out of range [0, " + std::to_string(n) + ")");
+      }
+      used[static_cast<std::size_t>(v)] = 1;
+    }
+    if (F(t, 0) == F(t, 1) || F(t, 1) == F(t, 2) || F(t, 0) == F(t, 2)) {
+      fail("triangle " + std::to_string(t) + " repeats a vertex");
+    }
+  }
+  for (Eigen::Index v = 0; v < n; ++v) {
+    if (!used[static_cast<std::size_t>(v)]) {
+      fail("vertex " + std::to_string(v) + " is used by no triangle (isolated)");
+    }
+  }
+  // Outgoing half-edges per vertex (counting sort by source).
+  std::vector<int> ptr(static_cast<std::size_t>(n) + 1, 0), dst(static_cast<std::size_t>(3 * m));
+  for (Eigen::Index t = 0; t < m; ++t)
+    for (int k = 0; k < 3; ++k) ++ptr[static_cast<std::size_t>(F(t, k)) + 1];
+  for (Eigen::Index v = 0; v < n; ++v) ptr[v + 1] += ptr[v];
+  std::vector<int> fill(ptr.begin(), ptr.end() - 1);
+  for (Eigen::Index t = 0; t < m; ++t)
+    for (int k = 0; k < 3; ++k) dst[fill[F(t, k)]++] = F(t, (k + 1) % 3);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    std::sort(dst.begin() + ptr[v], dst.begin() + ptr[v + 1]);
+    for (int p = ptr[v] + 1; p < ptr[v + 1]; ++p) {
+      if (dst[p] == dst[p - 1]) {
+        fail("edge (" + std::to_string(v) + ", " + std::to_string(dst[p]) +
+             ") is traversed twice in the same direction (inconsistent orientation or "
+             "non-manifold edge)");
+      }
+    }
+  }
+  auto has_edge = [&](int i, int j) {
+    return std::binary_search(dst.begin() + ptr[i], dst.begin() + ptr[i + 1], j);
+  };
+  // Boundary half-edges i→j: (j, i) missing. next[i] = j.
+  std::vector<int> next(static_cast<std::size_t>(n), -1);
+  int nb = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (int p = ptr[i]; p < ptr[i + 1]; ++p) {
+      const int j = dst[p];
+      if (has_edge(j, static_cast<int>(i))) continue;
+      if (next[i] != -1) {
+        fail("boundary vertex " + std::to_string(i) +
+             " is non-manifold (two boundary edges leave it)");
+      }
+      next[i] = j;
+      ++nb;
+    }
+  }
+  Topology topo;
+  topo.edges = (3 * static_cast<int>(m) + nb) / 2;
+  const long long chi = static_cast<long long>(n) - topo.edges + m;
+  int loops = 0;
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index s = 0; s < n; ++s) {
+    if (next[s] == -1 || seen[s]) continue;
+    ++loops;
+    std::vector<int> loop;
+    int v = static_cast<int>(s);
+    while (!seen[v]) {
+      seen[v] = 1;
+      loop.push_back(v);
+      v = next[v];
+      if (v == -1) fail("open boundary chain (non-manifold boundary)");
+    }
+    if (loops == 1) topo.boundary = std::move(loop);
+  }
+  if (loops != 1 || chi != 1) {
+    fail("the mesh is not a topological disk (" + std::to_string(loops) +
+         " boundary loops, Euler characteristic " + std::to_string(chi) +
+         "; a disk has 1 and 1)");
+  }
+  return topo;
+}
+
+}  // namespace
+
+std::string to_string(ArapInit init) {
+  switch (init) {
+    case ArapInit::tutte: return "tutte";
+    case ArapInit::harmonic: return "harmonic";
+    case ArapInit::lscm: return "lscm";
+    case ArapInit::plane: return "plane";
+  }
+  return "unknown";
+}
+
+std::string to_string(ParamEnergy energy) {
+  switch (energy) {
+    case ParamEnergy::arap: return "arap";
+    case ParamEnergy::symmetric_dirichlet: return "symmetric_dirichlet";
+  }
+  return "unknown";
+}
+
+std::string to_string(ArapStop stop) {
+  switch (stop) {
+    case ArapStop::relative_change: return "relative_change";
+    case ArapStop::energy_tolerance: return "energy_tolerance";
+    case ArapStop::max_iterations: return "max_iterations";
+    case ArapStop::stalled: return "stalled";
+    case ArapStop::blocked: return "blocked";
+  }
+  return "unknown";
+}
+
+Eigen::VectorXd signed_uv_areas(const Eigen::Ref<const MatX3int>& F,
+                                const Eigen::Ref<const MatX2>& uv) {
+  Eigen::VectorXd a(F.rows());
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {
+    const int i = F(t, 0), j = F(t, 1), k = F(t, 2);
+    if (std::min({i, j, k}) < 0 || std::max({i, j, k}) >= uv.rows()) {
+      fail("signed_uv_areas: triangle " + std::to_string(t) + " has an index out of range");
+    }
+    a[t] = 0.5 * cross2(uv(j, 0) - uv(i, 0), uv(j, 1) - uv(i, 1), uv(k, 0) - uv(i, 0),
+                        uv(k, 1) - uv(i, 1));
+  }
+  return a;
+}
+
+// ---------------------------------------------------------------------------
+
+struct ArapParameterizer::Impl {
+  ArapParamOptions opt;
+  int threads = 1;
+  Eigen::Index n = 0, m = 0;
+  MatX3int F;
+  std::vector<int> boundary;
+  std::vector<double> boundary_len;  // 3-D length of boundary edge k → k+1
+  double total_area = 0.0;
+  std::vector<double> area;  // m
+  std::vector<double> grad;  // 6m
+  // Corner incidences grouped by vertex: corners inc[ptr[i] .. ptr[i+1]) are
+  // (triangle t) with the weight vector A_t ∇φ_{t,k} in incw (2 per corner).
+  std::vector<int> inc_ptr, inc_tri;
+  std::vector<double> incw;
+  SpMat K;  // full stiffness (n×n)
+  std::vector<std::pair<int, double>> pin_col;  // (vertex ≥ 1, K(v, 0))
+  std::unique_ptr<LinearSolver> solver;
+  double precompute_seconds = 0.0;
+  // From the last initialize().
+  ArapInit init_used = ArapInit::tutte;
+  int init_flipped = 0;
+  double init_seconds = 0.0;
+  bool initialized = false;
+  // Iteration buffers (allocated once per mesh).
+  std::vector<double> rot;  // 2m: cos, sin
+  std::vector<char> positive, positive_new;
+  std::vector<double> block_energy, block_step;
+  std::vector<int> block_bad;
+  Eigen::MatrixXd rhs;  // (n−1)×2
+  MatX2 u_prev, u_glob;
+
+  // Symmetric Dirichlet (SLIM) state.
+  bool sd = false;
+  SpMat H;                    // 2(n−1) × 2(n−1), fixed pattern
+  std::vector<int> hpos;      // 36 per triangle: value index or −1 (pinned row/col)
+  std::unique_ptr<LinearSolver> sd_solver;
+  std::vector<double> wS, wM;  // per triangle: S = WᵀW (3), M = S R (4)
+  Eigen::VectorXd sd_rhs;      // 2(n−1)
+
+  /// Jacobian [[a, bb], [c, d]] of triangle t's map uv (in its 2-D rest
+  /// frame) and whether its signed UV area is positive. The orientation
+  /// comes from the UV cross product itself (the formula of
+  /// signed_uv_areas), not from det J, so both always agree.
+  char jacobian(const MatX2& uv, Eigen::Index t, double& a, double& bb, double& c,
+                double& d) const {
+    const double* g = &grad[6 * t];
+    const int i = F(t, 0), j = F(t, 1), k = F(t, 2);
+    const double ux0 = uv(i, 0), uy0 = uv(i, 1), ux1 = uv(j, 0), uy1 = uv(j, 1),
+                 ux2 = uv(k, 0), uy2 = uv(k, 1);
+    a = ux0 * g[0] + ux1 * g[2] + ux2 * g[4];
+    bb = ux0 * g[1] + ux1 * g[3] + ux2 * g[5];
+    c = uy0 * g[0] + uy1 * g[2] + uy2 * g[4];
+    d = uy0 * g[1] + uy1 * g[3] + uy2 * g[5];
+    return cross2(ux1 - ux0, uy1 - uy0, ux2 - ux0, uy2 - uy0) > 0.0 ? 1 : 0;
+  }
+
+  int tri_blocks() const { return static_cast<int>((m + kBlock - 1) / kBlock); }
+
+  /// SLIM local step: per triangle SVD, proxy weights S, M = S R, energy
+  /// (normalised SD − 4; +inf when a triangle is not positive).
+  double local_step_sd(const MatX2& uv, int& newly_bad) {
+    const int nb = tri_blocks();
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
+      const Eigen::Index t0 = static_cast<Eigen::Index>(b) * kBlock;
+      const Eigen::Index t1 = std::min<Eigen::Index>(m, t0 + kBlock);
+      double e = 0.0;
+      int bad = 0;
+      for (Eigen::Index t = t0; t < t1; ++t) {
+        double a, bb, c, d;
+        const char pos = jacobian(uv, t, a, bb, c, d);
+        positive_new[t] = pos;
+        const double E = 0.5 * (a + d), Fh = 0.5 * (a - d), G = 0.5 * (c + bb),
+                     Hh = 0.5 * (c - bb);
+        const double Q = std::hypot(E, Hh), Rr = std::hypot(Fh, G);
+        const double s1 = Q + Rr, s2 = Q - Rr;
+        if (!pos || !(s2 > 0.0)) {
+          if (positive[t]) ++bad;
+          e = std::numeric_limits<double>::infinity();
+          continue;
+        }
+        const double a1 = std::atan2(G, Fh), a2 = std::atan2(Hh, E);
+        const double phi = 0.5 * (a2 + a1);
+        const double cp = std::cos(phi), sp = std::sin(phi);
+        const double w1 = (1.0 + s1) * (1.0 + s1 * s1) / (s1 * s1 * s1);
+        const double w2 = (1.0 + s2) * (1.0 + s2 * s2) / (s2 * s2 * s2);
+        const double S00 = w1 * cp * cp + w2 * sp * sp, S01 = (w1 - w2) * cp * sp,
+                     S11 = w1 * sp * sp + w2 * cp * cp;
+        double cr, sr;
+        closest_rotation(a, bb, c, d, cr, sr);
+        double* S = &wS[3 * t];
+        S[0] = S00;
+        S[1] = S01;
+        S[2] = S11;
+        double* M = &wM[4 * t];
+        M[0] = S00 * cr + S01 * sr;
+        M[1] = -S00 * sr + S01 * cr;
+        M[2] = S01 * cr + S11 * sr;
+        M[3] = -S01 * sr + S11 * cr;
+        e += area[t] * (s1 * s1 + s2 * s2 + 1.0 / (s1 * s1) + 1.0 / (s2 * s2) - 4.0);
+      }
+      block_energy[b] = e;
+      block_bad[b] = bad;
+    });
+    double e = 0.0;
+    newly_bad = 0;
+    for (int b = 0; b < nb; ++b) {
+      e += block_energy[b];
+      newly_bad += block_bad[b];
+    }
+    return e / total_area;
+  }
+
+  void build_sd_pattern() {
+    const Eigen::Index N = n - 1;
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<std::size_t>(36 * m));
+    for (Eigen::Index t = 0; t < m; ++t)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          const int va = F(t, a), vb = F(t, b);
+          if (va == 0 || vb == 0) continue;
+          for (int al = 0; al < 2; ++al)
+            for (int be = 0; be < 2; ++be)
+              trip.emplace_back(static_cast<int>(al * N + va - 1), static_cast<int>(be * N + vb - 1),
+                                1.0);
+        }
+    H.resize(2 * N, 2 * N);
+    H.setFromTriplets(trip.begin(), trip.end());
+    H.makeCompressed();
+    hpos.assign(static_cast<std::size_t>(36 * m), -1);
+    const int* outer = H.outerIndexPtr();
+    const int* inner = H.innerIndexPtr();
+    for (Eigen::Index t = 0; t < m; ++t)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          const int va = F(t, a), vb = F(t, b);
+          if (va == 0 || vb == 0) continue;
+          for (int al = 0; al < 2; ++al)
+            for (int be = 0; be < 2; ++be) {
+              const int row = static_cast<int>(al * N + va - 1), col = static_cast<int>(be * N + vb - 1);
+              const int* p = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
+              hpos[36 * t + 12 * a + 4 * b + 2 * al + be] = static_cast<int>(p - inner);
+            }
+        }
+    wS.assign(static_cast<std::size_t>(3 * m), 0.0);
+    wM.assign(static_cast<std::size_t>(4 * m), 0.0);
+    sd_rhs.resize(2 * N);
+  }
+
+  /// SLIM global step: assemble the proxy, refactor (same pattern), solve.
+  void global_step_sd(const MatX2& uv, SolveReport& rep) {
+    const Eigen::Index N = n - 1;
+    double* val = H.valuePtr();
+    std::fill(val, val + H.nonZeros(), 0.0);
+    sd_rhs.setZero();
+    const double px[2] = {uv(0, 0), uv(0, 1)};
+    for (Eigen::Index t = 0; t < m; ++t) {
+      const double* g = &grad[6 * t];
+      const double* S = &wS[3 * t];
+      const double Sm[2][2] = {{S[0], S[1]}, {S[1], S[2]}};
+      for (int a = 0; a < 3; ++a) {
+        const int va = F(t, a);
+        if (va == 0) continue;
+        for (int b = 0; b < 3; ++b) {
+          const int vb = F(t, b);
+          const double kab = area[t] * (g[2 * a] * g[2 * b] + g[2 * a + 1] * g[2 * b + 1]);
+          for (int al = 0; al < 2; ++al)
+            for (int be = 0; be < 2; ++be) {
+              const double v = Sm[al][be] * kab;
+              if (vb == 0) {
+                sd_rhs[al * N + va - 1] -= v * px[be];
+              } else {
+                val[hpos[36 * t + 12 * a + 4 * b + 2 * al + be]] += v;
+              }
+            }
+        }
+      }
+    }
+    for (Eigen::Index v = 1; v < n; ++v) {
+      double bx = 0.0, by = 0.0;
+      for (int p = inc_ptr[v]; p < inc_ptr[v + 1]; ++p) {
+        const double* M = &wM[4 * inc_tri[p]];
+        const double wx = incw[2 * p], wy = incw[2 * p + 1];
+        bx += M[0] * wx + M[1] * wy;
+        by += M[2] * wx + M[3] * wy;
+      }
+      sd_rhs[v - 1] += bx;
+      sd_rhs[N + v - 1] += by;
+    }
+    sd_solver->factor(H);
+    const Eigen::MatrixXd X = sd_solver->solve(sd_rhs);
+    rep = sd_solver->last_report();
+    u_glob(0, 0) = px[0];
+    u_glob(0, 1) = px[1];
+    for (Eigen::Index v = 1; v < n; ++v) {
+      u_glob(v, 0) = X(v - 1, 0);
+      u_glob(v, 1) = X(N + v - 1, 0);
+    }
+  }
+
+  double local(const MatX2& uv, int& bad) { return sd ? local_step_sd(uv, bad) : local_step(uv, bad); }
+  int vtx_blocks() const { return static_cast<int>((n + kBlock - 1) / kBlock); }
+
+  /// Local step at uv: rotations into `rot`, per-block energy, count of
+  /// triangles that were positive (positive[t]) and are not any more;
+  /// positive_new[t] = det J_t > 0. Returns the normalised energy.
+  double local_step(const MatX2& uv, int& newly_bad) {
+    const int nb = tri_blocks();
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
+      const Eigen::Index t0 = static_cast<Eigen::Index>(b) * kBlock;
+      const Eigen::Index t1 = std::min<Eigen::Index>(m, t0 + kBlock);
+      double e = 0.0;
+      int bad = 0;
+      for (Eigen::Index t = t0; t < t1; ++t) {
+        double a, bb, c, d;
+        const char pos = jacobian(uv, t, a, bb, c, d);
+        double cs, sn;
+        closest_rotation(a, bb, c, d, cs, sn);
+        rot[2 * t] = cs;
+        rot[2 * t + 1] = sn;
+        const double r0 = a - cs, r1 = bb + sn, r2 = c - sn, r3 = d - cs;
+        e += area[t] * (r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3);
+        if (positive[t] && !pos) ++bad;
+        positive_new[t] = pos;
+      }
+      block_energy[b] = e;
+      block_bad[b] = bad;
+    });
+    double e = 0.0;
+    newly_bad = 0;
+    for (int b = 0; b < nb; ++b) {
+      e += block_energy[b];
+      newly_bad += block_bad[b];
+    }
+    return e / total_area;
+  }
+
+  /// Global step: u_glob = argmin with the current rotations (vertex 0 fixed
+  /// at uv(0)).
+  void global_step(const MatX2& uv, SolveReport& rep) {
+    const int nb = vtx_blocks();
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
+      const Eigen::Index v0 = std::max<Eigen::Index>(1, static_cast<Eigen::Index>(b) * kBlock);
+      const Eigen::Index v1 = std::min<Eigen::Index>(n, static_cast<Eigen::Index>(b + 1) * kBlock);
+      for (Eigen::Index v = v0; v < v1; ++v) {
+        double bx = 0.0, by = 0.0;
+        for (int p = inc_ptr[v]; p < inc_ptr[v + 1]; ++p) {
+          const int t = inc_tri[p];
+          const double cs = rot[2 * t], sn = rot[2 * t + 1];
+          const double wx = incw[2 * p], wy = incw[2 * p + 1];
+          bx += cs * wx - sn * wy;
+          by += sn * wx + cs * wy;
+        }
+        rhs(v - 1, 0) = bx;
+        rhs(v - 1, 1) = by;
+      }
+    });
+    const double px = uv(0, 0), py = uv(0, 1);
+    for (const auto& [v, kv] : pin_col) {
+      rhs(v - 1, 0) -= kv * px;
+      rhs(v - 1, 1) -= kv * py;
+    }
+    const Eigen::MatrixXd X = solver->solve(rhs);
+    rep = solver->last_report();
+    u_glob(0, 0) = px;
+    u_glob(0, 1) = py;
+    for (Eigen::Index v = 1; v < n; ++v) {
+      u_glob(v, 0) = X(v - 1, 0);
+      u_glob(v, 1) = X(v - 1, 1);
+    }
+  }
+
+  /// Largest τ in (0, +inf] keeping the positive triangles positive along
+  /// u_prev + τ (u_glob − u_prev).
+  double max_step() {
+    const int nb = tri_blocks();
+    parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
+      const int b = static_cast<int>(bs);
+      const Eigen::Index t0 = static_cast<Eigen::Index>(b) * kBlock;
+      const Eigen::Index t1 = std::min<Eigen::Index>(m, t0 + kBlock);
+      double best = std::numeric_limits<double>::infinity();
+      for (Eigen::Index t = t0; t < t1; ++t) {
+        if (!positive[t]) continue;
+        const int i = F(t, 0), j = F(t, 1), k = F(t, 2);
+        const double px = u_prev(j, 0) - u_prev(i, 0), py = u_prev(j, 1) - u_prev(i, 1);
+        const double rx = u_prev(k, 0) - u_prev(i, 0), ry = u_prev(k, 1) - u_prev(i, 1);
+        const double qx = (u_glob(j, 0) - u_prev(j, 0)) - (u_glob(i, 0) - u_prev(i, 0));
+        const double qy = (u_glob(j, 1) - u_prev(j, 1)) - (u_glob(i, 1) - u_prev(i, 1));
+        const double sx = (u_glob(k, 0) - u_prev(k, 0)) - (u_glob(i, 0) - u_prev(i, 0));
+        const double sy = (u_glob(k, 1) - u_prev(k, 1)) - (u_glob(i, 1) - u_prev(i, 1));
+        const double a0 = cross2(px, py, rx, ry);
+        const double a1 = cross2(px, py, sx, sy) + cross2(qx, qy, rx, ry);
+        const double a2 = cross2(qx, qy, sx, sy);
+        best = std::min(best, first_positive_root(a0, a1, a2));
+      }
+      block_step[b] = best;
+    });
+    double best = std::numeric_limits<double>::infinity();
+    for (int b = 0; b < nb; ++b) best = std::min(best, block_step[b]);
+    return best;
+  }
+
+  void blend_into(MatX2& uv, double tau) const {
+    if (tau == 1.0) {
+      uv = u_glob;
+    } else {
+      uv = u_prev + tau * (u_glob - u_prev);
+    }
+  }
+
+  // --- initial maps -------------------------------------------------------
+  MatX2 circle_boundary() const {
+    const std::size_t nbv = boundary.size();
+    double L = 0.0;
+    for (double l : boundary_len) L += l;
+    const double R = L / (2.0 * std::numbers::pi);
+    MatX2 Y(static_cast<Eigen::Index>(nbv), 2);
+    double s = 0.0;
+    for (std::size_t k = 0; k < nbv; ++k) {
+      const double th = 2.0 * std::numbers::pi * s / L;
+      Y(static_cast<Eigen::Index>(k), 0) = R * std::cos(th);
+      Y(static_cast<Eigen::Index>(k), 1) = R * std::sin(th);
+      s += boundary_len[k];
+    }
+    return Y;
+  }
+
+  MatX2 fixed_boundary_map(const SpMat& Q) const {
+    FixedQuadratic fq;
+    fq.precompute(Q, boundary, opt.backend, opt.solver_options);
+    const Eigen::MatrixXd Y = circle_boundary();
+    return fq.solve(Y);
+  }
+
+  MatX2 tutte() const {
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<std::size_t>(K.nonZeros()));
+    std::vector<double> deg(static_cast<std::size_t>(n), 0.0);
+    for (Eigen::Index c = 0; c < K.outerSize(); ++c) {
+      for (SpMat::InnerIterator it(K, c); it; ++it) {
+        if (it.row() == it.col()) continue;
+        trip.emplace_back(static_cast<int>(it.row()), static_cast<int>(it.col()), -1.0);
+        deg[static_cast<std::size_t>(c)] += 1.0;
+      }
+    }
+    for (Eigen::Index v = 0; v < n; ++v)
+      trip.emplace_back(static_cast<int>(v), static_cast<int>(v), deg[v]);
+    SpMat Q(n, n);
+    Q.setFromTriplets(trip.begin(), trip.end());
+    return fixed_boundary_map(Q);
+  }
+
+  MatX2 lscm() const {
+    // Pins: boundary vertex 0 and the boundary vertex farthest from it in
+    // 3-D (distance d0) at (0, 0) and (d0, 0).
+    const int p0 = boundary.front();
+    int p1 = boundary.back();
+    double d0 = -1.0;
+    for (int v : boundary) {
+      const double d = (V3.row(v) - V3.row(p0)).norm();
+      if (d > d0) {
+        d0 = d;
+        p1 = v;
+      }
+    }
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<std::size_t>(2 * K.nonZeros() + 4 * boundary.size()));
+    for (Eigen::Index c = 0; c < K.outerSize(); ++c) {
+      for (SpMat::InnerIterator it(K, c); it; ++it) {
+        trip.emplace_back(static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
+        trip.emplace_back(static_cast<int>(it.row() + n), static_cast<int>(it.col() + n),
+                          it.value());
+      }
+    }
+    // − area form: xᵀ A x = Σ_{loop edges i→j} (u_i v_j − u_j v_i).
+    const int nn = static_cast<int>(n);
+    for (std::size_t k = 0; k < boundary.size(); ++k) {
+      const int i = boundary[k], j = boundary[(k + 1) % boundary.size()];
+      trip.emplace_back(i, nn + j, -0.5);
+      trip.emplace_back(nn + j, i, -0.5);
+      trip.emplace_back(j, nn + i, 0.5);
+      trip.emplace_back(nn + i, j, 0.5);
+    }
+    SpMat Q(2 * n, 2 * n);
+    Q.setFromTriplets(trip.begin(), trip.end());
+    FixedQuadratic fq;
+    fq.precompute(Q, {p0, p1, nn + p0, nn + p1}, opt.backend, opt.solver_options);
+    Eigen::MatrixXd Y(4, 1);
+    Y << 0.0, d0, 0.0, 0.0;
+    const Eigen::MatrixXd x = fq.solve(Y);
+    MatX2 uv(n, 2);
+    uv.col(0) = x.topRows(n);
+    uv.col(1) = x.bottomRows(n);
+    return uv;
+  }
+
+  /// Projection onto the area-weighted least-squares plane through the
+  /// area-weighted centroid, seen from the side of the mean normal.
+  MatX2 plane_projection() const {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero(), nsum = Eigen::Vector3d::Zero();
+    double wsum = 0.0;
+    Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+    for (Eigen::Index t = 0; t < m; ++t) {
+      const Eigen::Vector3d a = V3.row(F(t, 0)).transpose(), b = V3.row(F(t, 1)).transpose(),
+                            d = V3.row(F(t, 2)).transpose();
+      const Eigen::Vector3d nt = (b - a).cross(d - a);  // 2 A n
+      const double w = 0.5 * nt.norm();
+      nsum += nt;
+      c += w * (a + b + d) / 3.0;
+      wsum += w;
+    }
+    c /= wsum;
+    // Second moment of each triangle (exact for a uniform density):
+    // A/12 (Σ pᵢpᵢᵀ + (Σ pᵢ)(Σ pᵢ)ᵀ), centred at c.
+    for (Eigen::Index t = 0; t < m; ++t) {
+      const Eigen::Vector3d a = V3.row(F(t, 0)).transpose() - c,
+                            b = V3.row(F(t, 1)).transpose() - c,
+                            d = V3.row(F(t, 2)).transpose() - c;
+      const double w = 0.5 * (b - a).cross(d - a).norm();
+      const Eigen::Vector3d sum = a + b + d;
+      S += (w / 12.0) * (a * a.transpose() + b * b.transpose() + d * d.transpose() +
+                         sum * sum.transpose());
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+    Eigen::Vector3d N = es.eigenvectors().col(0);  // smallest spread
+    if (N.dot(nsum) < 0.0) N = -N;
+    Eigen::Vector3d e1 = es.eigenvectors().col(2);  // largest spread
+    e1 = (e1 - e1.dot(N) * N).normalized();
+    const Eigen::Vector3d e2 = N.cross(e1);  // (e1, e2, N) right-handed
+    MatX2 uv(n, 2);
+    for (Eigen::Index v = 0; v < n; ++v) {
+      const Eigen::Vector3d p = V3.row(v).transpose() - c;
+      uv(v, 0) = p.dot(e1);
+      uv(v, 1) = p.dot(e2);
+    }
+    return uv;
+  }
+
+  int count_flipped(const MatX2& uv) const {
+    const Eigen::VectorXd a = signed_uv_areas(F, uv);
+    return static_cast<int>((a.array() <= 0.0).count());
+  }
+
+  /// The requested initial map with its fallbacks: plane → LSCM → Tutte,
+  /// harmonic or LSCM → Tutte.
+  struct InitialMap {
+    MatX2 uv;
+    ArapInit used = ArapInit::tutte;
+    int flipped = 0;  ///< flipped triangles of the requested map
+    double seconds = 0.0;
+  };
+  InitialMap initial_map() const {
+    const auto t0 = Clock::now();
+    InitialMap r;
+    const ArapInit want = opt.init;
+    switch (want) {
+      case ArapInit::tutte: r.uv = tutte(); break;
+      case ArapInit::harmonic: r.uv = fixed_boundary_map(K); break;
+      case ArapInit::lscm: r.uv = lscm(); break;
+      case ArapInit::plane: r.uv = plane_projection(); break;
+    }
+    r.flipped = count_flipped(r.uv);
+    r.used = want;
+    int flipped_now = r.flipped;
+    if (want == ArapInit::plane && flipped_now > 0) {
+      r.uv = lscm();
+      r.used = ArapInit::lscm;
+      flipped_now = count_flipped(r.uv);
+    }
+    if (r.used != ArapInit::tutte && flipped_now > 0) {
+      r.uv = tutte();
+      r.used = ArapInit::tutte;
+    }
+    r.seconds = seconds_since(t0);
+    return r;
+  }
+
+  MatX3d V3;  // kept for LSCM pins
+  /// With threads ≥ 2, precompute() computes the initial map on a second
+  /// thread while it factors the global system (both are single-threaded
+  /// sparse factorizations); initialize() collects it. Declared last: it is
+  /// destroyed (waited for) before the members the task reads.
+  std::future<InitialMap> pending_init;
+};
+
+ArapParameterizer::ArapParameterizer() = default;
+ArapParameterizer::~ArapParameterizer() = default;
+ArapParameterizer::ArapParameterizer(ArapParameterizer&&) noexcept = default;
+ArapParameterizer& ArapParameterizer::operator=(ArapParameterizer&&) noexcept = default;
+
+bool ArapParameterizer::ready() const { return impl_ && impl_->solver != nullptr; }
+
+const ArapParamOptions& ArapParameterizer::options() const {
+  if (!impl_) fail("options() before precompute()");
+  return impl_->opt;
+}
+
+const std::vector<int>& ArapParameterizer::boundary() const {
+  if (!impl_) fail("boundary() before precompute()");
+  return impl_->boundary;
+}
+
+void check_options(const ArapParamOptions& options) {
+  if (options.max_iterations < 0) fail("max_iterations must be >= 0");
+  if (!(options.relative_tolerance >= 0.0) || !std::isfinite(options.relative_tolerance))
+    fail("relative_tolerance must be finite and >= 0");
+  if (!(options.energy_tolerance >= 0.0) || !std::isfinite(options.energy_tolerance))
+    fail("energy_tolerance must be finite and >= 0");
+  if (!(options.step_fraction > 0.0 && options.step_fraction < 1.0))
+    fail("step_fraction must be in (0, 1)");
+  if (options.threads < 0) fail("threads must be >= 0 (0: hardware concurrency)");
+  if (options.anderson < 0 || options.anderson > 50) fail("anderson must be in [0, 50]");
+  const auto names = linear_solver_names();
+  if (std::find(names.begin(), names.end(), options.backend) == names.end())
+    make_linear_solver(options.backend);  // throws, listing the known names
+}
+
+void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
+                                   const Eigen::Ref<const MatX3int>& F,
+                                   const ArapParamOptions& options) {
+  const auto t0 = Clock::now();
+  impl_.reset();
+  check_options(options);
+  if (!V.allFinite()) fail("vertex positions are not finite");
+  const Eigen::Index n = V.rows(), m = F.rows();
+  if (n < 3) fail("fewer than 3 vertices");
+  const Topology topo = check_disk(n, F);
+
+  auto im = std::make_unique<Impl>();
+  im->opt = options;
+  im->threads = resolve_threads(options.threads);
+  im->n = n;
+  im->m = m;
+  im->F = F;
+  im->V3 = V;
+  im->boundary = topo.boundary;
+  im->boundary_len.resize(im->boundary.size());
+  for (std::size_t k = 0; k < im->boundary.size(); ++k) {
+    const int i = im->boundary[k], j = im->boundary[(k + 1) % im->boundary.size()];
+    im->boundary_len[k] = (V.row(j) - V.row(i)).norm();
+  }
+
+  // Frames, gradients, stiffness.
+  im->area.resize(static_cast<std::size_t>(m));
+  im->grad.resize(static_cast<std::size_t>(6 * m));
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<std::size_t>(9 * m));
+  for (Eigen::Index t = 0; t < m; ++t) {
+    const int v[3] = {F(t, 0), F(t, 1), F(t, 2)};
+    Frame fr;
+    if (!make_frame(V.row(v[0]).transpose(), V.row(v[1]).transpose(), V.row(v[2]).transpose(),
+                    fr)) {
+      fail("triangle " + std::to_string(t) + " (" + std::to_string(v[0]) + ", " +
+           std::to_string(v[1]) + ", " + std::to_string(v[2]) + ") is degenerate (zero area)");
+    }
+    im->area[t] = fr.area;
+    im->total_area += fr.area;
+    std::copy(fr.g, fr.g + 6, &im->grad[6 * t]);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        trip.emplace_back(v[a], v[b], fr.area * (fr.g[2 * a] * fr.g[2 * b] +
+                                                 fr.g[2 * a + 1] * fr.g[2 * b + 1]));
+  }
+  im->K.resize(n, n);
+  im->K.setFromTriplets(trip.begin(), trip.end());
+  trip.clear();
+  trip.shrink_to_fit();
+
+  // Corner incidences by vertex, in triangle order.
+  im->inc_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (Eigen::Index t = 0; t < m; ++t)
+    for (int k = 0; k < 3; ++k) ++im->inc_ptr[static_cast<std::size_t>(F(t, k)) + 1];
+  for (Eigen::Index v = 0; v < n; ++v) im->inc_ptr[v + 1] += im->inc_ptr[v];
+  im->inc_tri.resize(static_cast<std::size_t>(3 * m));
+  im->incw.resize(static_cast<std::size_t>(6 * m));
+  {
+    std::vector<int> fill(im->inc_ptr.begin(), im->inc_ptr.end() - 1);
+    for (Eigen::Index t = 0; t < m; ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const int p = fill[F(t, k)]++;
+        im->inc_tri[p] = static_cast<int>(t);
+        im->incw[2 * p] = im->area[t] * im->grad[6 * t + 2 * k];
+        im->incw[2 * p + 1] = im->area[t] * im->grad[6 * t + 2 * k + 1];
+      }
+    }
+  }
+
+  // The initial map needs its own factorization (all but the plane start):
+  // run it alongside the global system's when a second thread is allowed.
+  // Same computation either way, so the result does not depend on threads.
+  if (im->threads >= 2 && options.init != ArapInit::plane) {
+    const Impl* self = im.get();
+    im->pending_init = std::async(std::launch::async, [self] { return self->initial_map(); });
+  }
+
+  // Pinned global system: vertex 0 fixed.
+  const SpMat Kff = im->K.bottomRightCorner(n - 1, n - 1);
+  for (SpMat::InnerIterator it(im->K, 0); it; ++it) {
+    if (it.row() > 0) im->pin_col.emplace_back(static_cast<int>(it.row()), it.value());
+  }
+  auto solver = make_linear_solver(options.backend, options.solver_options);
+  try {
+    solver->compute(Kff);
+  } catch (const SolverError& e) {
+    fail(std::string("global system factorization failed: ") + e.what());
+  }
+
+  im->rot.assign(static_cast<std::size_t>(2 * m), 0.0);
+  im->positive.assign(static_cast<std::size_t>(m), 0);
+  im->positive_new.assign(static_cast<std::size_t>(m), 0);
+  im->block_energy.assign(static_cast<std::size_t>(im->tri_blocks()), 0.0);
+  im->block_step.assign(static_cast<std::size_t>(im->tri_blocks()), 0.0);
+  im->block_bad.assign(static_cast<std::size_t>(im->tri_blocks()), 0);
+  im->rhs.resize(n - 1, 2);
+  im->u_prev.resize(n, 2);
+  im->u_glob.resize(n, 2);
+  im->solver = std::move(solver);
+  if (options.energy == ParamEnergy::symmetric_dirichlet) {
+    im->sd = true;
+    im->build_sd_pattern();
+    im->sd_solver = make_linear_solver(options.backend, options.solver_options);
+    im->sd_solver->analyze(im->H);
+  }
+  im->precompute_seconds = seconds_since(t0);
+  impl_ = std::move(im);
+}
+
+MatX2 ArapParameterizer::initialize() {
+  if (!ready()) fail("initialize() before a successful precompute()");
+  Impl& im = *impl_;
+  // The start precompute() began on a second thread, else computed here;
+  // init_seconds is the computation's own time either way.
+  Impl::InitialMap init = im.pending_init.valid() ? im.pending_init.get() : im.initial_map();
+  im.init_flipped = init.flipped;
+  im.init_used = init.used;
+  im.init_seconds = init.seconds;
+  im.initialized = true;
+  return std::move(init.uv);
+}
+
+ArapParamReport ArapParameterizer::solve(MatX2& uv) {
+  if (!ready()) fail("solve() before a successful precompute()");
+  Impl& im = *impl_;
+  if (uv.rows() != im.n || uv.cols() != 2) {
+    fail("uv is " + std::to_string(uv.rows()) + "x" + std::to_string(uv.cols()) + ", expected " +
+         std::to_string(im.n) + "x2");
+  }
+  if (!uv.allFinite()) fail("uv has non-finite entries");
+  ArapParamReport rep;
+  rep.init_requested = im.opt.init;
+  rep.init_used = im.initialized ? im.init_used : im.opt.init;
+  rep.init_flipped = im.init_flipped;
+  rep.init_seconds = im.init_seconds;
+  rep.precompute_seconds = im.precompute_seconds;
+
+  const auto t_start = Clock::now();
+  // Every triangle must start positive.
+  std::fill(im.positive.begin(), im.positive.end(), 1);
+  int bad = 0;
+  auto tl = Clock::now();
+  double E = im.local(uv, bad);
+  rep.local_seconds += seconds_since(tl);
+  if (bad > 0) {
+    fail("the initial map has " + std::to_string(bad) +
+         " flipped or degenerate triangles (signed UV area <= 0); the flip-free iterations "
+         "need an injective start");
+  }
+  rep.initial_energy = E;
+  if (im.opt.record_history) {
+    rep.energy_history.reserve(static_cast<std::size_t>(im.opt.max_iterations) + 1);
+    rep.energy_history.push_back(E);
+  }
+  if (E <= im.opt.energy_tolerance) {
+    rep.converged = true;
+    rep.stop = ArapStop::energy_tolerance;
+  }
+  constexpr int kBlockedIterations = 5;
+  int blocked_in_a_row = 0;
+  // Anderson acceleration on the flattened (row-major) UV array.
+  std::unique_ptr<AndersonAccelerator> anderson;
+  constexpr int kMaxRefusedInARow = 3;
+  int refused_in_a_row = 0;
+  if (im.opt.anderson > 0 && !im.sd && im.opt.line_search && im.n > 0)
+    anderson = std::make_unique<AndersonAccelerator>(2 * im.n, im.opt.anderson,
+                                                     std::max(1, im.threads));
+  // The plain step: along u_glob − u_prev, the flip-free fraction of the
+  // largest injective step, halved until no triangle flips (and, for SD,
+  // the energy does not rise). Sets tau (0: stalled, uv back at u_prev);
+  // returns the energy at the new uv.
+  auto line_search_step = [&](double& tau) {
+    auto ts = Clock::now();
+    const double tmax = im.opt.line_search ? im.max_step() : 2.0 / im.opt.step_fraction;
+    tau = std::min(tmax > 1.0 / im.opt.step_fraction ? 1.0 : im.opt.step_fraction * tmax, 1.0);
+    rep.line_search_seconds += seconds_since(ts);
+    for (int halvings = 0;; ++halvings) {
+      ts = Clock::now();
+      im.blend_into(uv, tau);
+      rep.line_search_seconds += seconds_since(ts);
+      tl = Clock::now();
+      const double E_new = im.local(uv, bad);
+      rep.local_seconds += seconds_since(tl);
+      // SD: also require that the energy does not increase (the ARAP step
+      // cannot increase it, see the header).
+      if ((bad == 0 && (!im.sd || E_new <= E)) || !im.opt.line_search) return E_new;
+      if (halvings >= 60) {  // give up: stay where we were
+        tau = 0.0;
+        uv = im.u_prev;
+        return im.local(uv, bad);
+      }
+      tau *= 0.5;
+    }
+  };
+  for (int it = 0; it < im.opt.max_iterations && !rep.converged; ++it) {
+    im.u_prev = uv;
+    auto tg = Clock::now();
+    if (im.sd) {
+      im.global_step_sd(uv, rep.last_solve);
+    } else {
+      im.global_step(uv, rep.last_solve);
+    }
+    rep.global_seconds += seconds_since(tg);
+
+    double E_new = E;
+    double tau = 1.0;
+    bool extrapolated = false;
+    if (anderson) {
+      auto ta = Clock::now();
+      const Eigen::Map<const Eigen::VectorXd> x(im.u_prev.data(), 2 * im.n);
+      const Eigen::Map<const Eigen::VectorXd> g(im.u_glob.data(), 2 * im.n);
+      const Eigen::VectorXd& proposal = anderson->step(x, g);
+      rep.line_search_seconds += seconds_since(ta);
+      if (anderson->history_used() > 0) {
+        Eigen::Map<Eigen::VectorXd>(uv.data(), 2 * im.n) = proposal;
+        tl = Clock::now();
+        E_new = im.local(uv, bad);
+        rep.local_seconds += seconds_since(tl);
+        extrapolated = bad == 0 && E_new < E;
+        if (extrapolated) {
+          ++rep.anderson_accepted;
+          refused_in_a_row = 0;
+        } else {
+          ++rep.anderson_rejected;
+          // Against the flip barrier the extrapolation keeps failing; stop
+          // paying for it.
+          if (++refused_in_a_row >= kMaxRefusedInARow) anderson.reset();
+        }
+      }
+    }
+    if (!extrapolated) E_new = line_search_step(tau);
+    if (tau < 1.0) ++rep.limited_steps;
+    rep.min_step = std::min(rep.min_step, tau);
+    std::swap(im.positive, im.positive_new);
+    ++rep.iterations;
+    if (im.opt.record_history) rep.energy_history.push_back(E_new);
+    rep.relative_change = E > 0.0 ? (E - E_new) / E : 0.0;
+    const double E_prev = E;
+    E = E_new;
+    if (tau == 0.0) {
+      rep.stop = ArapStop::stalled;
+      break;
+    }
+    if (E <= im.opt.energy_tolerance) {
+      rep.converged = true;
+      rep.stop = ArapStop::energy_tolerance;
+    } else if (E_prev - E <= im.opt.relative_tolerance * E_prev) {
+      // Small progress only means convergence when the full step was taken;
+      // under a limiting line search it means the flip barrier blocks.
+      if (tau == 1.0 || im.sd) {
+        rep.converged = true;
+        rep.stop = ArapStop::relative_change;
+      } else if (++blocked_in_a_row >= kBlockedIterations) {
+        rep.stop = ArapStop::blocked;
+        break;
+      }
+    } else {
+      blocked_in_a_row = 0;
+    }
+  }
+  if (!rep.converged && rep.stop != ArapStop::stalled && rep.stop != ArapStop::blocked) {
+    rep.stop = ArapStop::max_iterations;
+  }
+  rep.energy = E;
+  rep.flipped = im.count_flipped(uv);
+  rep.solve_seconds = seconds_since(t_start);
+  return rep;
+}
+
+ArapParamResult arap_parameterize(const Eigen::Ref<const MatX3d>& V,
+                                  const Eigen::Ref<const MatX3int>& F,
+                                  const ArapParamOptions& options) {
+  ArapParameterizer p;
+  p.precompute(V, F, options);
+  ArapParamResult r;
+  r.uv = p.initialize();
+  r.report = p.solve(r.uv);
+  return r;
+}
+
+UvDistortion uv_distortion(const Eigen::Ref<const MatX3d>& V, const Eigen::Ref<const MatX3int>& F,
+                           const Eigen::Ref<const MatX2>& uv) {
+  if (uv.rows() != V.rows()) {
+    fail("uv_distortion: uv has " + std::to_string(uv.rows()) + " rows, V has " +
+         std::to_string(V.rows()));
+  }
+  UvDistortion d;
+  d.triangles = static_cast<int>(F.rows());
+  double wsum = 0.0, area3 = 0.0, areauv = 0.0, angle_sum = 0.0;
+  long long corners = 0;
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {
+    const int v[3] = {F(t, 0), F(t, 1), F(t, 2)};
+    for (int k = 0; k < 3; ++k) {
+      if (v[k] < 0 || v[k] >= V.rows()) {
+        fail("uv_distortion: triangle " + std::to_string(t) + " has an index out of range");
+      }
+    }
+    Frame fr;
+    if (!make_frame(V.row(v[0]).transpose(), V.row(v[1]).transpose(), V.row(v[2]).transpose(),
+                    fr)) {
+      fail("uv_distortion: triangle " + std::to_string(t) + " is degenerate");
+    }
+    area3 += fr.area;
+    const double* g = fr.g;
+    double a = 0, b = 0, c = 0, e = 0;
+    for (int k = 0; k < 3; ++k) {
+      a += uv(v[k], 0) * g[2 * k];
+      b += uv(v[k], 0) * g[2 * k + 1];
+      c += uv(v[k], 1) * g[2 * k];
+      e += uv(v[k], 1) * g[2 * k + 1];
+    }
+    const double det = a * e - b * c;
+    areauv += det * fr.area;
+    if (!(det > 0.0)) {
+      ++d.flipped;
+      continue;
+    }
+    const double hp = 0.5 * std::hypot(a + e, c - b), hm = 0.5 * std::hypot(a - e, c + b);
+    const double s1 = hp + hm, s2 = hp - hm;
+    const double r = s1 * s2;
+    const double ad = std::max(r, 1.0 / r), cd = s1 / s2;
+    d.area_max = std::max(d.area_max, ad);
+    d.conformal_max = std::max(d.conformal_max, cd);
+    d.area_mean += fr.area * ad;
+    d.conformal_mean += fr.area * cd;
+    d.symmetric_dirichlet += fr.area * (s1 * s1 + s2 * s2 + 1.0 / (s1 * s1) + 1.0 / (s2 * s2));
+    wsum += fr.area;
+    // Corner angles and edge lengths: 3-D frame vs UV.
+    const double P[3][2] = {{0.0, 0.0}, {fr.l1, 0.0}, {fr.x2, fr.y2}};
+    for (int k = 0; k < 3; ++k) {
+      const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+      auto angle = [](double ax, double ay, double bx, double by) {
+        return std::atan2(std::abs(cross2(ax, ay, bx, by)), ax * bx + ay * by);
+      };
+      const double th3 = angle(P[k1][0] - P[k][0], P[k1][1] - P[k][1], P[k2][0] - P[k][0],
+                               P[k2][1] - P[k][1]);
+      const double thu = angle(uv(v[k1], 0) - uv(v[k], 0), uv(v[k1], 1) - uv(v[k], 1),
+                               uv(v[k2], 0) - uv(v[k], 0), uv(v[k2], 1) - uv(v[k], 1));
+      const double err = std::abs(thu - th3) * 180.0 / std::numbers::pi;
+      d.angle_error_deg_max = std::max(d.angle_error_deg_max, err);
+      angle_sum += err;
+      ++corners;
+      const double l3 = std::hypot(P[k1][0] - P[k][0], P[k1][1] - P[k][1]);
+      const double lu = std::hypot(uv(v[k1], 0) - uv(v[k], 0), uv(v[k1], 1) - uv(v[k], 1));
+      d.edge_length_error_max = std::max(d.edge_length_error_max, std::abs(lu - l3) / l3);
+    }
+  }
+  if (wsum > 0.0) {
+    d.area_mean /= wsum;
+    d.conformal_mean /= wsum;
+    d.symmetric_dirichlet /= wsum;
+  }
+  if (corners > 0) d.angle_error_deg_mean = angle_sum / static_cast<double>(corners);
+  d.area_ratio = area3 > 0.0 ? areauv / area3 : 0.0;
+  return d;
+}
+
+}  // namespace blend::solvers

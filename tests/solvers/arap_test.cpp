@@ -1,0 +1,468 @@
+// Tests of solvers/deform/arap.h: rigid motions are reproduced (both energies),
+// untouched constraints leave the mesh unchanged, the energy never
+// increases, 1 and 2 threads give bit-identical results, the factorization
+// is reused for new targets and redone for a new constrained set, the
+// rotation fit handles reflections and flat cells, and bad input throws.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "libblend/core/mesh.h"
+#include "libblend/synth/synth.h"
+#include "solvers/deform/arap.h"
+#include "tests/test_support.h"
+
+namespace blend::solvers {
+namespace {
+
+struct Arrays {
+  RowMatX3 V;
+  RowMatX3i F;
+};
+
+Arrays arrays(const Mesh& mesh) { return {RowMatX3(points(mesh)), RowMatX3i(faces(mesh))}; }
+
+std::vector<int> every_kth(Eigen::Index n, int k, int offset = 0) {
+  std::vector<int> c;
+  for (Eigen::Index i = offset; i < n; i += k) c.push_back(static_cast<int>(i));
+  return c;
+}
+
+RowMatX3 gather(const RowMatX3& X, const std::vector<int>& idx) {
+  RowMatX3 Y(static_cast<Eigen::Index>(idx.size()), 3);
+  for (std::size_t k = 0; k < idx.size(); ++k) Y.row(static_cast<Eigen::Index>(k)) = X.row(idx[k]);
+  return Y;
+}
+
+double diagonal(const RowMatX3& V) { return (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm(); }
+
+/// Deterministic pseudo-random perturbation in [−a, a].
+RowMatX3 jitter(const RowMatX3& V, double a, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  RowMatX3 W = V;
+  for (Eigen::Index i = 0; i < W.size(); ++i)
+    W.data()[i] += a * (2.0 * static_cast<double>(rng() >> 11) / 9007199254740992.0 - 1.0);
+  return W;
+}
+
+Eigen::Matrix3d some_rotation() {
+  return Eigen::AngleAxisd(1.1, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+}
+
+RowMatX3 rigid(const RowMatX3& V, const Eigen::Matrix3d& R, const Eigen::RowVector3d& t) {
+  return (V * R.transpose()).rowwise() + t;
+}
+
+/// The bump-on-cylinder problem: a flat bump patch whose smooth vertices are
+/// sent to their ground-truth place on a cylinder of radius `radius`.
+struct BentPatch {
+  Arrays mesh;
+  std::vector<int> constrained;
+  RowMatX3 targets;
+  RowMatX3 truth;  ///< the patch wrapped isometrically (features along the normal)
+};
+
+BentPatch bent_bump_patch(int resolution, double radius) {
+  synth::BumpOptions o;
+  o.patch.resolution = resolution;
+  o.count = 3;
+  o.amplitude = 0.06;
+  o.sigma = 0.05;
+  o.patch.seed = 7;
+  const synth::Patch p = synth::bump_patch(o);
+  BentPatch b;
+  b.mesh = arrays(p.mesh);
+  synth::PatchOptions cyl = o.patch;
+  cyl.support = synth::SupportKind::cylinder;
+  cyl.support_radius = radius;
+  const auto n = b.mesh.V.rows();
+  b.truth.resize(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector2d uv = p.uv.row(i).transpose();
+    b.truth.row(i) = (synth::support_point(cyl, uv) +
+                      p.height[static_cast<std::size_t>(i)] * synth::support_normal(cyl, uv))
+                         .transpose();
+    if (!p.feature_mask[static_cast<std::size_t>(i)]) b.constrained.push_back(static_cast<int>(i));
+  }
+  b.targets = gather(b.truth, b.constrained);
+  return b;
+}
+
+/// One solve per thread count, otherwise with options `o`.
+std::vector<ArapResult> solve_with_threads(const BentPatch& b, ArapOptions o,
+                                           std::initializer_list<int> threads) {
+  std::vector<ArapResult> results;
+  for (int t : threads) {
+    o.num_threads = t;
+    results.push_back(arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o));
+  }
+  return results;
+}
+
+// ---------------------------------------------------------------------------
+// Rotation fit
+// ---------------------------------------------------------------------------
+
+Eigen::Matrix3d reference_rotation(const Eigen::Matrix3d& C) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d U = svd.matrixU();
+  const Eigen::Matrix3d V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+  return U * V.transpose();
+}
+
+TEST(ClosestRotation, MatchesSvdWithReflectionFix) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int reflected = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    Eigen::Matrix3d C;
+    for (int k = 0; k < 9; ++k) C.data()[k] = u(rng);
+    if (trial % 3 == 1) C.col(2) = 0.3 * C.col(0) - 0.7 * C.col(1);  // rank 2
+    if (C.determinant() < 0) ++reflected;
+    const Eigen::Matrix3d R = closest_rotation(C);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+    EXPECT_LE((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+    const Eigen::Matrix3d Rref = reference_rotation(C);
+    // Same maximiser of tr(RᵀC) (unique for rank >= 2 and distinct σ2, σ3).
+    EXPECT_NEAR((R.transpose() * C).trace(), (Rref.transpose() * C).trace(), 1e-10);
+    EXPECT_LE((R - Rref).norm(), 1e-7) << "trial " << trial << "\n" << C;
+  }
+  EXPECT_GT(reflected, 500);  // the reflection branch was exercised
+}
+
+TEST(ClosestRotation, RecoversRotationOfFlatAndIsotropicCells) {
+  const Eigen::Matrix3d Rt = some_rotation();
+  // Isotropic flat cell (repeated singular values, rank 2) and a full one.
+  const Eigen::Matrix3d flat = Eigen::Vector3d(2.0, 2.0, 0.0).asDiagonal();
+  const Eigen::Matrix3d full = Eigen::Vector3d(1.0, 1.0, 1.0).asDiagonal();
+  EXPECT_LE((closest_rotation(Rt * flat) - Rt).norm(), 1e-14);
+  EXPECT_LE((closest_rotation(Rt * full) - Rt).norm(), 1e-14);
+  // A reflection: the closest rotation flips the smallest direction.
+  const Eigen::Matrix3d mirror = Eigen::Vector3d(3.0, 2.0, -0.5).asDiagonal();
+  EXPECT_LE((closest_rotation(mirror) - Eigen::Matrix3d::Identity()).norm(), 1e-14);
+  EXPECT_TRUE(closest_rotation(Eigen::Matrix3d::Zero()).allFinite());
+}
+
+// ---------------------------------------------------------------------------
+// Accuracy
+// ---------------------------------------------------------------------------
+
+class ArapEnergies : public ::testing::TestWithParam<ArapEnergy> {};
+
+TEST_P(ArapEnergies, RigidMotionOfConstraintsIsReproduced) {
+  for (const bool closed : {true, false}) {
+    const Arrays m = closed ? arrays(test::icosphere(3)) : arrays(test::grid(16, 12, 1.0, 0.8));
+    const auto constrained = every_kth(m.V.rows(), 9);
+    const Eigen::Matrix3d R = some_rotation();
+    const Eigen::RowVector3d t(0.3, -1.2, 2.0);
+    const RowMatX3 moved = rigid(m.V, R, t);
+    ArapOptions o;
+    o.energy = GetParam();
+    o.tolerance = 0.0;  // iterate to the rounding floor
+    o.max_iterations = 5000;
+    ArapDeformer arap;
+    arap.precompute(m.V, m.F, constrained, o);
+    // From the rest pose (non-rigid once the constraints are applied) and
+    // from a jittered guess.
+    for (const RowMatX3& guess : {m.V, jitter(m.V, 0.05, 11)}) {
+      const ArapResult r = arap.solve(gather(moved, constrained), guess);
+      const double err = (r.positions - moved).cwiseAbs().maxCoeff();
+      EXPECT_LE(err, 1e-8 * diagonal(m.V)) << (closed ? "sphere" : "grid");
+      // Local-global converges linearly; spokes needs ~3000 iterations here
+      // to reach the rounding floor of the energy.
+      EXPECT_TRUE(r.converged) << r.iterations << " iterations, last E " << r.energy.back();
+      EXPECT_LT(r.energy.back(), 1e-20 * r.energy.front());
+    }
+  }
+}
+
+TEST_P(ArapEnergies, UndisplacedConstraintsLeaveTheMeshUnchanged) {
+  const Arrays m = arrays(test::icosphere(2));
+  const auto constrained = every_kth(m.V.rows(), 5, 2);
+  ArapOptions o;
+  o.energy = GetParam();
+  const ArapResult r = arap_deform(m.V, m.F, constrained, gather(m.V, constrained), RowMatX3(), o);
+  EXPECT_LE((r.positions - m.V).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_TRUE(r.converged);
+  EXPECT_EQ(r.iterations, 0);  // the rest pose is at the energy's rounding floor
+  EXPECT_LE(r.energy.front(), 1e-24);
+  // From a perturbed start it returns to the rest pose.
+  ArapOptions o2 = o;
+  o2.tolerance = 0.0;
+  o2.max_iterations = 3000;
+  const ArapResult r2 =
+      arap_deform(m.V, m.F, constrained, gather(m.V, constrained), jitter(m.V, 0.02, 5), o2);
+  EXPECT_LE((r2.positions - m.V).cwiseAbs().maxCoeff(), 1e-8 * diagonal(m.V));
+}
+
+TEST_P(ArapEnergies, EnergyNeverIncreases) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapOptions o;
+  o.energy = GetParam();
+  o.tolerance = 0.0;
+  o.max_iterations = 60;
+  const ArapResult r = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  ASSERT_EQ(r.energy.size(), static_cast<std::size_t>(r.iterations) + 1);
+  ASSERT_GE(r.iterations, 10);
+  for (std::size_t k = 1; k < r.energy.size(); ++k) {
+    EXPECT_LE(r.energy[k], r.energy[k - 1] * (1.0 + 1e-12) + 1e-30) << "iteration " << k;
+  }
+  EXPECT_LT(r.energy.back(), 0.5 * r.energy.front());  // it did real work
+  EXPECT_EQ(r.iteration_seconds.size(), static_cast<std::size_t>(r.iterations));
+  EXPECT_LE(r.max_relative_residual, 1e-8);
+  // Constrained rows are exactly the targets.
+  for (std::size_t k = 0; k < b.constrained.size(); ++k)
+    EXPECT_EQ(r.positions.row(b.constrained[k]), b.targets.row(static_cast<Eigen::Index>(k)));
+}
+
+INSTANTIATE_TEST_SUITE_P(Energies, ArapEnergies,
+                         ::testing::Values(ArapEnergy::SpokesAndRims, ArapEnergy::Spokes),
+                         [](const auto& info) {
+                           return info.param == ArapEnergy::Spokes ? std::string("Spokes")
+                                                                   : std::string("SpokesAndRims");
+                         });
+
+TEST(Arap, BumpHeightIsKeptWhenBentOntoACylinder) {
+  const BentPatch b = bent_bump_patch(49, 0.5);
+  ArapOptions o;
+  o.tolerance = 1e-8;
+  const ArapResult r = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  EXPECT_TRUE(r.converged);
+  // Relative to the bump amplitude: the detail follows the curvature.
+  const double err = (r.positions - b.truth).rowwise().norm().maxCoeff();
+  EXPECT_LT(err, 0.15 * 0.06);
+}
+
+TEST(Arap, OneAndTwoThreadsAreBitIdentical) {
+  const BentPatch b = bent_bump_patch(65, 0.5);  // 4225 vertices: several blocks
+  ArapOptions o;
+  o.max_iterations = 15;
+  o.tolerance = 0.0;
+  const std::vector<ArapResult> results = solve_with_threads(b, o, {1, 2, 3});
+  for (std::size_t k = 1; k < results.size(); ++k) {
+    ASSERT_EQ(results[k].positions.size(), results[0].positions.size());
+    EXPECT_EQ(0, std::memcmp(results[k].positions.data(), results[0].positions.data(),
+                             sizeof(double) * static_cast<std::size_t>(results[0].positions.size())));
+    EXPECT_EQ(results[k].energy, results[0].energy);
+  }
+}
+
+TEST(Arap, AndersonKeepsTheEnergyMonotoneAndGetsCloserToTheMinimum) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapDeformer arap;
+  ArapOptions o;
+  o.tolerance = 0.0;
+  o.max_iterations = 2000;
+  arap.precompute(b.mesh.V, b.mesh.F, b.constrained, o);
+  const ArapResult reference = arap.solve(b.targets);  // plain, 2000 iterations
+  const double e_min = reference.energy.back();
+  o.max_iterations = 25;
+  arap.set_options(o);
+  const ArapResult plain = arap.solve(b.targets);
+  o.anderson = 5;
+  arap.set_options(o);
+  const ArapResult accelerated = arap.solve(b.targets);
+  ASSERT_EQ(accelerated.iterations, 25);
+  ASSERT_EQ(accelerated.energy.size(), 26u);
+  for (std::size_t k = 1; k < accelerated.energy.size(); ++k)
+    EXPECT_LE(accelerated.energy[k], accelerated.energy[k - 1]) << "iteration " << k;
+  EXPECT_EQ(plain.anderson_rejected, 0);
+  EXPECT_LT(accelerated.anderson_rejected, accelerated.iterations);
+  // The excess energy over the minimum shrinks much faster.
+  const double plain_gap = plain.energy.back() - e_min;
+  const double accelerated_gap = accelerated.energy.back() - e_min;
+  EXPECT_GT(plain_gap, 0.0);
+  EXPECT_LT(accelerated_gap, 0.1 * plain_gap)
+      << "plain " << plain.energy.back() << ", Anderson " << accelerated.energy.back()
+      << ", minimum " << e_min;
+  for (std::size_t k = 0; k < b.constrained.size(); ++k)
+    EXPECT_EQ(accelerated.positions.row(b.constrained[k]),
+              b.targets.row(static_cast<Eigen::Index>(k)));
+}
+
+TEST(Arap, AndersonConvergesToThePlainIterationsMinimizer) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapOptions o;
+  o.tolerance = 1e-12;
+  o.max_iterations = 3000;
+  const ArapResult plain = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  o.anderson = 5;
+  const ArapResult accelerated =
+      arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  EXPECT_TRUE(accelerated.converged);
+  EXPECT_LT(accelerated.iterations, plain.iterations / 2)
+      << "plain " << plain.iterations << ", Anderson " << accelerated.iterations;
+  EXPECT_LT((accelerated.positions - plain.positions).cwiseAbs().maxCoeff(),
+            1e-4 * diagonal(b.mesh.V));
+}
+
+TEST(Arap, AndersonIsBitIdenticalForAnyThreadCount) {
+  const BentPatch b = bent_bump_patch(65, 0.5);
+  ArapOptions o;
+  o.max_iterations = 15;
+  o.tolerance = 0.0;
+  o.anderson = 4;
+  const std::vector<ArapResult> results = solve_with_threads(b, o, {1, 2, 3});
+  for (std::size_t k = 1; k < results.size(); ++k) {
+    EXPECT_EQ(0, std::memcmp(results[k].positions.data(), results[0].positions.data(),
+                             sizeof(double) * static_cast<std::size_t>(results[0].positions.size())));
+    EXPECT_EQ(results[k].energy, results[0].energy);
+    EXPECT_EQ(results[k].anderson_rejected, results[0].anderson_rejected);
+  }
+}
+
+TEST(Arap, FactorizationIsReusedForNewTargetsAndRedoneForANewSet) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapDeformer arap;
+  EXPECT_FALSE(arap.ready());
+  arap.precompute(b.mesh.V, b.mesh.F, b.constrained);
+  EXPECT_EQ(arap.factorization_count(), 1);
+  const ArapResult r1 = arap.solve(b.targets);
+  const ArapResult r2 = arap.solve(b.targets * 1.5, r1.positions);
+  EXPECT_EQ(arap.factorization_count(), 1);
+  EXPECT_GT((r2.positions - r1.positions).norm(), 0.1);
+
+  // The same set in another order: rows renumbered, no refactorization,
+  // same answer.
+  std::vector<int> shuffled(b.constrained.rbegin(), b.constrained.rend());
+  arap.set_constrained(shuffled);
+  EXPECT_EQ(arap.factorization_count(), 1);
+  const RowMatX3 reversed = b.targets.colwise().reverse();
+  const ArapResult r3 = arap.solve(reversed);
+  EXPECT_LE((r3.positions - r1.positions).cwiseAbs().maxCoeff(), 1e-12);
+
+  // A different set refactors, and the result matches a fresh deformer.
+  std::vector<int> fewer(b.constrained.begin(), b.constrained.end() - 5);
+  arap.set_constrained(fewer);
+  EXPECT_EQ(arap.factorization_count(), 2);
+  const RowMatX3 t_fewer = b.targets.topRows(static_cast<Eigen::Index>(fewer.size()));
+  const ArapResult r4 = arap.solve(t_fewer);
+  const ArapResult fresh = arap_deform(b.mesh.V, b.mesh.F, fewer, t_fewer);
+  EXPECT_LE((r4.positions - fresh.positions).cwiseAbs().maxCoeff(), 1e-12);
+
+  // Iteration options change without refactoring; structural ones refuse.
+  ArapOptions o = arap.options();
+  o.max_iterations = 2;
+  arap.set_options(o);
+  EXPECT_EQ(arap.solve(t_fewer).iterations, 2);
+  EXPECT_EQ(arap.factorization_count(), 2);
+  o.energy = ArapEnergy::Spokes;
+  EXPECT_THROW(arap.set_options(o), SolverError);
+  EXPECT_TRUE(arap.ready());
+}
+
+TEST(Arap, IterationLimitIsReportedNotThrown) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  ArapOptions o;
+  o.tolerance = 0.0;
+  o.max_iterations = 3;
+  const ArapResult r = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.iterations, 3);
+  o.max_iterations = 0;
+  const ArapResult r0 = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  EXPECT_EQ(r0.iterations, 0);
+  EXPECT_EQ(r0.energy.size(), 1u);
+  EXPECT_EQ(r0.positions.row(b.constrained[0]), b.targets.row(0));
+  const int free_vertex = [&] {
+    for (int i = 0;; ++i)
+      if (!std::binary_search(b.constrained.begin(), b.constrained.end(), i)) return i;
+  }();
+  EXPECT_EQ(r0.positions.row(free_vertex), b.mesh.V.row(free_vertex));  // free rows: the guess
+}
+
+TEST(Arap, EveryBackendAgrees) {
+  const BentPatch b = bent_bump_patch(17, 0.5);
+  ArapOptions o;
+  o.max_iterations = 10;
+  o.tolerance = 0.0;
+  const ArapResult ref = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+  for (const auto& name : linear_solver_names()) {
+    o.backend = name;
+    o.linear_solver.tolerance = 1e-13;
+    const ArapResult r = arap_deform(b.mesh.V, b.mesh.F, b.constrained, b.targets, RowMatX3(), o);
+    EXPECT_LE((r.positions - ref.positions).cwiseAbs().maxCoeff(), 1e-9) << name;
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Errors
+// ---------------------------------------------------------------------------
+
+void expect_error(const std::function<void()>& fn, const std::string& fragment) {
+  try {
+    fn();
+    ADD_FAILURE() << "no exception, expected one mentioning: " << fragment;
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("ARAP: ", 0), 0u) << e.what();
+  }
+}
+
+TEST(Arap, InvalidInputThrowsClearErrors) {
+  const Arrays m = arrays(test::grid(4, 4));
+  const std::vector<int> c = {0, 5, 24};
+  const RowMatX3 T = gather(m.V, c);
+  ArapDeformer a;
+  expect_error([&] { a.solve(T); }, "before a successful precompute");
+  expect_error([&] { a.precompute(m.V, m.F, {}); }, "empty");
+  expect_error([&] { a.precompute(m.V, m.F, {0, 25}); }, "outside [0, 25)");
+  expect_error([&] { a.precompute(m.V, m.F, {3, 3}); }, "listed twice");
+  RowMatX3 Vnan = m.V;
+  Vnan(7, 1) = std::nan("");
+  expect_error([&] { a.precompute(Vnan, m.F, c); }, "vertex 7 has a non-finite");
+  RowMatX3i Fbad = m.F;
+  Fbad(2, 1) = 99;
+  expect_error([&] { a.precompute(m.V, Fbad, c); }, "face 2");
+  Fbad = m.F;
+  Fbad(3, 2) = Fbad(3, 0);
+  expect_error([&] { a.precompute(m.V, Fbad, c); }, "repeats a vertex");
+  ArapOptions bad;
+  bad.max_iterations = -1;
+  expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "max_iterations");
+  bad = {};
+  bad.anderson = -1;
+  expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "anderson must be in [0, 50]");
+  bad.anderson = 51;
+  expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "anderson must be in [0, 50]");
+  bad = {};
+  bad.backend = "nonsense";
+  expect_error([&] { a.precompute(m.V, m.F, c, bad); }, "nonsense");
+  EXPECT_FALSE(a.ready());
+
+  // Two disjoint triangles, only one constrained; an isolated vertex.
+  RowMatX3 V2(7, 3);
+  V2 << 0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 0, 0, 6, 0, 0, 5, 1, 0, 9, 9, 9;
+  RowMatX3i F2(2, 3);
+  F2 << 0, 1, 2, 3, 4, 5;
+  expect_error([&] { a.precompute(V2, F2, {0, 6}); }, "component containing vertex 3");
+  expect_error([&] { a.precompute(V2, F2, {0, 3}); }, "vertex 6 is in no triangle");
+  EXPECT_NO_THROW(a.precompute(V2, F2, {0, 4, 6}));
+
+  a.precompute(m.V, m.F, c);
+  expect_error([&] { a.solve(T.topRows(2)); }, "expected one per constrained vertex (3)");
+  RowMatX3 Tnan = T;
+  Tnan(1, 2) = std::numeric_limits<double>::infinity();
+  expect_error([&] { a.solve(Tnan); }, "target 1 (vertex 5) is not finite");
+  expect_error([&] { a.solve(T, m.V.topRows(3)); }, "initial_guess has 3 rows");
+  RowMatX3 Gnan = m.V;
+  Gnan(0, 0) = std::nan("");
+  expect_error([&] { a.solve(T, Gnan); }, "initial_guess has non-finite");
+  EXPECT_TRUE(a.ready());  // solve errors leave the factorization usable
+  expect_error([&] { a.set_constrained({-1}); }, "outside");
+  EXPECT_FALSE(a.ready());
+}
+
+}  // namespace
+}  // namespace blend::solvers
