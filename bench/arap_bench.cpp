@@ -1,9 +1,9 @@
 // ARAP (spokes and rims) and biharmonic deformation on Loop-subdivided
 // camelhead meshes (levels 0, 2; level 3 with BLEND_BENCH_LARGE=1), 10% of
 // the vertices pinned (every 10th vertex), the pinned vertices moved by a
-// smooth twist about the mesh's long axis. Issue 5 anchors at level 2
-// (181,745 vertices): libigl arap_precomputation 8.8 s, arap_solve 0.21 s per
-// iteration; CGAL 3.2 s preprocess, 0.27 s per iteration.
+// smooth twist about the mesh's long axis. The libigl and CGAL timings of
+// the same problem at level 2 are in docs/deformation.md (cgal_peer_bench
+// measures CGAL side by side).
 //
 //   BM_ArapPrecompute/<level>          cell data + K_ff analysis + factorization
 //   BM_ArapIteration/<level>/<threads> one local-global iteration (manual time:

@@ -105,10 +105,10 @@ inline const Mesh& camelhead(int levels) {
   return *slot;
 }
 
-/// The ARAP deformation problem of the benchmarks (issue 5's anchor setup):
-/// camelhead(levels), every 10th vertex pinned, the pinned vertices twisted
-/// about the bounding box's longest axis, up to 40° (0.7 rad) across the
-/// mesh. Cached per process.
+/// The ARAP deformation problem of the benchmarks (the setup of the libigl
+/// and CGAL anchors in docs/deformation.md): camelhead(levels), every 10th
+/// vertex pinned, the pinned vertices twisted about the bounding box's
+/// longest axis, up to 40° (0.7 rad) across the mesh. Cached per process.
 struct TwistProblem {
   MatX3 V;
   MatX3i F;

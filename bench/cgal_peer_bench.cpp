@@ -73,7 +73,6 @@
 #include <Eigen/Geometry>
 #include <time.h>
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -82,6 +81,7 @@
 
 #include "bench/bench_support.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/timer.h"
 #include "libblend/synth/synth.h"
 #include "libblend/pipeline/align.h"
 #include "solvers/deform/arap.h"
@@ -102,16 +102,14 @@ constexpr int kIterations = 10;
 
 // Wall and process CPU seconds (all threads) since construction.
 struct Stopwatch {
-  std::chrono::steady_clock::time_point wall0 = std::chrono::steady_clock::now();
+  blend::Timer wall_timer;
   double cpu0 = cpu_now();
   static double cpu_now() {
     timespec t{};
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
   }
-  double wall() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  }
+  double wall() const { return wall_timer.seconds(); }
   double cpu() const { return cpu_now() - cpu0; }
 };
 

@@ -73,7 +73,8 @@ int main(int argc, char** argv) {
   // 10k, 100k (1M) thin-plate vertices.
   for (int64_t s : blend::bench::sizes({100, 317}, {1000}))
     for (int footprint : {0, 1}) {
-      // The reference-seeded region at 100k+ (≈43 s CPU) only with --large.
+      // The reference-seeded region at 100k+ is slow (docs/performance.md):
+      // only with --large.
       if (footprint == 0 && s >= 300 && !blend::bench::large()) continue;
       benchmark::RegisterBenchmark("BM_Fit", BM_Fit)->Args({s, footprint})
           ->Unit(benchmark::kMillisecond)->Iterations(1);

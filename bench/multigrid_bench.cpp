@@ -1,4 +1,4 @@
-// Surface multigrid vs cholmod (issue 8): hierarchy construction, setup
+// Surface multigrid vs cholmod: hierarchy construction, setup
 // (factor), solve time to 1e-8 and memory, on camelhead Loop-subdivided
 // 0–2 times (3 with BLEND_BENCH_LARGE=1), for
 //   Screened    M − tL, t = 100·h²  (3 right-hand sides)
@@ -405,8 +405,8 @@ BENCHMARK(BM_Hierarchy)->Apply(args_levels)->Iterations(1)->Unit(benchmark::kMil
 BENCHMARK(BM_Screened)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ConstrainedLaplacian)->Apply(args_levels_solvers)->Iterations(1)->Unit(benchmark::kMillisecond);
 // The multigrid bi-Laplacian at level 2 (181,745 unknowns) takes minutes
-// (about 220 s CPU per multigrid solver on the 2-core machine): only with
-// BLEND_BENCH_LARGE=1, so the default bench/run stays under 15 minutes.
+// per multigrid solver: only with BLEND_BENCH_LARGE=1, so the default
+// bench/run stays short.
 void args_bilaplacian(benchmark::internal::Benchmark* b) {
   for (int64_t l : levels()) {
     for (int64_t s : {0, 1, 2, 3})

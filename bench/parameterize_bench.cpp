@@ -8,9 +8,8 @@
 // Anderson-accelerated with history m (iterations, energy, extrapolations
 // taken / refused as counters).
 //
-// Anchor (issue 4, same machine kind, one thread): libigl's 2-D arap on the
-// 181,745-vertex mesh: 2.5 s harmonic init, 3.9 s precompute, 0.12 s per
-// iteration.
+// libigl's timings of the same problem, the anchor of these numbers, are in
+// docs/parameterization.md.
 //
 // Run with a controlled heap (DESIGN.md §5):
 //   GLIBC_TUNABLES=glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=4294967295 \
@@ -82,9 +81,9 @@ void BM_TutteInit(benchmark::State& state) {
 }
 
 // What a caller waits for before the first iteration: precompute() +
-// initialize() with the default Tutte start. With 2 threads the Tutte
-// factorization runs alongside the global system's (issue 4's "precompute +
-// initialisation"; anchor libigl 2.5 s + 3.9 s = 6.4 s on 181,745 vertices).
+// initialize() with the default Tutte start (libigl's harmonic init +
+// precompute is the matching pair). With 2 threads the Tutte factorization
+// runs alongside the global system's.
 void BM_PrecomputeAndInit(benchmark::State& state) {
   const Input& in = input(static_cast<int>(state.range(0)));
   for (auto _ : state) {

@@ -62,7 +62,7 @@ void thin_plate_bench(benchmark::State& state, blend::ThinPlateMethod method) {
   blend::ThinPlateOptions o;
   o.solver = backend(state.range(1));
   o.method = method;
-  o.tolerance = 1e-8;  // iterative backends (issue 8's target)
+  o.tolerance = 1e-8;  // iterative backends: the fill's target accuracy
   if (state.range(1) == 3) o.multigrid_direct_size = 0;
   blend::ThinPlateResult r;
   for (auto _ : state) {

@@ -1,5 +1,7 @@
 #include "experiments/cli.h"
 
+#include "solvers/linear/linear_solver.h"
+
 #include <iostream>
 
 #include "io/sha256.h"
@@ -31,6 +33,17 @@ double StageTimer::total() const {
   double t = 0.0;
   for (const auto& s : stages_) t += s["seconds"].get<double>();
   return t;
+}
+
+CLI::Validator linear_solver_check() {
+  return CLI::Validator(
+      [](std::string& name) -> std::string {
+        if (solvers::has_linear_solver(name)) return {};
+        std::string known;
+        for (const auto& n : solvers::linear_solver_names()) known += (known.empty() ? "" : ", ") + n;
+        return "unknown linear solver '" + name + "' (known: " + known + ")";
+      },
+      "SOLVER");
 }
 
 std::string version() { return BLEND_VERSION; }

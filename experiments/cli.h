@@ -49,6 +49,10 @@ void add_render(CLI::App& app, Run& run);     // experiments/cmd_render.cpp
 void add_displacement(CLI::App& app, Run& run);  // experiments/cmd_displacement.cpp (export-map, apply-map)
 void add_figures(CLI::App& app, Run& run);    // experiments/cmd_figures.cpp
 
+/// Accepts any registered linear solver backend name (checked when the
+/// command line is parsed, so plug-ins registered in main() count).
+CLI::Validator linear_solver_check();
+
 /// Wall-clock seconds of named stages, in order.
 class StageTimer {
  public:

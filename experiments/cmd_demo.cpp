@@ -16,7 +16,9 @@
 #include <filesystem>
 
 #include "experiments/cli.h"
+#include "experiments/transfer_flags.h"
 #include "experiments/transfer_report.h"
+#include "libblend/pipeline/json.h"
 #include "experiments/synth_cli.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
@@ -34,9 +36,8 @@ struct DemoOptions {
   double patch_size = 0.4;       ///< relative to the blade chord
   double gap = 0.02;             ///< patch offset from the base, relative to the chord
   std::uint64_t seed = 1;
-  std::string method = "arap";
-  std::string solver = "cholmod";
   bool no_scratch = false;
+  TransferFlags flags;
 };
 
 // Rigid frame that puts the patch (built in z = 0 facing +z) just outside
@@ -77,16 +78,12 @@ void add_demo(CLI::App& app, Run& run) {
   cmd->add_option("--patch-resolution", o->patch_resolution, "patch vertices along a side")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "bump placement seed")->capture_default_str();
-  cmd->add_option("--method", o->method, "reconstruction method")
-      ->check(CLI::IsMember(reconstruction_method_names()))
-      ->capture_default_str();
-  cmd->add_option("--solver", o->solver, "linear solver of every stage")
-      ->check(CLI::IsMember(solvers::linear_solver_names()))
-      ->capture_default_str();
+  o->flags.add_to(cmd);
   cmd->add_flag("--no-scratch", o->no_scratch, "only the bump transfer (figure 17)");
   cmd->callback([&run, o] {
     run = [o] {
       namespace fs = std::filesystem;
+      TransferOptions topt = o->flags.options();  // checked before any work
       const fs::path dir = o->out;
       fs::create_directories(dir);
       StageTimer timer;
@@ -151,19 +148,16 @@ void add_demo(CLI::App& app, Run& run) {
       });
 
       // The full transfer of each patch onto the leading edge.
-      TransferOptions topt;
-      topt.solver = o->solver;
-      topt.reconstruct.method = o->method;
       topt.progress = [](const std::string& line) { log("    " + line); };
       nlohmann::json transfers = nlohmann::json::object();
       std::vector<fs::path> blended_files;
       auto run_transfer = [&](const std::string& name, const Mesh& p) {
         log("  transfer " + name + " (" + std::to_string(p.n_vertices()) + " vertices, method " +
-            o->method + ")");
+            topt.reconstruct.method + ")");
         const TransferResult tr = transfer(p, blade, {}, topt);
-        const auto secs = transfer_seconds_json(tr);
-        for (const char* st : {"segment", "thinplate", "fit", "reconstruct"}) {
-          timings_extra.push_back({{"stage", name + "/" + st}, {"seconds", secs[st]}});
+        const nlohmann::json report = transfer_report(tr);
+        for (const char* st : {"segment", "thin_plate", "fit", "reconstruct"}) {
+          timings_extra.push_back({{"stage", name + "/" + st}, {"seconds", report["seconds"][st]}});
         }
         const fs::path out = dir / ("blended-" + name + ".ply");
         const fs::path fitted = dir / ("fitted-" + name + ".ply");
@@ -171,8 +165,8 @@ void add_demo(CLI::App& app, Run& run) {
         io::write_mesh(tr.fit.fitted, fitted);
         blended_files.push_back(out);
         blended_files.push_back(fitted);
-        transfers[name] = transfer_diagnostics_json(tr);
-        transfers[name]["seconds"] = secs;
+        transfers[name] = report["diagnostics"];
+        transfers[name]["seconds"] = report["seconds"];
       };
       run_transfer("bump", patch.mesh);
       if (!o->no_scratch) run_transfer("scratch", scratch.mesh);
@@ -191,9 +185,7 @@ void add_demo(CLI::App& app, Run& run) {
                                {"taper", blade_opt.taper},
                                {"n_around", blade_opt.n_around},
                                {"n_span", blade_opt.n_span}}}};
-      manifest["options"]["method"] = o->method;
-      manifest["options"]["solver"] = o->solver;
-      manifest["options"]["transfer"] = transfer_options_json(topt);
+      manifest["options"]["transfer"] = finite_json(topt);
       manifest["inputs"] = {{"base", "generated blade"},
                             {"patch", "generated bump patch"},
                             {"scratch", o->no_scratch ? "none" : "generated scratch patch"}};

@@ -3,7 +3,7 @@
 #include <filesystem>
 
 #include "experiments/cli.h"
-#include "experiments/fit_report.h"
+#include "libblend/pipeline/json.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "io/references.h"
@@ -31,6 +31,9 @@ struct FitCliOptions {
 
 }  // namespace
 
+// FitOptions from the command-line spellings (see blend fit --help). Throws
+// InvalidInput for inconsistent choices (a stretch model without --align
+// ceres).
 FitOptions fit_options_from(const std::string& region, int rings, double margin, int max_growths,
                             const std::string& align, const std::string& model, double stretch,
                             const std::string& loss, const std::string& energy,
@@ -91,7 +94,9 @@ void add_fit(CLI::App& app, Run& run) {
   cmd->add_option("--energy", o->energy, "parameterization energy")
       ->check(CLI::IsMember({"arap", "symmetric-dirichlet"}))
       ->capture_default_str();
-  cmd->add_option("--solver", o->solver, "linear solver backend")->capture_default_str();
+  cmd->add_option("--solver", o->solver, "linear solver backend")
+      ->check(linear_solver_check())
+      ->capture_default_str();
   cmd->add_option("--report", o->report, "write a JSON report");
   cmd->add_option("--uv-out", o->uv_out, "directory for the two UV meshes (patch-uv.obj, region-uv.obj)");
   cmd->callback([&run, o] {
@@ -128,7 +133,7 @@ void add_fit(CLI::App& app, Run& run) {
                         {"stretch", o->stretch},   {"loss", o->loss},
                         {"energy", o->energy},     {"solver", o->solver},
                         {"auto_refs", o->auto_refs}};
-        j["fit"] = fit_json(r);
+        j["fit"] = finite_json(r);
         j["outputs"] = {file_entry(o->out)};
         io::write_json(o->report, j);
       }

@@ -7,39 +7,12 @@
 #include <sstream>
 
 #include "experiments/cli.h"
-#include "experiments/quality_report.h"
+#include "libblend/analysis/json.h"
+#include "libblend/analysis/quality.h"
 #include "io/mesh_io.h"
 #include "libblend/core/geometry.h"
 
 namespace blend {
-
-nlohmann::json to_json(const QualityReport& r) {
-  return {{"vertices", r.vertices},
-          {"faces", r.faces},
-          {"min_angle_deg", r.min_angle_deg},
-          {"mean_angle_deg", r.mean_angle_deg},
-          {"share_below_10deg", r.share_below_10deg},
-          {"share_above_150deg", r.share_above_150deg},
-          {"aspect_ratio",
-           {{"p50", r.aspect_p50}, {"p90", r.aspect_p90}, {"p99", r.aspect_p99}, {"max", r.aspect_max}}},
-          {"degenerate_faces", r.degenerate_faces},
-          {"flipped_faces", r.flipped_faces},
-          {"non_manifold_edges", r.non_manifold_edges},
-          {"non_manifold_vertices", r.non_manifold_vertices},
-          {"isolated_vertices", r.isolated_vertices},
-          {"boundary_loops", r.boundary_loops},
-          {"components", r.components},
-          {"euler_characteristic", r.euler_characteristic},
-          {"genus", r.genus >= 0 ? nlohmann::json(r.genus) : nlohmann::json(nullptr)},
-          {"self_intersections",
-           r.self_intersections >= 0 ? nlohmann::json(r.self_intersections) : nlohmann::json(nullptr)},
-          {"closed", r.closed()},
-          {"manifold", r.manifold()}};
-}
-
-nlohmann::json to_json(const SurfaceDistance& d) {
-  return {{"hausdorff", d.hausdorff}, {"rms", d.rms}, {"mean", d.mean}, {"samples", d.samples}};
-}
 
 namespace cli {
 
@@ -79,7 +52,7 @@ void add_quality(CLI::App& app, Run& run) {
                            info.first_skip_reason + "); they are not in the report");
       const QualityReport q =
           mesh_quality(mesh, {.self_intersections = !opt->no_self_intersections});
-      nlohmann::json j = to_json(q);
+      nlohmann::json j = q;
       j["file"] = opt->mesh;
       j["bounding_box_diagonal"] = bounding_box_diagonal(mesh);
       std::optional<SurfaceDistance> d;
@@ -88,7 +61,7 @@ void add_quality(CLI::App& app, Run& run) {
         const Mesh patch = io::read_mesh(opt->against);
         d = region_distance(mesh, patch);
         patch_diag = bounding_box_diagonal(patch);
-        j["against"] = to_json(*d);
+        j["against"] = *d;
         j["against"]["file"] = opt->against;
         j["against"]["patch_bounding_box_diagonal"] = patch_diag;
       }

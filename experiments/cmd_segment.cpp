@@ -75,11 +75,11 @@ void add_segment_options(CLI::App* cmd, SegmentCliOptions& o) {
                 "refuse a patch that is not a single-boundary disk");
   cmd->add_option("--solver", o.seg.solver,
                   "linear solver of the smoothing step: cg-jacobi|cholmod|ldlt|cg|...")
-      ->check(CLI::IsMember(solvers::available_linear_solver_names()))
+      ->check(linear_solver_check())
       ->capture_default_str();
   cmd->add_option("--refine-solver", o.seg.refine_solver,
                   "linear solver of the refinement's thin-plate: cholmod|ldlt|cg|...")
-      ->check(CLI::IsMember(solvers::available_linear_solver_names()))
+      ->check(linear_solver_check())
       ->capture_default_str();
 }
 
@@ -236,7 +236,7 @@ void add_thinplate(CLI::App& app, Run& run) {
   cmd->add_option("--thinplate-solver", *tp_solver,
                   "linear solver of the thin-plate system (mg-pcg / multigrid: algebraic "
                   "multigrid with the [1 x y z] near-null space)")
-      ->check(CLI::IsMember(solvers::available_linear_solver_names()))
+      ->check(linear_solver_check())
       ->capture_default_str();
   auto mg_direct = std::make_shared<int>(ThinPlateOptions{}.multigrid_direct_size);
   cmd->add_option("--mg-direct-size", *mg_direct,

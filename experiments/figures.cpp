@@ -12,7 +12,6 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -22,12 +21,13 @@
 
 #include "experiments/cli.h"
 #include "experiments/figures_support.h"
-#include "experiments/fit_report.h"
+#include "libblend/pipeline/json.h"
 #include "io/atomic_file.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/timer.h"
 #include "libblend/pipeline/region.h"
 #include "solvers/deform/arap.h"
 
@@ -355,7 +355,7 @@ const MethodRun& Context::run(PatchKind pk, BaseKind bk, const std::string& meth
   const Scene& s = scene(pk, bk);
   log("    transfer " + key + " (" + std::to_string(s.patch.mesh.n_vertices()) + " patch, " +
       std::to_string(s.base.n_vertices()) + " base vertices)");
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer t0;
   auto r = std::make_unique<MethodRun>();
   r->method = method;
   r->result = transfer(s.patch.mesh, s.base, {}, transfer_options(pk, method));
@@ -363,7 +363,7 @@ const MethodRun& Context::run(PatchKind pk, BaseKind bk, const std::string& meth
                                   r->result.fit.fitted, r->result.segmentation, &s.base);
   r->arap_energy = arap_energy_per_area(s.patch.mesh, points(r->result.blended),
                                         r->result.segmentation.smooth);
-  r->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r->seconds = t0.seconds();
   run_seconds_[key] = r->seconds;
   auto& ref = *r;
   runs_[key] = std::move(r);
@@ -543,7 +543,7 @@ nlohmann::json run_figures(const FiguresOptions& options, const std::string& com
     rec.dir = options.out / name;
     fs::create_directories(rec.dir);
     const auto before = ctx.run_seconds();
-    const auto t0 = std::chrono::steady_clock::now();
+    const Timer t0;
     std::string status = "ok";
     try {
       e->run(ctx, rec);
@@ -552,7 +552,7 @@ nlohmann::json run_figures(const FiguresOptions& options, const std::string& com
       log("blend figures: " + name + " " + status);
       if (!first_failure) first_failure = std::current_exception();
     }
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs = t0.seconds();
     total += secs;
     nlohmann::json fig = {{"name", name},   {"paper_figures", e->info.paper},
                           {"title", e->info.title}, {"status", status},

@@ -1,6 +1,6 @@
 #pragma once
-// blend figures (issue 7 items 4–5): the paper's figures and the results
-// table regenerated from generated data with fixed seeds, by one command.
+// blend figures: the paper's figures and the results table regenerated from
+// generated data with fixed seeds, by one command.
 //
 //   blend figures --out DIR [--only NAME[,NAME...]] [--list] [--quick]
 //                 [--data DIR] [--threads N]

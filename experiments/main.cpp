@@ -4,8 +4,10 @@
 #include <exception>
 #include <iostream>
 
+#include "examples/counting_solver.h"
 #include "examples/laplacian_coords_method.h"
 #include "experiments/cli.h"
+#include "experiments/transfer_flags.h"
 #include "libblend/core/errors.h"
 
 // OpenBLAS (CHOLMOD's BLAS when libblend is built against it) starts one
@@ -19,7 +21,9 @@ int main(int argc, char** argv) {
   using namespace blend::cli;
   if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
     openblas_set_num_threads(1);
+  // The example plug-ins, registered as a user's program registers its own.
   blend::examples::register_laplacian_coords_method();
+  blend::examples::register_counting_solver("counting-cholmod", "cholmod");
   CLI::App app{"blend: transfer localized surface detail from a patch onto a base mesh"};
   app.require_subcommand(1);
   app.set_version_flag("--version", version());
@@ -45,6 +49,12 @@ int main(int argc, char** argv) {
   }
   try {
     return run ? run() : kUsage;
+  } catch (const blend::InvalidOption& e) {
+    const std::string flag = flag_for_option(e.option());
+    std::cerr << "blend: invalid input: "
+              << (flag.empty() ? "option " + e.option() : flag + " (" + e.option() + ")") << ": "
+              << e.reason() << "\n";
+    return kInvalidInput;
   } catch (const blend::InvalidInput& e) {
     std::cerr << "blend: invalid input: " << e.what() << "\n";
     return kInvalidInput;

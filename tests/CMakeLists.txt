@@ -5,6 +5,7 @@ include(GoogleTest)
 # test file per algorithm inside it: few executables to link.
 add_library(blend_test_support STATIC test_support.cpp)
 target_link_libraries(blend_test_support PUBLIC libblend blend_examples GTest::gtest)
+target_include_directories(blend_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(blend_test_support PUBLIC
   BLEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BLEND_BINARY_DIR="${PROJECT_BINARY_DIR}")

@@ -67,31 +67,6 @@ double kabsch_rms(const MatX3& A, const MatX3& B) {
   return std::sqrt((ra - b).rowwise().squaredNorm().mean());
 }
 
-// Closest point to p on triangle (a, b, c) (Ericson, Real-Time Collision
-// Detection §5.1.5).
-Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                    const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-  const double denom = va + vb + vc;
-  if (denom == 0.0) return a;  // degenerate triangle
-  return a + ab * (vb / denom) + ac * (vc / denom);
-}
-
 void check_finite(const Mesh& m, const char* name) {
   if (!points(m).allFinite())
     throw InvalidInput(std::string("measure_distortion: ") + name + " has non-finite coordinates");
@@ -251,7 +226,8 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
           int k = 0;
           for (auto v : base->fv_range(fh)) p[k++] = B.row(v.idx()).transpose();
           if (k != 3) continue;
-          best = std::min(best, (closest_on_triangle(q, p[0], p[1], p[2]) - q).squaredNorm());
+          const TrianglePoint t = closest_point_on_triangle(q, p[0], p[1], p[2]);
+          best = std::min(best, (t.point - q).squaredNorm());
         }
       }
       sq += best;

@@ -1,6 +1,6 @@
 #pragma once
-// Feature-distortion metrics of a detail transfer (issue 7 item 1; paper
-// §4 and figure 14, where distortion is called "hard to be measured").
+// Feature-distortion metrics of a detail transfer (paper §4 and figure 14,
+// where distortion is called "hard to be measured").
 //
 // Inputs (all with the patch's connectivity, vertex i the same point of the
 // patch in each):

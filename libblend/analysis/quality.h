@@ -1,5 +1,5 @@
 #pragma once
-// Mesh-quality report (issue 6 item 3): angles, aspect ratios, degenerate
+// Mesh-quality report: angles, aspect ratios, degenerate
 // and flipped faces, non-manifold elements, boundary loops, genus,
 // components and self-intersections (CGAL's Polygon_mesh_processing), plus a
 // symmetric point-to-surface distance between two meshes. docs/quality.md

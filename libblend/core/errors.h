@@ -6,6 +6,8 @@
 //   std::runtime_error
 //   ├── blend::Error                 (any libblend failure)
 //   │   ├── blend::InvalidInput      bad arguments or options, NaN data, ...
+//   │   │   └── blend::InvalidOption an option, named by its path
+//   │   │                             ("reconstruct.arap.tolerance")
 //   │   ├── blend::TopologyError     non-manifold, not a disk, handles, ...
 //   │   └── blend::IoError           unreadable / unwritable / wrong format
 //   └── blend::solvers::SolverError  factorization or solve failure
@@ -24,6 +26,22 @@ class Error : public std::runtime_error {
 class InvalidInput : public Error {
  public:
   explicit InvalidInput(const std::string& what) : Error(what) {}
+};
+
+/// A bad option value, named by its path in the options' JSON form
+/// (libblend/pipeline/json.h), so a front end can show its own spelling of
+/// it (the blend program adds the command-line flag).
+class InvalidOption : public InvalidInput {
+ public:
+  InvalidOption(const std::string& option, const std::string& reason)
+      : InvalidInput("option " + option + ": " + reason), option_(option), reason_(reason) {}
+  /// The option's path, e.g. "reconstruct.arap.tolerance".
+  const std::string& option() const { return option_; }
+  /// What is wrong with it, e.g. "must be finite and > 0, got -1".
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string option_, reason_;
 };
 
 class TopologyError : public Error {

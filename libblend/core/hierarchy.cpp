@@ -9,10 +9,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <thread>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/spatial.h"
+#include "solvers/common/parallel.h"
 
 namespace blend {
 
@@ -181,17 +181,11 @@ SparseMatrix projection_prolongation(const Mesh& fine, const Mesh& coarse, int s
       }
     }
   };
-  if (threads == 1 || nf < 4096) {
-    work(0, nf);
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) {
-      pool.emplace_back(work, static_cast<int>(static_cast<long long>(nf) * t / threads),
-                        static_cast<int>(static_cast<long long>(nf) * (t + 1) / threads));
-    }
-    work(0, nf / threads);
-    for (std::thread& th : pool) th.join();
-  }
+  // Every fine vertex is projected independently: the same rows for any
+  // partition into ranges.
+  solvers::parallel_ranges(threads, nf, 2048, [&](Eigen::Index begin, Eigen::Index end) {
+    work(static_cast<int>(begin), static_cast<int>(end));
+  });
   std::vector<Triplet> t;
   t.reserve(static_cast<std::size_t>(nf) * 3);
   for (int i = 0; i < nf; ++i) {

@@ -1,5 +1,5 @@
 #pragma once
-// Mesh side of the surface multigrid (issue 8): a coarsening hierarchy of a
+// Mesh side of the surface multigrid: a coarsening hierarchy of a
 // triangle mesh and the prolongation operators between its levels, handed
 // to the mesh-agnostic solver layer (solvers/multigrid/multigrid.h).
 //

@@ -1,6 +1,7 @@
 #pragma once
 // Spatial queries: a 3-D k-d tree over points (nanoflann, Debian's
-// libnanoflann-dev) and a 2-D uniform-grid locator for triangles.
+// libnanoflann-dev), the closest point of a triangle, and a 2-D uniform-grid
+// locator for triangles.
 #include <memory>
 #include <vector>
 
@@ -32,12 +33,26 @@ class PointTree {
   std::unique_ptr<Impl> impl_;
 };
 
-/// 2-D point location in a triangulation (uniform grid of triangle bins).
+/// The point of a 3-D triangle closest to a query point.
+struct TrianglePoint {
+  Eigen::Vector3d point;  ///< the closest point of the triangle
+  Eigen::Vector3d bary;   ///< its barycentric weights for (a, b, c): each >= 0, sum 1
+};
+
+/// Closest point to p on the triangle (a, b, c), by the Voronoi regions of
+/// its vertices, edges and face (Ericson, Real-Time Collision Detection,
+/// §5.1.5). A vertex region gives that vertex exactly, an edge region a
+/// point of that edge (weight 0 for the opposite vertex). A degenerate
+/// (zero-area) triangle whose face region is reached gives vertex a.
+TrianglePoint closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                        const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+
 /// Barycentric coordinates of q in the 2-D triangle (a, b, c) (they sum to
 /// 1; negative outside); all NaN for a degenerate triangle.
 Eigen::Vector3d barycentric_2d(const Eigen::Vector2d& q, const Eigen::Vector2d& a,
                                const Eigen::Vector2d& b, const Eigen::Vector2d& c);
 
+/// 2-D point location in a triangulation (uniform grid of triangle bins).
 class TriangleLocator2 {
  public:
   using MatX2 = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;

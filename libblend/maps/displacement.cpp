@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <Eigen/Geometry>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -11,15 +10,11 @@
 #include "libblend/core/geometry.h"
 #include "libblend/pipeline/region.h"
 #include "libblend/core/spatial.h"
+#include "libblend/core/timer.h"
 
 namespace blend {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 using MatX2 = solvers::MatX2;
 
@@ -182,7 +177,7 @@ MakeMapResult make_displacement_map(const Mesh& patch, const Mesh& thin_plate,
                                     const Eigen::Ref<const solvers::MatX2>& uv_in,
                                     const std::vector<std::uint8_t>& mask_in,
                                     const MakeMapOptions& o) {
-  const auto t0 = Clock::now();
+  const Timer t0;
   const std::string what = "displacement map export";
   auto fail = [&](const std::string& m) { throw InvalidInput(what + ": " + m); };
   if (o.resolution < 2 || o.resolution > 8192)
@@ -376,7 +371,7 @@ MakeMapResult make_displacement_map(const Mesh& patch, const Mesh& thin_plate,
       filled[t] = 1;
     }
   }
-  res.seconds = seconds_since(t0);
+  res.seconds = t0.seconds();
   return res;
 }
 
@@ -396,7 +391,7 @@ MakeMapResult make_displacement_map(const Mesh& patch, const Mesh& thin_plate,
 
 ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& map,
                                       const ApplyMapOptions& o) {
-  const auto t0 = Clock::now();
+  const Timer t0;
   const std::string what = "displacement map apply";
   auto fail = [&](const std::string& m) { throw InvalidInput(what + ": " + m); };
   map.check("displacement map");
@@ -437,7 +432,7 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
     fail("the map has no texel with mask > " + std::to_string(o.mask_threshold) +
          " (nothing to apply)");
 
-  auto tr = Clock::now();
+  Timer tr;
   RegionOptions ro;
   ro.method = RegionMethod::Geodesic;
   ro.radius = o.region_margin * rmax * world + 2.0 * mean_edge_length(base);
@@ -473,17 +468,17 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
   if (anchor < 0)
     throw TopologyError(what + ": the region around vertex " + std::to_string(o.at_vertex) +
                         " does not contain it (is the vertex isolated?)");
-  diag.seconds_region = seconds_since(tr);
+  diag.seconds_region = tr.seconds();
 
-  tr = Clock::now();
+  tr.restart();
   ParameterizeOptions po = o.parameterization;
   if (po.what == "mesh") po.what = "base region";
   const ParameterizeResult p = parameterize(region.mesh, po);
   diag.parameterization = p.report;
   diag.distortion = p.distortion;
-  diag.seconds_parameterize = seconds_since(tr);
+  diag.seconds_parameterize = tr.seconds();
 
-  tr = Clock::now();
+  tr.restart();
   // Rotate the region's UV: reference at the anchor along +u, then the
   // user's rotation (the map turns CCW by rotate_deg, so the UV turns back).
   MatX2 uv = p.uv;
@@ -541,8 +536,8 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
   if (!out.allFinite())
     throw InvalidInput(what + ": the displaced base has non-finite coordinates");
   res.mesh = with_points(base, out);
-  diag.seconds_sample = seconds_since(tr);
-  diag.seconds_total = seconds_since(t0);
+  diag.seconds_sample = tr.seconds();
+  diag.seconds_total = t0.seconds();
   return res;
 }
 

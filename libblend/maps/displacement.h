@@ -1,5 +1,5 @@
 #pragma once
-// Displacement maps (issue 7): the detail layer P − 𝒫 of a patch, sampled
+// Displacement maps: the detail layer P − 𝒫 of a patch, sampled
 // over the thin-plate's UV map into a float image, and applied back onto a
 // region of any base mesh. Features can then be kept in a repository as
 // images (io/exr.h reads and writes them as OpenEXR files).

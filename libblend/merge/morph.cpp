@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <Eigen/Geometry>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <queue>
@@ -13,15 +12,11 @@
 #include "libblend/core/geometry.h"
 #include "libblend/analysis/quality.h"
 #include "libblend/core/spatial.h"
+#include "libblend/core/timer.h"
 
 namespace blend {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 std::string num(double x) {
   std::ostringstream s;
@@ -363,14 +358,14 @@ MorphResult morph(const Mesh& base, const TransferResult& transfer, const MorphO
   check_transfer(base, transfer);
 
   MorphResult r;
-  auto t0 = Clock::now();
+  Timer t0;
   Morpher m(base, transfer, options);
   m.locate_patch();
   if (options.refine_edge > 0.0) m.refine(options.refine_edge);
-  r.seconds_refine = since(t0);
-  t0 = Clock::now();
+  r.seconds_refine = t0.seconds();
+  t0.restart();
   m.morph(r);
-  r.seconds_morph = since(t0);
+  r.seconds_morph = t0.seconds();
   r.vertices_added = m.vertices_added();
   r.faces_added = static_cast<int>(m.mesh().n_faces() - base.n_faces());
   r.mesh = std::move(m.mesh());

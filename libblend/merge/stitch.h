@@ -1,5 +1,5 @@
 #pragma once
-// Stage 9 of the pipeline, "stitch" variant (issue 6 item 1; DESIGN.md §1):
+// Stage 9 of the pipeline, "stitch" variant (DESIGN.md §1):
 // merge the blended patch P′ into the base as one mesh.
 //
 //   1. footprint: the aligned thin-plate UV polygon (fit.aligned_uv on the

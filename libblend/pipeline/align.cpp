@@ -4,12 +4,12 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <memory>
 #include <numbers>
 #include <vector>
 
+#include "libblend/core/timer.h"
 #include "solvers/linear/solver_error.h"
 
 namespace blend::solvers {
@@ -266,7 +266,7 @@ ProcrustesResult procrustes_2d(const Eigen::Ref<const MatX2>& source,
 
 AlignResult align_2d(const Eigen::Ref<const MatX2>& source, const Eigen::Ref<const MatX2>& target,
                      const Eigen::VectorXd& weights, const AlignOptions& options) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer t0;
   if (!std::isfinite(options.stretch_weight) || options.stretch_weight < 0.0)
     fail("stretch_weight must be finite and >= 0");
   if (options.loss != AlignLoss::squared &&
@@ -422,8 +422,7 @@ AlignResult align_2d(const Eigen::Ref<const MatX2>& source, const Eigen::Ref<con
   res.converged = summary.termination_type == ceres::CONVERGENCE;
   res.message = summary.message;
   if (!summary.IsSolutionUsable()) fail("Ceres failed: " + summary.message);
-  res.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  res.seconds = t0.seconds();
   return res;
 }
 

@@ -2,22 +2,17 @@
 
 #include <algorithm>
 #include <Eigen/Geometry>
-#include <chrono>
 #include <cmath>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/spatial.h"
+#include "libblend/core/timer.h"
 #include "libblend/core/validate.h"
 
 namespace blend {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Re-throws e with the stage name in front, keeping its type.
 template <typename Fn>
@@ -64,12 +59,12 @@ Mesh reversed_faces(const Mesh& mesh) {
 
 FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<Reference> refs,
                          const FitOptions& options) {
-  const auto t_total = Clock::now();
+  const Timer t_total;
   FitResult r;
   in_stage("base", [&] { require_valid(validate(base), "base"); });
 
   // 3. Placement.
-  auto t0 = Clock::now();
+  Timer t0;
   in_stage("placement", [&] {
     if (refs.empty()) {
       refs = auto_references(thin_plate, base, options.auto_references);
@@ -107,17 +102,17 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   }
   const Mesh plate = r.patch_flipped ? reversed_faces(thin_plate) : thin_plate;
   const std::vector<int> seeds = reference_seeds(base, refs);
-  r.seconds.placement = since(t0);
+  r.seconds.placement = t0.seconds();
 
   // 5a. Flatten the thin-plate (once).
-  t0 = Clock::now();
+  t0.restart();
   {
     ParameterizeOptions po = options.parameterize;
     po.arap.init = options.patch_init;
     po.what = "patch";
     r.patch_uv = in_stage("parameterize (patch)", [&] { return parameterize(plate, po); });
   }
-  r.seconds.parameterize_patch = since(t0);
+  r.seconds.parameterize_patch = t0.seconds();
   MatX2 src(static_cast<Eigen::Index>(refs.size()), 2);
   for (size_t i = 0; i < refs.size(); ++i)
     src.row(static_cast<Eigen::Index>(i)) = r.patch_uv.uv.row(refs[i].patch_vertex);
@@ -163,11 +158,11 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
 
   for (int attempt = 0;; ++attempt) {
     // 4. Region.
-    t0 = Clock::now();
+    t0.restart();
     r.region = in_stage("region", [&] { return extract_region(base, region_seeds, ro); });
     r.region_radius = ro.radius;
     r.region_rings = ro.rings;
-    r.seconds.region += since(t0);
+    r.seconds.region += t0.seconds();
     auto grow = [&] {
       ++r.region_growths;
       if (ro.method == RegionMethod::Geodesic) {
@@ -187,16 +182,16 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     }
 
     // 5b. Flatten the region.
-    t0 = Clock::now();
+    t0.restart();
     {
       ParameterizeOptions po = options.parameterize;
       po.what = "base region";
       r.region_uv = in_stage("parameterize (base region)", [&] { return parameterize(r.region.mesh, po); });
     }
-    r.seconds.parameterize_region += since(t0);
+    r.seconds.parameterize_region += t0.seconds();
 
     // 6. Align.
-    t0 = Clock::now();
+    t0.restart();
     std::vector<int> local(base.n_vertices(), -1);
     for (size_t i = 0; i < r.region.base_vertex.size(); ++i)
       local[r.region.base_vertex[i]] = static_cast<int>(i);
@@ -226,15 +221,15 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
       }
     });
     r.aligned_uv = r.alignment.transform.apply_rows(r.patch_uv.uv);
-    r.seconds.align += since(t0);
+    r.seconds.align += t0.seconds();
 
     // 7. Map.
-    t0 = Clock::now();
+    t0.restart();
     r.map = in_stage("map", [&] {
       return map_barycentric(r.aligned_uv, r.region_uv.uv, faces(r.region.mesh),
                              points(r.region.mesh), options.map);
     });
-    r.seconds.map += since(t0);
+    r.seconds.map += t0.seconds();
     if (r.map.complete()) break;
     if (attempt >= options.max_growths) {
       in_stage("map", [&] { require_complete(r.map); });
@@ -242,7 +237,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     grow();
   }
   r.fitted = with_points(plate, r.map.positions);
-  r.seconds.total = since(t_total);
+  r.seconds.total = t_total.seconds();
   return r;
 }
 

@@ -7,24 +7,19 @@
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <thread>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/pipeline/parameterize.h"
 #include "libblend/core/spatial.h"
+#include "libblend/core/timer.h"
+#include "solvers/common/parallel.h"
 #include "solvers/linear/linear_solver.h"
 
 namespace blend {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 void check_options(const LatticeOptions& o) {
   if (!(o.ratio > 0.0 && o.ratio <= 1.0))
@@ -37,29 +32,6 @@ void check_options(const LatticeOptions& o) {
     throw InvalidInput("lattice: min_aspect_ratio must be 0 (off) or >= 1");
   if (!(o.locate_tolerance > 0.0) || !std::isfinite(o.locate_tolerance))
     throw InvalidInput("lattice: locate_tolerance must be finite and > 0");
-}
-
-int thread_count(int requested) {
-  if (requested > 0) return requested;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return static_cast<int>(std::clamp(hw == 0 ? 1u : hw, 1u, 8u));
-}
-
-// Runs fn(begin, end) over [0, n) in `threads` contiguous blocks.
-template <typename Fn>
-void parallel_blocks(Eigen::Index n, int threads, Fn&& fn) {
-  threads = static_cast<int>(std::min<Eigen::Index>(threads, std::max<Eigen::Index>(1, n / 4096)));
-  if (threads <= 1) {
-    fn(Eigen::Index{0}, n);
-    return;
-  }
-  std::vector<std::thread> pool;
-  const Eigen::Index chunk = (n + threads - 1) / threads;
-  for (int t = 0; t < threads; ++t) {
-    const Eigen::Index b = t * chunk, e = std::min(n, b + chunk);
-    if (b < e) pool.emplace_back([&fn, b, e] { fn(b, e); });
-  }
-  for (auto& th : pool) th.join();
 }
 
 // Per lattice vertex: best rotation from rest ring to deformed ring (see the
@@ -105,7 +77,7 @@ Lattice build_lattice(const Mesh& patch, const Mesh& thin_plate, const MatX2& th
   Lattice L;
 
   // 1. Decimate a copy of the thin-plate.
-  auto t0 = Clock::now();
+  Timer t0;
   Mesh coarse = thin_plate;
   {
     OpenMesh::VPropHandleT<int> orig;
@@ -160,10 +132,10 @@ Lattice build_lattice(const Mesh& patch, const Mesh& thin_plate, const MatX2& th
   L.coarse_faces = faces(coarse);
   // Rebuild as a clean mesh (no properties / status left over).
   L.coarse = make_mesh(points(coarse), L.coarse_faces);
-  L.seconds_decimate = since(t0);
+  L.seconds_decimate = t0.seconds();
 
   // 2. Skin every fine vertex in the coarse UV triangulation.
-  t0 = Clock::now();
+  t0.restart();
   MatX2 uv = thin_plate_uv;
   if (uv.size() == 0) {
     ParameterizeOptions po;
@@ -208,7 +180,7 @@ Lattice build_lattice(const Mesh& patch, const Mesh& thin_plate, const MatX2& th
     for (int k = 0; k < 3; ++k) x += loc.bary[k] * C.row(L.coarse_faces(loc.face, k));
     L.offset.row(i) = P.row(i) - x;
   }
-  L.seconds_skin = since(t0);
+  L.seconds_skin = t0.seconds();
   return L;
 }
 
@@ -230,7 +202,7 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
   LatticeResult r;
 
   // 3. Lattice ARAP: smooth lattice vertices on 𝒫′, the others free.
-  auto t0 = Clock::now();
+  Timer t0;
   const MatX3 rest = points(L.coarse);
   const auto m = static_cast<Eigen::Index>(L.fine_vertex.size());
   MatX3 guess(m, 3);
@@ -254,13 +226,14 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
     r.arap.positions = guess;
     r.arap.converged = true;
   }
-  r.seconds_arap = since(t0);
+  r.seconds_arap = t0.seconds();
 
   // 4. Reconstruct the fine vertices.
-  t0 = Clock::now();
+  t0.restart();
   const auto R = vertex_rotations(L.coarse, rest, r.lattice_positions);
   r.positions.resize(n, 3);
-  parallel_blocks(n, thread_count(options.arap.num_threads), [&](Eigen::Index b, Eigen::Index e) {
+  solvers::parallel_ranges(solvers::resolve_threads(options.arap.num_threads), n, 4096,
+                           [&](Eigen::Index b, Eigen::Index e) {
     for (Eigen::Index i = b; i < e; ++i) {
       const int f = L.face[static_cast<size_t>(i)];
       Eigen::Matrix3d B = Eigen::Matrix3d::Zero();
@@ -275,7 +248,7 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
       r.positions.row(i) = x + (Rw * L.offset.row(i).transpose()).transpose();
     }
   });
-  r.seconds_reconstruct = since(t0);
+  r.seconds_reconstruct = t0.seconds();
 
   // 5. Snap smooth vertices onto 𝒫′. The correction is fitted as a field on
   // the lattice (least squares over the smooth vertices, a small graph-
@@ -283,7 +256,7 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
   // applied through the skinning weights, so it is affine inside every
   // coarse triangle: smooth in space whatever the fine triangles look like.
   if (options.snap_smooth) {
-    t0 = Clock::now();
+    t0.restart();
     std::vector<Triplet> trip;
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, 3);
     MatX3 delta(n, 3);
@@ -331,7 +304,7 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
         r.positions.row(i) += d;
       }
     }
-    r.seconds_snap = since(t0);
+    r.seconds_snap = t0.seconds();
   }
   return r;
 }

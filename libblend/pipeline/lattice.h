@@ -1,7 +1,7 @@
 #pragma once
 // The coarse skinning lattice: the stability variant of the reconstruction
 // stage (paper §5 conclusion, "a coarser version of the thin-plate mesh that
-// serves as skinning lattice"; DESIGN.md §1 stage 8; issue 5 item 3).
+// serves as skinning lattice"; DESIGN.md §1 stage 8).
 //
 // Steps (build_lattice, then deform_lattice):
 //   1. Decimate. A copy of the thin-plate 𝒫 is simplified with OpenMesh's

@@ -3,18 +3,11 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
-#include <chrono>
-
 #include "libblend/core/errors.h"
+#include "libblend/core/timer.h"
 #include "libblend/core/validate.h"
 
 namespace blend {
-
-namespace {
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
 
 namespace {
 
@@ -47,7 +40,7 @@ bool planar_map(const ConstPointsMap& V, const MatX3i& F, double tol, solvers::M
 }  // namespace
 
 ParameterizeResult parameterize(const Mesh& mesh, const ParameterizeOptions& options) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer timer;
   const std::string& what = options.what;
   const ValidationReport vr = validate(mesh);
   // Non-finite, degenerate -> InvalidInput; non-manifold, inconsistent,
@@ -66,7 +59,7 @@ ParameterizeResult parameterize(const Mesh& mesh, const ParameterizeOptions& opt
   const auto V = points(mesh);
   const MatX3i F = faces(mesh);
   ParameterizeResult res;
-  res.validate_seconds = seconds_since(t0);
+  res.validate_seconds = timer.seconds();
   try {
     solvers::check_options(options.arap);
   } catch (const SolverError& e) {
@@ -79,7 +72,7 @@ ParameterizeResult parameterize(const Mesh& mesh, const ParameterizeOptions& opt
     res.report.stop = solvers::ArapStop::energy_tolerance;
     res.report.initial_energy = res.report.energy = 0.0;
     res.distortion = solvers::uv_distortion(V, F, res.uv);
-    res.total_seconds = seconds_since(t0);
+    res.total_seconds = timer.seconds();
     return res;
   }
   solvers::ArapParameterizer p;
@@ -95,7 +88,7 @@ ParameterizeResult parameterize(const Mesh& mesh, const ParameterizeOptions& opt
   res.uv = p.initialize();
   res.report = p.solve(res.uv);
   res.distortion = solvers::uv_distortion(V, F, res.uv);
-  res.total_seconds = seconds_since(t0);
+  res.total_seconds = timer.seconds();
   return res;
 }
 

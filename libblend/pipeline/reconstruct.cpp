@@ -6,6 +6,7 @@
 #include <cmath>
 #include <mutex>
 
+#include "solvers/common/registry.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/pipeline/region.h"
@@ -200,27 +201,21 @@ class LatticeMethod final : public ReconstructionMethod {
 
 // ---- registry ------------------------------------------------------------------
 
-struct Entry {
-  ReconstructionFactory factory;
-  std::string description;
-};
+using MethodRegistry = solvers::Registry<ReconstructionMethod, std::string>;
 
-struct Registry {
-  std::mutex mutex;
-  std::map<std::string, Entry> methods;
-  Registry() {
-    methods["arap"] = {[] { return std::make_unique<ArapMethod>(); },
-                       "ARAP local-global (spokes and rims), biharmonic initial guess"};
-    methods["biharmonic"] = {[] { return std::make_unique<BiharmonicMethod>(); },
-                             "biharmonic deformation (paper fig. 14c)"};
-    methods["lattice"] = {[] { return std::make_unique<LatticeMethod>(); },
-                          "ARAP on a decimated thin-plate lattice, patch skinned to it"};
-  }
-};
-
-Registry& registry() {
-  static Registry r;
-  return r;
+// The built-in methods, added exactly as a user's are, on first use.
+MethodRegistry& registry() {
+  static MethodRegistry* r = [] {
+    auto* reg = new MethodRegistry;  // never destroyed: usable from other statics' destructors
+    reg->add("arap", [] { return std::make_unique<ArapMethod>(); },
+             "ARAP local-global (spokes and rims), biharmonic initial guess", true);
+    reg->add("biharmonic", [] { return std::make_unique<BiharmonicMethod>(); },
+             "biharmonic deformation (paper fig. 14c)", true);
+    reg->add("lattice", [] { return std::make_unique<LatticeMethod>(); },
+             "ARAP on a decimated thin-plate lattice, patch skinned to it", true);
+    return reg;
+  }();
+  return *r;
 }
 
 std::string rethrow_prefix() { return "reconstruct: "; }
@@ -244,41 +239,33 @@ bool register_reconstruction_method(const std::string& name, ReconstructionFacto
                                     const std::string& description) {
   if (name.empty() || !factory)
     throw InvalidInput("reconstruct: a method needs a non-empty name and a factory");
-  auto& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  r.methods[name] = {std::move(factory), description};
-  return true;
+  MethodRegistry& r = registry();
+  if (r.is_builtin(name))
+    throw InvalidInput("reconstruct: '" + name + "' is a built-in method");
+  return r.add(name, std::move(factory), description);
 }
 
-std::vector<std::string> reconstruction_method_names() {
-  auto& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  std::vector<std::string> names;
-  for (const auto& [k, v] : r.methods) names.push_back(k);
-  return names;
+bool unregister_reconstruction_method(const std::string& name) {
+  MethodRegistry& r = registry();
+  if (r.is_builtin(name))
+    throw InvalidInput("reconstruct: '" + name + "' is a built-in method");
+  return r.remove(name);
 }
+
+std::vector<std::string> reconstruction_method_names() { return registry().names(); }
+
+bool has_reconstruction_method(const std::string& name) { return registry().contains(name); }
 
 std::string reconstruction_method_description(const std::string& name) {
-  auto& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  const auto it = r.methods.find(name);
-  return it == r.methods.end() ? std::string() : it->second.description;
+  return registry().info(name).value_or(std::string());
 }
 
 std::unique_ptr<ReconstructionMethod> make_reconstruction_method(const std::string& name) {
-  ReconstructionFactory f;
-  {
-    auto& r = registry();
-    std::lock_guard<std::mutex> lock(r.mutex);
-    const auto it = r.methods.find(name);
-    if (it != r.methods.end()) f = it->second.factory;
-  }
-  if (!f) {
-    std::string known;
-    for (const auto& n : reconstruction_method_names()) known += (known.empty() ? "" : ", ") + n;
-    throw InvalidInput("unknown reconstruction method '" + name + "' (known: " + known + ")");
-  }
-  auto m = f();
+  MethodRegistry& r = registry();
+  if (!r.contains(name))
+    throw InvalidInput("unknown reconstruction method '" + name + "' (known: " +
+                       r.joined_names() + ")");
+  auto m = r.make(name);
   if (!m) throw InvalidInput("the factory of method '" + name + "' returned nothing");
   return m;
 }

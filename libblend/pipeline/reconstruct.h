@@ -1,6 +1,6 @@
 #pragma once
 // Stage 8 of the pipeline: feature reconstruction (paper §3.3, eq. 17,
-// figures 13–14; DESIGN.md §1 stage 8; issue 5 items 4, 6, 7).
+// figures 13–14; DESIGN.md §1 stage 8).
 //
 //   T_rec: (P, 𝒫′, I_smooth) ↦ P′   with p′_i = 𝒫′_i for every i ∈ I_smooth.
 //
@@ -18,23 +18,25 @@
 //                 (solvers/deform/biharmonic.h): the paper's comparison (fig. 14c).
 //   "lattice"     the coarse skinning lattice (libblend/pipeline/lattice.h).
 //   (plus any name added with register_reconstruction_method, e.g.
-//   "laplacian-coords" from experiments/laplacian_coords_method.cpp.)
+//   "laplacian-coords" from examples/laplacian_coords_method.cpp.)
 //
 // Adding a method: derive from ReconstructionMethod, implement name() and
-// deform(), and register a factory once (a static initializer in the
-// method's .cpp is enough when that object file is linked into the
-// program):
+// deform(), and register a factory once, from code the program runs (an
+// explicit call survives static linking; a static initializer in an
+// unreferenced object file of a static library does not):
 //
 //   class MyMethod : public blend::ReconstructionMethod { ... };
-//   static const bool registered = blend::register_reconstruction_method(
-//       "my-method", [] { return std::make_unique<MyMethod>(); }, "one line");
+//   void register_my_methods() {   // called from main()
+//     blend::register_reconstruction_method(
+//         "my-method", [] { return std::make_unique<MyMethod>(); }, "one line");
+//   }
 //
 // `blend transfer --method my-method`, the report and bench/transfer_bench
 // (BLEND_BENCH_METHODS) then use it; the pipeline is not touched. Method
 // parameters without a field here go through ReconstructOptions::parameters
 // (`blend transfer --param name=value`).
 //
-// Boundary blending (issue 5 item 7; the paper's figure 21 problem): the
+// Boundary blending (the paper's figure 21 problem): the
 // detail D_i = P′_i − 𝒫′_i (the reconstructed offset from the fitted
 // thin-plate, in the deformed local frame) is faded to zero near the patch
 // boundary, P′_i ← 𝒫′_i + s(t_i) D_i with t_i = dist_i / width,
@@ -74,7 +76,7 @@ enum class BoundaryBlend {
 };
 
 enum class ArapInitialGuess {
-  Biharmonic,  ///< the biharmonic reconstruction (default, issue 5)
+  Biharmonic,  ///< the biharmonic reconstruction (default)
   Fitted,      ///< 𝒫′ (the fitted thin-plate)
   Rest,        ///< P itself
 };
@@ -136,7 +138,7 @@ struct ReconstructionSetup {
   const std::vector<int>& smooth;  ///< I_smooth, sorted, unique
 };
 
-/// Interface of a reconstruction method (issue 5 item 6).
+/// Interface of a reconstruction method.
 class ReconstructionMethod {
  public:
   virtual ~ReconstructionMethod() = default;
@@ -160,12 +162,22 @@ class ReconstructionMethod {
 
 using ReconstructionFactory = std::function<std::unique_ptr<ReconstructionMethod>()>;
 
-/// Adds (or replaces) a method under `name` (non-empty). Thread-safe.
-/// Returns true, so it can initialise a static.
+/// Adds a method under `name` (non-empty), through the same registry
+/// (solvers/common/registry.h) and the same rules as the linear solver
+/// backends: registering a user name again replaces it (returns false; true
+/// for a new name); a built-in name ("arap", "biharmonic", "lattice") is
+/// refused with InvalidInput. Thread-safe. From a static library, call it
+/// from code the program runs (a linker drops unreferenced object files,
+/// static initializers included; examples/laplacian_coords_method.h).
 bool register_reconstruction_method(const std::string& name, ReconstructionFactory factory,
                                     const std::string& description = "");
-/// Registered names, sorted (the built-ins always included).
+/// Removes a user-registered method; false when it was not registered.
+/// InvalidInput for a built-in name.
+bool unregister_reconstruction_method(const std::string& name);
+/// Registered names in registration order, the built-ins first.
 std::vector<std::string> reconstruction_method_names();
+/// True when `name` is registered.
+bool has_reconstruction_method(const std::string& name);
 /// One-line description given at registration ("" if none).
 std::string reconstruction_method_description(const std::string& name);
 /// Creates a method; InvalidInput listing the names for an unknown one.

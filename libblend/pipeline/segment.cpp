@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <Eigen/Geometry>
-#include <chrono>
 #include <cmath>
 #include <sstream>
 #include <limits>
@@ -11,6 +10,7 @@
 #include "libblend/core/geometry.h"
 #include "libblend/core/laplacian.h"
 #include "libblend/pipeline/thinplate.h"
+#include "libblend/core/timer.h"
 #include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
 #include "solvers/linear/quadratic.h"
@@ -18,12 +18,6 @@
 namespace blend {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 [[noreturn]] void bad_option(const std::string& what) {
   throw InvalidInput("segment: invalid option " + what);
@@ -193,7 +187,7 @@ double quantile(std::vector<double> values, double q) {
 }
 
 SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
-  const auto t_start = Clock::now();
+  const Timer t_start;
   check_options(options);
   const int n = static_cast<int>(patch.n_vertices());
   if (n == 0 || patch.n_faces() == 0) throw InvalidInput("segment: the patch is empty");
@@ -218,7 +212,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
     for (int v : loop) on_boundary[static_cast<std::size_t>(v)] = 1;
 
   // 1. One implicit smoothing step (M − tL) S = M P.
-  auto t0 = Clock::now();
+  Timer t0;
   const ConstPointsMap P = points(patch);
   const SparseMatrix L = cotan_laplacian(patch);
   const SparseMatrix M = mass_matrix(patch, MassType::Voronoi);
@@ -270,10 +264,10 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
                       fmt(diag.smoothing_solve.relative_residual));
   }
   res.smoothed = Eigen::MatrixXd(P) - E;
-  diag.seconds_smoothing = seconds_since(t0);
+  diag.seconds_smoothing = t0.seconds();
 
   // 2–4. Displacement, normal rotation, normalised score.
-  t0 = Clock::now();
+  t0.restart();
   res.displacement.resize(static_cast<std::size_t>(n));
   res.rotation.resize(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i)
@@ -326,10 +320,10 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
       diag.score_quantiles[static_cast<std::size_t>(k)] =
           sorted[static_cast<std::size_t>(std::llround(qs[k] * (n - 1)))];
   }
-  diag.seconds_scores = seconds_since(t0);
+  diag.seconds_scores = t0.seconds();
 
   // Threshold.
-  t0 = Clock::now();
+  t0.restart();
   const double tau = options.threshold;
   std::vector<std::uint8_t> mask(static_cast<std::size_t>(n), 0);
   for (int i = 0; i < n; ++i) mask[static_cast<std::size_t>(i)] = res.score[static_cast<std::size_t>(i)] > tau;
@@ -412,7 +406,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
   // 6. Height refinement against the thin-plate of the grown region.
   res.height.assign(static_cast<std::size_t>(n), 0.0);
   if (options.refine) {
-    const auto t_refine = Clock::now();
+    const Timer t_refine;
     // The plate holds the boundary, so the refinement leaves it smooth.
     int boundary_features = 0;
     for (int v : boundary) boundary_features += mask[static_cast<std::size_t>(v)];
@@ -427,7 +421,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
         diag.dropped_small += static_cast<int>(members.size());
       }
     }
-    diag.seconds_refine = seconds_since(t_refine);
+    diag.seconds_refine = t_refine.seconds();
   }
   // 5d. Dilate.
   if (options.dilate > 0) {
@@ -482,8 +476,8 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
   res.is_feature = mask;
   res.feature = indices_of(mask, 1);
   res.smooth = indices_of(mask, 0);
-  diag.seconds_cleanup = seconds_since(t0);
-  diag.seconds_total = seconds_since(t_start);
+  diag.seconds_cleanup = t0.seconds();
+  diag.seconds_total = t_start.seconds();
   return res;
 }
 

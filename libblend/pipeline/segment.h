@@ -42,8 +42,8 @@
 //      ends, while the height is the detail itself. The dilation and the
 //      boundary forcing of step 5 run after it.
 //
-// The defaults were chosen by measuring the IoU against the synthetic
-// generators' ground truth (docs/segmentation.md has the table;
+// The defaults maximise the IoU against the synthetic generators' ground
+// truth (docs/segmentation.md has the table;
 // refine_fraction = 0.02 is the generators' mask level, 2 % of the peak): the max
 // combination has no dip inside a bump, so one threshold serves bumps,
 // cages and scratches; face-min rotation and one ring of erosion keep sharp

@@ -1,11 +1,11 @@
 #include "libblend/pipeline/thinplate.h"
 
-#include <chrono>
 #include <cmath>
 #include <sstream>
 
 #include "libblend/core/errors.h"
 #include "libblend/pipeline/segment.h"
+#include "libblend/core/timer.h"
 #include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
 #include "solvers/multigrid/multigrid.h"
@@ -13,12 +13,6 @@
 namespace blend {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 /// Columns `cols` of the CSC matrix L, in that order.
 SparseMatrix select_columns(const SparseMatrix& L, const std::vector<int>& cols) {
@@ -92,7 +86,7 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
   ready_ = false;
   solver_.reset();
   y_solver_.reset();
-  const auto t_start = Clock::now();
+  const Timer t_start;
   if (!(std::isfinite(options.refinement_threshold) && options.refinement_threshold >= 0.0))
     throw InvalidInput("thin_plate: invalid option refinement_threshold (must be finite, >= 0)");
   if (options.max_refinement_steps < 0)
@@ -144,7 +138,7 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
   lso.refinement_threshold = options.refinement_threshold;
   lso.max_refinement_steps = options.max_refinement_steps;
 
-  auto t0 = Clock::now();
+  Timer t0;
   SparseMatrix L = cotan_laplacian(patch);
   Eigen::VectorXd mass = mass_diagonal(patch, options.mass);
   const Eigen::VectorXd inv_mass = mass.cwiseInverse();
@@ -152,14 +146,14 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
   SparseMatrix A, Lyk, Lfs;
   std::vector<int> y_unknown, y_known;
   if (free_idx.empty()) {
-    d.seconds_build = seconds_since(t0);
+    d.seconds_build = t0.seconds();
   } else if (options.method == ThinPlateMethod::Biharmonic) {
     A = select_columns(L, free_idx);
     const SparseMatrix W = inv_mass.asDiagonal() * A;
     const SparseMatrix Qff = SparseMatrix(A.transpose()) * W;
     d.system_nonzeros = Qff.nonZeros();
-    d.seconds_build = seconds_since(t0);
-    t0 = Clock::now();
+    d.seconds_build = t0.seconds();
+    t0.restart();
     // An algebraic multigrid needs the bi-Laplacian's near-null space (locally
     // linear functions) to coarsen a fourth-order system, and the built-in
     // names get the fourth-order options; other backends ignore the space.
@@ -169,7 +163,7 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
       solvers::set_near_null_space(*solver, solvers::polynomial_near_null(P, 1));
     }
     solver->compute(Qff);
-    d.seconds_factor = seconds_since(t0);
+    d.seconds_factor = t0.seconds();
   } else {
     // y unknowns: free vertices and smooth vertices with a free neighbour.
     std::vector<std::uint8_t> in_y = is_free;
@@ -190,15 +184,15 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     const SparseMatrix Lff = -block(L, free_idx, slot_f, static_cast<Eigen::Index>(free_idx.size()));
     Lfs = block(L, free_idx, slot_s, static_cast<Eigen::Index>(fixed_idx.size()));
     d.system_nonzeros = Luu.nonZeros() + Lff.nonZeros();
-    d.seconds_build = seconds_since(t0);
-    t0 = Clock::now();
+    d.seconds_build = t0.seconds();
+    t0.restart();
     y_solver = make_backend(options, lso, /*fourth_order=*/false);
     y_solver->compute(Luu);
     solver = make_backend(options, lso, /*fourth_order=*/false);
     solver->compute(Lff);
-    d.seconds_factor = seconds_since(t0);
+    d.seconds_factor = t0.seconds();
   }
-  d.seconds_total = seconds_since(t_start);
+  d.seconds_total = t_start.seconds();
 
   options_ = options;
   n_ = n;
@@ -227,7 +221,7 @@ MatX3 ThinPlateSolver::solve(const Eigen::Ref<const MatX3>& V) {
     if (!V.row(v).allFinite())
       throw InvalidInput("thin_plate: fixed vertex " + std::to_string(v) +
                          " has a non-finite coordinate");
-  const auto t0 = Clock::now();
+  const Timer t0;
   MatX3 X = V;  // fixed rows copied exactly
   diag_.relative_residual = 0.0;
   diag_.refinement_steps = 0;
@@ -271,20 +265,20 @@ MatX3 ThinPlateSolver::solve(const Eigen::Ref<const MatX3>& V) {
     for (std::size_t k = 0; k < free_.size(); ++k) X.row(free_[k]) = Xf.row(static_cast<Eigen::Index>(k));
   }
   diag_.max_displacement = free_.empty() ? 0.0 : (X - V).rowwise().norm().maxCoeff();
-  diag_.seconds_solve = seconds_since(t0);
+  diag_.seconds_solve = t0.seconds();
   return X;
 }
 
 ThinPlateResult thin_plate(const Mesh& patch, const std::vector<int>& feature,
                            const ThinPlateOptions& options) {
-  const auto t0 = Clock::now();
+  const Timer t0;
   ThinPlateSolver solver;
   solver.precompute(patch, feature, options);
   ThinPlateResult res;
   res.positions = solver.solve(points(patch));
   res.mesh = with_points(patch, res.positions);
   res.diagnostics = solver.diagnostics();
-  res.diagnostics.seconds_total = seconds_since(t0);
+  res.diagnostics.seconds_total = t0.seconds();
   if (feature.empty())
     res.warnings.push_back("no feature vertex: the thin-plate equals the patch");
   const auto& d = res.diagnostics;

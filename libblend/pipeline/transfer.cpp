@@ -35,77 +35,109 @@ auto in_stage(const std::string& stage, Fn&& fn) -> decltype(fn()) {
 
 }  // namespace
 
-TransferResult transfer(const Mesh& patch, const Mesh& base, std::vector<Reference> references,
-                        const TransferOptions& options_in) {
+PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
+                                  std::vector<Reference> references,
+                                  const TransferOptions& options) {
   const auto t_total = Clock::now();
-  TransferOptions o = options_in;
-  if (!o.solver.empty()) {
-    o.segment.solver = o.solver;
-    o.segment.refine_solver = o.solver;
-    o.thin_plate.solver = o.solver;
-    o.fit.parameterize.arap.backend = o.solver;
-    o.reconstruct.solver = o.solver;
-  }
-  if (o.num_threads > 0) {
-    o.fit.parameterize.arap.threads = o.num_threads;
-    o.reconstruct.num_threads = o.num_threads;
-  }
+  validate(options);
+  PreparedTransfer p;
+  p.patch = &patch;
+  p.options = resolve(options);
+  const TransferOptions& o = p.options;
   auto say = [&](const std::string& line) {
     if (o.progress) o.progress(line);
   };
-  TransferResult r;
 
   auto t0 = Clock::now();
   in_stage("patch", [&] { require_valid(validate(patch), "patch"); });
-  r.seconds.validate = since(t0);
+  p.seconds.validate = since(t0);
 
   say("segment: " + std::to_string(patch.n_vertices()) + " patch vertices");
   t0 = Clock::now();
-  r.segmentation = in_stage("segment", [&] { return segment(patch, o.segment); });
-  r.seconds.segment = since(t0);
-  for (const auto& w : r.segmentation.warnings) r.warnings.push_back("segment: " + w);
-  say("segment: " + std::to_string(r.segmentation.feature.size()) + " feature vertices in " +
-      std::to_string(r.segmentation.components.size()) + " components (" +
-      std::to_string(r.seconds.segment) + " s)");
+  p.segmentation = in_stage("segment", [&] { return segment(patch, o.segment); });
+  p.seconds.segment = since(t0);
+  for (const auto& w : p.segmentation.warnings) p.warnings.push_back("segment: " + w);
+  say("segment: " + std::to_string(p.segmentation.feature.size()) + " feature vertices in " +
+      std::to_string(p.segmentation.components.size()) + " components (" +
+      std::to_string(p.seconds.segment) + " s)");
 
   t0 = Clock::now();
-  r.thin_plate = in_stage("thinplate", [&] { return thin_plate(patch, r.segmentation, o.thin_plate); });
-  r.seconds.thin_plate = since(t0);
-  for (const auto& w : r.thin_plate.warnings) r.warnings.push_back("thinplate: " + w);
-  say("thinplate: relative residual " + std::to_string(r.thin_plate.diagnostics.relative_residual) +
-      " (" + std::to_string(r.seconds.thin_plate) + " s)");
+  p.thin_plate =
+      in_stage("thinplate", [&] { return thin_plate(patch, p.segmentation, o.thin_plate); });
+  p.seconds.thin_plate = since(t0);
+  for (const auto& w : p.thin_plate.warnings) p.warnings.push_back("thinplate: " + w);
+  say("thinplate: relative residual " + std::to_string(p.thin_plate.diagnostics.relative_residual) +
+      " (" + std::to_string(p.seconds.thin_plate) + " s)");
 
   say("fit: placement, region, parameterize, align, map");
   t0 = Clock::now();
   // fit_thin_plate prefixes its own stages ("base:", "placement:", ...).
-  r.fit = fit_thin_plate(r.thin_plate.mesh, base, std::move(references), o.fit);
-  r.seconds.fit = since(t0);
-  r.seconds.fit_stages = r.fit.seconds;
-  say("fit: " + std::to_string(r.fit.region.mesh.n_vertices()) + " region vertices, " +
-      std::to_string(r.fit.region_growths) + " growths (" + std::to_string(r.seconds.fit) + " s)");
+  p.fit = fit_thin_plate(p.thin_plate.mesh, base, std::move(references), o.fit);
+  p.seconds.fit = since(t0);
+  p.seconds.fit_stages = p.fit.seconds;
+  say("fit: " + std::to_string(p.fit.region.mesh.n_vertices()) + " region vertices, " +
+      std::to_string(p.fit.region_growths) + " growths (" + std::to_string(p.seconds.fit) + " s)");
+  p.seconds.prepare = since(t_total);
+  return p;
+}
 
-  say("reconstruct: method " + o.reconstruct.method);
-  t0 = Clock::now();
+namespace {
+
+// Stage 8 on a preparation whose parts are moved into the result.
+TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& options) {
+  const auto t_start = Clock::now();
+  if (p.patch == nullptr) throw InvalidInput("reconstruct: the preparation has no patch");
+  TransferOptions t = p.options;
+  t.reconstruct = options;
+  validate(t);
+  t = resolve(t);
+  const Mesh& patch = *p.patch;
+  TransferResult r;
+  r.seconds = p.seconds;
+  r.warnings = std::move(p.warnings);
+  if (t.progress) t.progress("reconstruct: method " + t.reconstruct.method);
+  const auto t0 = Clock::now();
   // The method's factorizations (they need only P, 𝒫 and I_smooth), timed
-  // apart. Running them on a second thread alongside the fit was measured
-  // slower at 1M vertices on 2 cores (docs/transfer.md): both stages are
-  // bound by sparse factorizations and solves competing for memory.
-  const auto tp = Clock::now();
+  // apart. They run after the fit, not beside it: both are bound by sparse
+  // factorizations and solves competing for memory bandwidth
+  // (docs/transfer.md).
   auto prepared =
-      prepare_reconstruction(patch, r.thin_plate.mesh, r.segmentation.smooth, o.reconstruct);
-  r.seconds.reconstruct_prepare = since(tp);
-  r.reconstruction = reconstruct(patch, r.thin_plate.mesh, points(r.fit.fitted), r.segmentation.smooth,
-                                 o.reconstruct, &r.segmentation.components, r.fit.patch_uv.uv,
-                                 prepared.get());
+      prepare_reconstruction(patch, p.thin_plate.mesh, p.segmentation.smooth, t.reconstruct);
+  r.seconds.reconstruct_prepare = since(t0);
+  r.reconstruction = reconstruct(patch, p.thin_plate.mesh, points(p.fit.fitted),
+                                 p.segmentation.smooth, t.reconstruct, &p.segmentation.components,
+                                 p.fit.patch_uv.uv, prepared.get());
   r.seconds.reconstruct = since(t0);
   for (const auto& w : r.reconstruction.warnings) r.warnings.push_back("reconstruct: " + w);
-  say("reconstruct: " + std::to_string(r.reconstruction.iterations) + " iterations, " +
-      std::to_string(r.reconstruction.flipped_smooth_faces) + " flipped smooth faces (" +
-      std::to_string(r.seconds.reconstruct) + " s)");
-
+  if (t.progress)
+    t.progress("reconstruct: " + std::to_string(r.reconstruction.iterations) + " iterations, " +
+               std::to_string(r.reconstruction.flipped_smooth_faces) + " flipped smooth faces (" +
+               std::to_string(r.seconds.reconstruct) + " s)");
   r.blended = r.reconstruction.mesh;
-  r.seconds.total = since(t_total);
+  r.segmentation = std::move(p.segmentation);
+  r.thin_plate = std::move(p.thin_plate);
+  r.fit = std::move(p.fit);
+  r.seconds.total = r.seconds.prepare + since(t_start);
   return r;
+}
+
+}  // namespace
+
+TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options) {
+  return reconstruct_from(prepared, options);
+}
+
+TransferResult reconstruct(const PreparedTransfer& prepared, const std::string& method) {
+  ReconstructOptions o = prepared.options.reconstruct;
+  o.method = method;
+  return reconstruct_from(prepared, o);
+}
+
+TransferResult transfer(const Mesh& patch, const Mesh& base, std::vector<Reference> references,
+                        const TransferOptions& options) {
+  PreparedTransfer p = prepare_transfer(patch, base, std::move(references), options);
+  const ReconstructOptions o = p.options.reconstruct;
+  return reconstruct_from(std::move(p), o);
 }
 
 }  // namespace blend

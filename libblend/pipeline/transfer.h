@@ -1,6 +1,6 @@
 #pragma once
-// The whole detail transfer as one function (paper §3, figure 6; DESIGN.md
-// §1 stages 1–8; issue 5 item 5):
+// The whole detail transfer (paper §3, figure 6; DESIGN.md §1 stages 1–8),
+// as one call or in two steps:
 //
 //   segment (P → I_feature, I_smooth)                     libblend/pipeline/segment.h
 //   → thin-plate (P, I_smooth → 𝒫)                       libblend/pipeline/thinplate.h
@@ -8,10 +8,25 @@
 //                                                          libblend/pipeline/fit.h
 //   → reconstruct (P, 𝒫′, I_smooth → P′)                  libblend/pipeline/reconstruct.h
 //
+//   transfer(patch, base)                       stages 1–8 in one call
+//   prepare_transfer(patch, base) → prepared    stages 1–7, once
+//   reconstruct(prepared, "arap"), reconstruct(prepared, "biharmonic"), …
+//                                               stage 8 per method, reusing the
+//                                               segmentation and the fit
+//
+// transfer() is exactly reconstruct(prepare_transfer(…), options.reconstruct):
+// the same options give bit-identical meshes either way.
+//
+// Options are checked as a whole before any stage runs (validate(); an
+// InvalidOption names the option by its JSON path, libblend/pipeline/json.h).
+// One solver choice: TransferOptions::solver, when set, is the linear solver
+// backend of every stage; when empty every stage keeps its own default
+// (resolve() gives the options each stage actually runs with). The blend
+// program uses the same defaults, so C++ and the command line agree.
+//
 // Merging P′ into the base (stage 9) is not done here: P′ is returned as a
 // separate mesh lying on the base (DESIGN.md's default "keep separate");
-// stitch() (libblend/merge/stitch.h) or morph() (libblend/merge/morph.h)
-// make one mesh of the base and this result.
+// merge() (libblend/merge/merge.h) makes one mesh of the base and this result.
 //
 // Errors: every exception carries the name of the stage that raised it at
 // the front of its message — "patch: ", "segment: ", "thinplate: ",
@@ -36,7 +51,9 @@ struct TransferOptions {
   FitOptions fit{};
   ReconstructOptions reconstruct{};
   /// When non-empty, the linear solver backend of every stage (segment,
-  /// thin-plate, parameterization, reconstruction), overriding theirs.
+  /// thin-plate, parameterization, reconstruction), overriding theirs; any
+  /// registered name (solvers::linear_solver_names()). Empty: each stage's
+  /// own default.
   std::string solver;
   /// Threads for the stages that use them (0: hardware, capped at 8).
   int num_threads = 0;
@@ -47,6 +64,9 @@ struct TransferOptions {
 
 struct TransferTimings {
   double validate = 0, segment = 0, thin_plate = 0, fit = 0, reconstruct = 0, total = 0;
+  /// Stages 1–7 (validate, segment, thin-plate, fit): what prepare_transfer
+  /// took, shared by every reconstruct() of the same preparation.
+  double prepare = 0;
   /// Part of `reconstruct`: the method's prepare() (its factorizations,
   /// which need only P, 𝒫 and I_smooth).
   double reconstruct_prepare = 0;
@@ -63,9 +83,48 @@ struct TransferResult {
   std::vector<std::string> warnings;  ///< of every stage, prefixed with its name
 };
 
-/// Transfers the detail of `patch` onto `base`. `references` empty:
-/// automatic ones (options.fit.auto_references). The patch must be a valid
-/// triangle disk placed near the base; the base a valid manifold mesh.
+/// Checks every option (ranges, registered solver and method names, choices
+/// that contradict each other) without touching a mesh. Throws
+/// InvalidOption (an InvalidInput) naming the first bad one by its path,
+/// e.g. "reconstruct.arap.tolerance".
+void validate(const TransferOptions& options);
+
+/// The options each stage runs with: `solver` (when set) and `num_threads`
+/// (when > 0) written into every stage's own fields.
+TransferOptions resolve(const TransferOptions& options);
+
+/// Stages 1–7: everything but the reconstruction, reusable by any number of
+/// reconstruct() calls.
+struct PreparedTransfer {
+  /// The patch the preparation was made from. Not owned: it must outlive
+  /// every reconstruct() of this preparation.
+  const Mesh* patch = nullptr;
+  TransferOptions options;  ///< resolved (resolve()); progress kept
+  SegmentResult segmentation;
+  ThinPlateResult thin_plate;  ///< 𝒫
+  FitResult fit;               ///< 𝒫′ = fit.fitted
+  TransferTimings seconds;     ///< validate, segment, thin_plate, fit, prepare
+  std::vector<std::string> warnings;
+};
+
+/// Validates the options (validate()), then segments the patch, builds its
+/// thin-plate and fits it onto the base. `references` empty: automatic ones
+/// (options.fit.auto_references). The patch must be a valid triangle disk
+/// placed near the base; the base a valid manifold mesh.
+PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
+                                  std::vector<Reference> references = {},
+                                  const TransferOptions& options = {});
+
+/// Stage 8 on a preparation: reconstructs P′ with `options` (its solver and
+/// threads resolved against the preparation's TransferOptions as transfer()
+/// does). Validates `options` first. The result carries copies of the
+/// preparation's segmentation, thin-plate and fit, and its timings.
+TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options);
+/// The same with the preparation's reconstruction options and `method`.
+TransferResult reconstruct(const PreparedTransfer& prepared, const std::string& method);
+
+/// Transfers the detail of `patch` onto `base`: prepare_transfer, then
+/// reconstruct with options.reconstruct.
 TransferResult transfer(const Mesh& patch, const Mesh& base, std::vector<Reference> references = {},
                         const TransferOptions& options = {});
 

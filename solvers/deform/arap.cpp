@@ -7,7 +7,6 @@
 #include <future>
 #include <limits>
 #include <sstream>
-#include <thread>
 #include <utility>
 
 #include "solvers/deform/anderson.h"
@@ -36,12 +35,6 @@ struct CellEdge {
 /// thread count) so that per-block energy sums, added in block order, give
 /// the same result for any number of threads.
 constexpr std::size_t kBlock = 1024;
-
-int resolve_threads(int requested) {
-  if (requested > 0) return requested;
-  const unsigned hw = std::thread::hardware_concurrency();
-  return static_cast<int>(std::clamp(hw, 1u, 8u));
-}
 
 void check_iteration_options(const ArapOptions& o) {
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance)) {

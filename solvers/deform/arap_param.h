@@ -111,8 +111,8 @@ enum class ParamEnergy {
   /// As-rigid-as-possible (Liu et al. 2008): fixed global matrix, factored
   /// once; one 2-column back-substitution per iteration. Finite for
   /// degenerate triangles, so where its unconstrained minimum has flipped
-  /// triangles (camelhead.off: 727) the injective iterations end `blocked`
-  /// with collapsing triangles instead.
+  /// triangles (camelhead.off has hundreds) the injective iterations end
+  /// `blocked` with collapsing triangles instead.
   arap,
   /// Symmetric Dirichlet Σ A_t (σ1² + σ2² + σ1⁻² + σ2⁻²), a barrier
   /// (infinite at zero area), minimised by SLIM (Rabinovich et al. 2017):
@@ -141,8 +141,8 @@ struct ArapParamOptions {
   /// Fraction of the flip-free maximal step taken when the line search
   /// limits it, in (0, 1) (Smith & Schaefer use 0.8–0.9).
   double step_fraction = 0.8;
-  /// Threads for the per-triangle / per-vertex passes (≥ 0; 0: hardware
-  /// concurrency). Results do not depend on it.
+  /// Threads for the per-triangle / per-vertex passes (≥ 0; 0: the
+  /// hardware concurrency, capped at 8). Results do not depend on it.
   int threads = 0;
   /// LinearSolver backend (make_linear_solver) for the global step and the
   /// initial maps.

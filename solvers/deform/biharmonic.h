@@ -14,8 +14,9 @@
 // reproduced exactly; rotations are not preserved locally, which is why
 // features tilt (figure 14c) and ARAP is the default.
 //
-// Conditioning: Q squares the Laplacian's condition number (relative
-// residuals near 1e−3 at 700k vertices with one direct solve, DESIGN.md §1).
+// Conditioning: Q squares the Laplacian's condition number (on meshes of
+// hundreds of thousands of vertices one direct solve leaves relative
+// residuals far above the tolerance, DESIGN.md §1).
 // The residual is therefore always measured in split form,
 // r_f = (L M⁻¹ (L d))_f — two Laplacian applications, never the assembled
 // Q — and, while it exceeds `refinement_threshold`, corrected by iterative

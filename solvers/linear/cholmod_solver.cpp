@@ -31,15 +31,14 @@ std::string status_note(int status) {
   return "CHOLMOD status " + std::to_string(status) + ", " + status_text(status);
 }
 
-// ---- transparent huge pages for CHOLMOD's large blocks ----------------------
-// A factor of a few hundred thousand unknowns is ~100 MB. With 4 KiB pages,
-// first touching it costs one page fault per page (about 0.4 s at 181k
-// unknowns on a virtual machine) and the back-substitution is TLB-bound.
-// Advising the kernel to back large blocks with 2 MiB pages (where
-// transparent huge pages are in `madvise` mode, Debian's default) makes the
-// first factorization up to ~35 % and each solve ~30 % faster
-// (docs/performance.md). The hooks only add advice to the C allocator's
-// blocks, so memory is still released with free().
+// Transparent huge pages for CHOLMOD's large blocks. A factor of a few
+// hundred thousand unknowns takes about a hundred MB. With 4 KiB pages,
+// first touching it costs one page fault per page (slow on virtual
+// machines) and the back-substitution is TLB-bound. Advising the kernel to
+// back large blocks with 2 MiB pages (where transparent huge pages are in
+// `madvise` mode, Debian's default) makes the first factorization and every
+// solve markedly faster (docs/performance.md). The hooks only add advice to
+// the C allocator's blocks, so memory is still released with free().
 
 constexpr std::size_t kHugeAdviceBytes = std::size_t{8} << 20;  // 8 MiB
 constexpr std::uintptr_t kHugePage = std::uintptr_t{2} << 20;
@@ -118,9 +117,9 @@ struct CholmodSolver::Impl {
     common.final_ll = 1;
     common.quick_return_if_not_posdef = 1;
     // AMD only. CHOLMOD's default also tries METIS when AMD's fill is high
-    // (it is on large meshes): at 727k unknowns that takes the analysis from
-    // 0.7 s to 6.3 s to save 0.9 s of factorization and ~20 % per solve, a
-    // loss for every stage here (docs/performance.md).
+    // (it is on large meshes): that makes the analysis several times slower
+    // for a smaller saving in factorization and solves, a loss for every
+    // stage here (docs/performance.md).
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_AMD;
     common.postorder = 1;

@@ -1,9 +1,8 @@
 #include "solvers/linear/linear_solver.h"
 
-#include <algorithm>
-#include <mutex>
 #include <utility>
 
+#include "solvers/common/registry.h"
 #include "solvers/linear/cg_solver.h"
 #include "solvers/linear/cholmod_solver.h"
 #include "solvers/linear/ldlt_solver.h"
@@ -13,91 +12,90 @@ namespace blend::solvers {
 
 namespace {
 
-struct Registry {
-  std::mutex mutex;
-  std::vector<std::pair<std::string, LinearSolverFactory>> entries;
-};
+using SolverRegistry = Registry<LinearSolver, LinearSolverInfo, const LinearSolverOptions&>;
 
-Registry& registry() {
-  static Registry r;
-  return r;
+void add_builtin(SolverRegistry& r, const std::string& name, LinearSolverFactory f,
+                 LinearSolverInfo info) {
+  r.add(name, std::move(f), std::move(info), /*builtin=*/true);
 }
 
-bool builtin(const std::string& name) {
-  return name == "cholmod" || name == "ldlt" || name == "cg" || name == "cg-jacobi" ||
-         name == "multigrid" || name == "mg-pcg";
+// The built-in backends, added exactly as a user's are, on first use.
+void register_builtins(SolverRegistry& r) {
+  add_builtin(r, "cholmod",
+              [](const LinearSolverOptions& o) { return std::make_unique<CholmodSolver>(o); },
+              {"SuiteSparse CHOLMOD supernodal Cholesky", true});
+  add_builtin(r, "ldlt",
+              [](const LinearSolverOptions& o) { return std::make_unique<LdltSolver>(o); },
+              {"Eigen SimplicialLDLT", true});
+  add_builtin(r, "cg", [](const LinearSolverOptions& o) { return std::make_unique<CgSolver>(o); },
+              {"conjugate gradients, incomplete-Cholesky preconditioner", false});
+  add_builtin(r, "cg-jacobi",
+              [](const LinearSolverOptions& o) {
+                return std::make_unique<CgSolver>(o, CgPreconditioner::Jacobi);
+              },
+              {"conjugate gradients, Jacobi preconditioner", false});
+  add_builtin(r, "multigrid",
+              [](const LinearSolverOptions& o) {
+                return std::make_unique<MultigridSolver>(o, MultigridOptions{});
+              },
+              {"smoothed-aggregation multigrid cycles", false});
+  add_builtin(r, "mg-pcg",
+              [](const LinearSolverOptions& o) {
+                return std::make_unique<MultigridSolver>(o, MultigridOptions{.pcg = true});
+              },
+              {"conjugate gradients preconditioned by a multigrid cycle", false});
+}
+
+SolverRegistry& registry() {
+  static SolverRegistry* r = [] {
+    auto* reg = new SolverRegistry;  // never destroyed: usable from other statics' destructors
+    register_builtins(*reg);
+    return reg;
+  }();
+  return *r;
+}
+
+[[noreturn]] void unknown(const std::string& name) {
+  throw SolverError("unknown linear solver backend '" + name + "' (known: " +
+                    registry().joined_names() + ")");
 }
 
 }  // namespace
 
-std::vector<std::string> linear_solver_names() { return {"cholmod", "ldlt", "cg"}; }
+std::vector<std::string> linear_solver_names() { return registry().names(); }
 
-std::vector<std::string> available_linear_solver_names() {
-  std::vector<std::string> names = linear_solver_names();
-  names.push_back("cg-jacobi");
-  names.push_back("multigrid");
-  names.push_back("mg-pcg");
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  for (const auto& e : r.entries) names.push_back(e.first);
-  return names;
+bool has_linear_solver(const std::string& name) { return registry().contains(name); }
+
+LinearSolverInfo linear_solver_info(const std::string& name) {
+  auto info = registry().info(name);
+  if (!info) unknown(name);
+  return *info;
 }
 
-void register_linear_solver(const std::string& name, LinearSolverFactory factory) {
+bool register_linear_solver(const std::string& name, LinearSolverFactory factory,
+                            LinearSolverInfo info) {
   if (name.empty()) throw SolverError("register_linear_solver: empty name");
-  if (builtin(name)) {
-    throw SolverError("register_linear_solver: '" + name + "' is a built-in backend");
-  }
   if (!factory) throw SolverError("register_linear_solver: empty factory for '" + name + "'");
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  for (auto& e : r.entries) {
-    if (e.first == name) {
-      e.second = std::move(factory);
-      return;
-    }
-  }
-  r.entries.emplace_back(name, std::move(factory));
+  SolverRegistry& r = registry();
+  if (r.is_builtin(name))
+    throw SolverError("register_linear_solver: '" + name + "' is a built-in backend");
+  return r.add(name, std::move(factory), std::move(info));
 }
 
 bool unregister_linear_solver(const std::string& name) {
-  Registry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  auto it = std::find_if(r.entries.begin(), r.entries.end(),
-                         [&](const auto& e) { return e.first == name; });
-  if (it == r.entries.end()) return false;
-  r.entries.erase(it);
-  return true;
+  SolverRegistry& r = registry();
+  if (r.is_builtin(name))
+    throw SolverError("unregister_linear_solver: '" + name + "' is a built-in backend");
+  return r.remove(name);
 }
 
 std::unique_ptr<LinearSolver> make_linear_solver(const std::string& name,
                                                  const LinearSolverOptions& options) {
-  if (name == "cholmod") return std::make_unique<CholmodSolver>(options);
-  if (name == "ldlt") return std::make_unique<LdltSolver>(options);
-  if (name == "cg") return std::make_unique<CgSolver>(options);
-  if (name == "cg-jacobi") return std::make_unique<CgSolver>(options, CgPreconditioner::Jacobi);
-  if (name == "multigrid") return std::make_unique<MultigridSolver>(options, MultigridOptions{});
-  if (name == "mg-pcg") {
-    return std::make_unique<MultigridSolver>(options, MultigridOptions{.pcg = true});
-  }
-  LinearSolverFactory factory;
-  {
-    Registry& r = registry();
-    std::lock_guard<std::mutex> lock(r.mutex);
-    for (const auto& e : r.entries) {
-      if (e.first == name) factory = e.second;
-    }
-  }
-  if (factory) {
-    std::unique_ptr<LinearSolver> s = factory(options);
-    if (!s) throw SolverError("linear solver factory '" + name + "' returned no solver");
-    return s;
-  }
-  std::string known;
-  for (const std::string& n : available_linear_solver_names()) {
-    known += (known.empty() ? "" : ", ") + n;
-  }
-  throw SolverError("unknown linear solver backend '" + name + "' (known: " + known + ")");
+  SolverRegistry& r = registry();
+  if (!r.contains(name)) unknown(name);
+  std::unique_ptr<LinearSolver> s = r.make(name, options);
+  if (!s) throw SolverError("linear solver factory '" + name + "' returned no solver");
+  return s;
 }
 
 }  // namespace blend::solvers

@@ -14,7 +14,8 @@
 //              aggregation from the matrix (solvers/multigrid/multigrid.h;
 //              a geometric hierarchy from a mesh: libblend/core/hierarchy.h)
 //   "mg-pcg"   conjugate gradients preconditioned by one multigrid cycle
-//   (plus any name added with register_linear_solver)
+//   (plus any name added with register_linear_solver; linear_solver_names()
+//   lists them all)
 //
 // Usage: analyze the sparsity pattern once, factor (again whenever only the
 // values change), then solve any number of right-hand-side blocks (n×k) at
@@ -119,35 +120,52 @@ class LinearSolver {
   int analyses_ = 0;
 };
 
-/// Creates a backend by name (one of linear_solver_names()). Throws
-/// SolverError for an unknown name, listing the known ones, or for invalid
-/// options.
-std::unique_ptr<LinearSolver> make_linear_solver(const std::string& name,
-                                                 const LinearSolverOptions& options = {});
-
-/// The core backends, in a stable order: {"cholmod", "ldlt", "cg"}. (Kept
-/// unchanged: tests/solvers/solvers_test.cpp runs its typed suite, which assumes
-/// every non-"cg" name is a direct solver, over exactly this list.)
-std::vector<std::string> linear_solver_names();
-
-/// Every name make_linear_solver accepts: the core backends, then
-/// "cg-jacobi", "multigrid", "mg-pcg", then registered names in registration order.
-std::vector<std::string> available_linear_solver_names();
+/// What the registry records about a backend.
+struct LinearSolverInfo {
+  std::string description;  ///< one line, for --help and reports
+  /// Direct (factorization) backend: solve() is exact up to round-off and
+  /// factor() throws for a matrix that is not positive definite. Iterative
+  /// backends report non-convergence instead.
+  bool direct = false;
+};
 
 /// Creates a solver from options (a registered backend).
 using LinearSolverFactory =
     std::function<std::unique_ptr<LinearSolver>(const LinearSolverOptions&)>;
 
-/// Makes `factory` available to make_linear_solver under `name`, so stages
-/// that take a backend name can use a solver configured elsewhere (e.g. a
-/// geometric multigrid bound to one mesh's hierarchy: libblend/core/hierarchy.h,
-/// register_geometric_multigrid). Registering a name again replaces the
-/// factory. Throws SolverError for an empty name, a built-in name or an
-/// empty factory. Thread-safe (a mutex guards the registry); the factory is
-/// copied and called under no lock.
-void register_linear_solver(const std::string& name, LinearSolverFactory factory);
+/// Creates a backend by name (one of linear_solver_names()). Throws
+/// SolverError for an unknown name, listing the known ones, for invalid
+/// options, or when a registered factory returns no solver.
+std::unique_ptr<LinearSolver> make_linear_solver(const std::string& name,
+                                                 const LinearSolverOptions& options = {});
 
-/// Removes a registered name; returns false when it was not registered.
+/// Every name make_linear_solver accepts, in registration order: the
+/// built-ins ("cholmod", "ldlt", "cg", "cg-jacobi", "multigrid", "mg-pcg"),
+/// then the names added with register_linear_solver.
+std::vector<std::string> linear_solver_names();
+
+/// True when `name` is registered.
+bool has_linear_solver(const std::string& name);
+
+/// The registry's record of `name`; throws SolverError (listing the known
+/// names) when it is not registered.
+LinearSolverInfo linear_solver_info(const std::string& name);
+
+/// Makes `factory` available to make_linear_solver — and so to every stage
+/// and every subcommand that takes a backend name — under `name`. The
+/// built-ins are registered through this same function. Registering a
+/// user name again replaces its factory (returns false; true for a new
+/// name). Throws SolverError for an empty name, a built-in name or an empty
+/// factory. Thread-safe; the factory is copied and called under no lock.
+///
+/// From a static library, call the registration from code the program
+/// runs (e.g. a register_my_solvers() called in main): a linker drops an
+/// object file that nothing references, static initializers included.
+bool register_linear_solver(const std::string& name, LinearSolverFactory factory,
+                            LinearSolverInfo info = {});
+
+/// Removes a user-registered name; returns false when it was not registered.
+/// Throws SolverError for a built-in name.
 bool unregister_linear_solver(const std::string& name);
 
 }  // namespace blend::solvers

@@ -1,6 +1,6 @@
 #pragma once
-// Multigrid for sparse SPD systems A X = B (issue 8), in the mesh-agnostic
-// solver layer. Two backends behind the LinearSolver interface:
+// Multigrid for sparse SPD systems A X = B, in the mesh-agnostic solver
+// layer. Two backends behind the LinearSolver interface:
 //
 //   "multigrid"  stand-alone cycles x ← x + C(b − A x) until the relative
 //                residual meets the tolerance;
@@ -38,10 +38,10 @@
 // sized by the first solve (memory_bytes() tells).
 //
 // Threads: the smoother, residual, restriction and prolongation kernels run
-// row-parallel on `threads` threads (a small private pool); every row is
-// computed by exactly one thread with the same arithmetic whatever the
-// partition, and dot products are serial, so results are bit-identical for
-// any thread count.
+// row-parallel on `threads` threads of the shared pool
+// (solvers/common/parallel.h); every row is computed by exactly one thread
+// with the same arithmetic whatever the partition, and dot products are
+// serial, so results are bit-identical for any thread count.
 //
 // Reporting: last_report() (iterations = cycles / CG iterations, max over
 // columns; converged only when every column met the tolerance with its true
@@ -115,11 +115,10 @@ struct AggregationOptions {
   /// smooth the prolongation with the filtered matrix — A with every
   /// off-diagonal entry that is not a strong negative coupling added to the
   /// diagonal (row sums kept). Coarse operators stay Pᵀ A P of the true A.
-  /// Keeps the iteration count from growing on meshes with obtuse triangles,
-  /// whose cotangent weights are positive off-diagonal entries (camelhead's
-  /// constrained Laplacian, 11k → 181k unknowns: 24 → 41 mg-pcg iterations
-  /// without, 20 → 26 with). A level whose filtered diagonal is not
-  /// positive is aggregated unfiltered.
+  /// Keeps the iteration count from growing with the mesh size on meshes
+  /// with obtuse triangles, whose cotangent weights are positive
+  /// off-diagonal entries (docs/multigrid.md). A level whose filtered
+  /// diagonal is not positive is aggregated unfiltered.
   bool filter = true;
 };
 
@@ -139,8 +138,9 @@ MultigridHierarchy aggregation_hierarchy(const SpMat& A, const Eigen::MatrixXd& 
 /// Vassilevski 2008; the second step only when the first left more than a
 /// quarter of the residual). K makes the cycle nonlinear, so "mg-pcg" then
 /// runs flexible CG. It pays off where the two-level convergence is weak
-/// (the bi-Laplacian: 146 → 33 iterations at 1M); on Laplacians it changes
-/// little and costs more per cycle.
+/// (the bi-Laplacian with a near-null space, whose V-cycle iteration count
+/// grows with the size); on Laplacians it changes little and costs more
+/// per cycle.
 enum class MultigridCycle { V, W, K };
 
 struct MultigridOptions {
@@ -271,11 +271,9 @@ class MultigridSolver final : public SpdSolverBase {
 
 /// Options for fourth-order systems with a near-null space (the
 /// bi-Laplacian of the thin-plate fill): aggregation strength 0.05 (larger
-/// aggregates: coarsening ≈ 4.8 instead of 3, 0.8× the memory) and the
-/// K-cycle. Measured on the thin-plate fill of generated grids
-/// (docs/multigrid.md): 27 → 36 → 27 → 33 iterations from 10k to 1M
-/// unknowns (the V-cycle: 53 → 146); at 1M 0.52× cholmod's time and 0.28×
-/// its peak memory.
+/// aggregates, so fewer coarse unknowns and less memory) and the K-cycle,
+/// whose iteration count stays flat with the problem size where the
+/// V-cycle's grows (docs/multigrid.md).
 MultigridOptions fourth_order_multigrid_options(bool pcg = true);
 
 /// Polynomial near-null space of a surface's unknowns: columns 1, x, y, z

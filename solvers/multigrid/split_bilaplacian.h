@@ -1,23 +1,22 @@
 #pragma once
 // Split (mixed) multigrid for the constrained bi-Laplacian of the thin-plate
-// fill (issue 8, system 3): Q_ff x = b with Q = L M⁻¹ L, L the cotangent
+// fill: Q_ff x = b with Q = L M⁻¹ L, L the cotangent
 // Laplacian (negative semi-definite), M the lumped mass, f the free
 // unknowns.
 //
-// Multigrid applied to Q_ff directly (mg-pcg with a geometric or algebraic
-// hierarchy) converges, but slowly and mesh-dependently: fourth order, with
-// linear prolongation (m_P + m_R = 4 = 2m, below the classical requirement),
-// it took 150–520 PCG iterations on 10k-vertex meshes (docs/multigrid.md).
-// This solver instead runs flexible CG on Q_ff preconditioned by
+// Multigrid applied to Q_ff directly with the constant as its only
+// near-null vector (mg-pcg with a geometric or algebraic hierarchy)
+// converges, but slowly and mesh-dependently: the system is fourth order and
+// the prolongation linear (m_P + m_R = 4 = 2m, below the classical
+// requirement). This solver instead runs flexible CG on Q_ff preconditioned by
 //
 //     Z = K⁻¹ M_f K⁻¹,   K = −L_ff  (the constrained Laplacian, SPD),
 //
 // i.e. two second-order solves with a mass scaling between them: since
 // Q_ff = K M_f⁻¹ K + L_fk M_k⁻¹ L_kf, the preconditioned operator is the
 // identity plus a positive semi-definite term of rank ≤ the number of fixed
-// vertices adjacent to free ones, whose spectrum clusters well in practice
-// (17 outer iterations on camelhead with exact inner solves; κ(Z Q_ff) = 54,
-// growing like 1/h: 103 and 192 after one and two subdivisions). Each K⁻¹
+// vertices adjacent to free ones, whose spectrum clusters well in practice;
+// κ(Z Q_ff) grows like 1/h, which set_boundary() removes. Each K⁻¹
 // is an inner "mg-pcg" solve to `inner_tolerance` — geometric on a
 // restricted hierarchy when given, else algebraic — and the outer CG uses
 // the Polak–Ribière β, which tolerates the slightly variable
@@ -26,8 +25,8 @@
 //
 // set_boundary(L_fk, M_k) adds a coarse boundary correction (Woodbury on
 // aggregates of the fixed vertices next to free ones) that removes the
-// smooth part of the boundary term: the outer count is then flat (camelhead
-// 10 → 10 → 10 from 11k to 181k, against 18 → 25 → 40 without).
+// smooth part of the boundary term: the outer count is then flat under
+// refinement, where without it it grows (docs/multigrid.md).
 //
 // The solver reads Q (the matrix given to factor()) only for products; K and
 // M_f are fixed at construction, so factor() of a new Q with the same free
@@ -49,10 +48,10 @@
 namespace blend::solvers {
 
 struct SplitBiLaplacianOptions {
-  /// Relative residual of each inner K⁻¹ solve (finite, in (0, 1)). On
-  /// camelhead (3 right-hand sides, with the residual replacement below)
-  /// 1e-6 / 1e-7 / 1e-8 need 29 / 25 / 25 outer iterations at 45k and
-  /// 44 / 40 / 37 at 181k (docs/multigrid.md).
+  /// Relative residual of each inner K⁻¹ solve (finite, in (0, 1)). A
+  /// looser inner solve is cheaper per outer iteration but makes the
+  /// preconditioner vary more, so the outer count rises; 1e-7 balances the
+  /// two on the thin-plate systems (docs/multigrid.md).
   double inner_tolerance = 1e-7;
   /// Options of the inner multigrid (its pcg flag is forced on).
   MultigridOptions inner{};
@@ -60,11 +59,10 @@ struct SplitBiLaplacianOptions {
   int default_max_iterations = 500;
   /// Every this many outer iterations the recurrence residual is replaced
   /// by the true one, b − Q x (one product with Q; 0: only when the
-  /// recurrence meets the tolerance). On ill-conditioned systems (camelhead:
-  /// κ(Q_ff) = 7.8e15 at 181k) the recurrence drifts off the true residual,
-  /// and the check at the tolerance then restarts the iteration far from it
-  /// (at 45k with inner tolerance 1e-6: 124 outer iterations without, 29
-  /// with a period of 5). Must be >= 0.
+  /// recurrence meets the tolerance). On ill-conditioned systems (κ(Q_ff)
+  /// near 1e16 on fine meshes) the recurrence drifts off the true residual,
+  /// and the check at the tolerance then restarts the iteration far from
+  /// it, which can cost several times the outer iterations. Must be >= 0.
   int residual_replacement = 5;
   /// Boundary correction (set_boundary): fixed boundary vertices per
   /// aggregate of the coarse boundary space (>= 1).
@@ -91,18 +89,17 @@ class SplitBiLaplacianSolver final : public SpdSolverBase {
   std::string name() const override { return "mg-split"; }
 
   /// Boundary correction. Q_ff = K M_f⁻¹ K + L_fk M_k⁻¹ L_kf: the second
-  /// term, which Z = K⁻¹ M_f K⁻¹ misses, makes κ(Z Q_ff) grow like 1/h
-  /// (54 → 103 → 192 on camelhead from 11k to 181k), so the outer count
-  /// grows. Given L_fk (free rows × fixed columns, the Laplacian's coupling;
-  /// columns without entries are ignored) and the fixed vertices' masses
-  /// M_k, the fixed vertices next to free ones are grouped into aggregates
+  /// term, which Z = K⁻¹ M_f K⁻¹ misses, makes κ(Z Q_ff) grow like 1/h,
+  /// so the outer count grows under refinement. Given L_fk (free rows ×
+  /// fixed columns, the Laplacian's coupling; columns without entries are
+  /// ignored) and the fixed vertices' masses M_k, the fixed vertices next to free ones are grouped into aggregates
   /// of boundary_aggregate neighbours (along the boundary: two share a free
   /// neighbour), P their indicator vectors, and the preconditioner becomes
   /// the exact inverse of Z⁻¹ + L_fk P (Pᵀ M_k P)⁻¹ Pᵀ L_kf (Woodbury):
   ///     Ẑ r = Z r − W H⁻¹ Wᵀ r,  W = Z L_fk P,  H = Pᵀ L_kf W + Pᵀ M_k P.
   /// That is SPD and between Z⁻¹ and Q_ff, so the smooth part of the
-  /// boundary term is resolved and the outer count stays flat (camelhead:
-  /// 9 → 10 → 10 outer iterations with exact inner solves). W is computed in
+  /// boundary term is resolved and the outer count stays flat under
+  /// refinement. W is computed in
   /// the first factor() after this call: 2 × columns inner solves, and W is
   /// kept (columns × 8 bytes per free unknown). Throws SolverError when the
   /// sizes disagree with K or a mass is not finite and positive.

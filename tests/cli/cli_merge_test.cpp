@@ -66,7 +66,7 @@ TEST_F(CliMerge, MorphWritesTheMorphedBase) {
   EXPECT_EQ(m0.n_vertices(), base.n_vertices());
   EXPECT_EQ(m0.n_faces(), base.n_faces());
   const auto j0 = read_json(path("m0.json"));
-  EXPECT_EQ(j0["options"]["merge"], "morph");
+  EXPECT_EQ(j0["merge_options"]["method"], "morph");
   EXPECT_EQ(j0["merge"]["vertices_added"], 0);
   EXPECT_GT(j0["merge"]["moved_vertices"].get<int>(), 0);
 

@@ -217,8 +217,8 @@ TEST_F(CliPipeline, TransferAndersonOptionIsReportedAndChecked) {
   const auto a = read(path("accelerated.json"));
   const auto p = read(path("plain.json"));
   const auto t = read(path("tight.json"));
-  EXPECT_EQ(a["options"]["reconstruct"]["arap_anderson"], 5);
-  EXPECT_EQ(p["options"]["reconstruct"]["arap_anderson"], 0);
+  EXPECT_EQ(a["options"]["reconstruct"]["arap"]["anderson"], 5);
+  EXPECT_EQ(p["options"]["reconstruct"]["arap"]["anderson"], 0);
   // To a tight tolerance the accelerated ARAP needs fewer iterations and
   // ends at (at most about) the same energy.
   const int it_plain = p["diagnostics"]["reconstruct"]["iterations"];
@@ -227,7 +227,9 @@ TEST_F(CliPipeline, TransferAndersonOptionIsReportedAndChecked) {
   const double e_plain = p["diagnostics"]["reconstruct"]["energy_final"];
   const double e_tight = t["diagnostics"]["reconstruct"]["energy_final"];
   EXPECT_LE(e_tight, e_plain * (1.0 + 1e-6));
+  // Out of range: an invalid option (exit 3), named, before any work.
   const auto bad = transfer("--anderson 51", "bad");
-  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_EQ(bad.code, 3) << bad.output;
+  EXPECT_NE(bad.output.find("--anderson"), std::string::npos) << bad.output;
   EXPECT_FALSE(std::filesystem::exists(path("bad.ply")));
 }

@@ -1,5 +1,5 @@
 // libblend/pipeline/lattice.h: the coarse skinning lattice, and how it compares with
-// plain ARAP on a deliberately bad mesh (issue 5 item 3).
+// plain ARAP on a deliberately bad mesh.
 #include "libblend/pipeline/lattice.h"
 
 #include <gtest/gtest.h>

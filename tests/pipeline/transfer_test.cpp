@@ -197,7 +197,7 @@ TEST(Transfer, BumpAxesFollowTheCylinderNormalWithArap) {
   EXPECT_LT(max_tilt["arap"], 2.0);
   EXPECT_GT(max_tilt["biharmonic"], 2.0 * max_tilt["arap"]);
   // The lattice (8% of the interior vertices) interpolates rotations over
-  // coarse triangles about as wide as a bump: measured 2.7°, between the two.
+  // coarse triangles about as wide as a bump: about 2.7° here, between the two.
   EXPECT_LT(max_tilt["lattice"], 5.0);
   EXPECT_LT(max_tilt["lattice"], 0.5 * max_tilt["biharmonic"]);
   for (const auto& [m, e] : max_height_err) EXPECT_LT(e, 0.25) << m;

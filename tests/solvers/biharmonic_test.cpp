@@ -215,15 +215,15 @@ TEST(Biharmonic, ArapKeepsBumpsBetterThanBiharmonicOnACylinder) {
               "arap %.4f biharmonic %.4f; axis tilt vs truth arap %.3f deg biharmonic %.3f deg; "
               "RMS error arap %.5f biharmonic %.5f\n",
               sa.height_error, sb.height_error, sa.tilt_deg, sb.tilt_deg, sa.rms, sb.rms);
-  // Measured (resolution 49): ARAP tilts the bumps ~1° and biharmonic ~20°,
-  // with 3× the RMS shape error; but biharmonic keeps the radial height
-  // slightly better (9% vs 10% here, 2% vs 5% at R = 1): ARAP keeps each
-  // bump nearly rigid, so its apex loses part of the base's sagitta.
+  // ARAP keeps the bumps upright where biharmonic tilts them, with a
+  // smaller RMS shape error; biharmonic keeps the radial height about as
+  // well or slightly better: ARAP keeps each bump nearly rigid, so its apex
+  // loses part of the base's sagitta.
   EXPECT_LT(sa.height_error, 0.15);
   EXPECT_LT(sb.height_error, 0.15);
   EXPECT_LT(sa.tilt_deg, 0.25 * sb.tilt_deg);
   EXPECT_LT(sa.rms, 0.5 * sb.rms);
-  EXPECT_LT(sa.tilt_deg, 2.0);  // issue 5: within 2° of the normal with ARAP
+  EXPECT_LT(sa.tilt_deg, 2.0);  // ARAP keeps a feature within 2° of the normal
 }
 
 // ---------------------------------------------------------------------------

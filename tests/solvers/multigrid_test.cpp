@@ -1,183 +1,30 @@
-// Tests of the surface multigrid (issue 8): solvers/multigrid/multigrid.h
-// (cycles, smoother, aggregation, restriction) and libblend/core/hierarchy.h
+// Tests of the surface multigrid on Laplacian-like systems:
+// solvers/multigrid/multigrid.h (cycles, smoother, aggregation, restriction,
+// renumbering, directly factored components) and libblend/core/hierarchy.h
 // (decimation + projection prolongation), on the three systems
 //   screened Laplacian      A = M − tL
 //   constrained Laplacian   −L with fixed vertices (ARAP global step)
 //   constrained bi-Laplacian L M⁻¹ L with fixed vertices (thin-plate fill)
-// against cholmod, on generated meshes and camelhead.off.
+// against cholmod, on generated meshes and camelhead.off. The fourth-order
+// machinery (near-null spaces, the split solver's options) is tested in
+// multigrid_bilaplacian_test.cpp.
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <limits>
-#include <numeric>
-
 #include <cmath>
 #include <cstdio>
-#include <iostream>
+#include <numeric>
 #include <string>
 #include <vector>
 
-#include "io/mesh_io.h"
 #include "libblend/core/errors.h"
-#include "libblend/core/geometry.h"
-#include "libblend/core/hierarchy.h"
-#include "libblend/core/laplacian.h"
-#include "libblend/synth/synth.h"
-#include "libblend/core/topology.h"
-#include "solvers/linear/linear_solver.h"
-#include "solvers/multigrid/multigrid.h"
+#include "multigrid_support.h"
 #include "solvers/multigrid/split_bilaplacian.h"
-#include "solvers/linear/quadratic.h"
-#include "test_support.h"
 
 namespace blend {
 namespace {
 
-using solvers::FixedQuadratic;
-using solvers::LinearSolverOptions;
-using solvers::MultigridOptions;
-using solvers::MultigridSolver;
-using solvers::SpMat;
-
-constexpr double kTol = 1e-8;
-
-LinearSolverOptions tight() {
-  LinearSolverOptions o;
-  o.tolerance = kTol;
-  return o;
-}
-
-/// Smooth test function of position (n×1).
-Eigen::VectorXd smooth_field(const Mesh& mesh) {
-  const ConstPointsMap V = points(mesh);
-  Eigen::VectorXd f(V.rows());
-  for (Eigen::Index i = 0; i < V.rows(); ++i) {
-    f[i] = std::sin(3.0 * V(i, 0)) + std::cos(2.0 * V(i, 1)) + V(i, 2) * V(i, 0);
-  }
-  return f;
-}
-
-/// n×3 right-hand side: M·(three smooth fields).
-Eigen::MatrixXd rhs3(const Mesh& mesh) {
-  const Eigen::VectorXd f = smooth_field(mesh);
-  const ConstPointsMap V = points(mesh);
-  Eigen::MatrixXd F(V.rows(), 3);
-  F.col(0) = f;
-  F.col(1) = V.col(1).array().square().matrix();
-  F.col(2) = (4.0 * V.col(0)).array().cos().matrix();
-  return mass_matrix(mesh) * F;
-}
-
-/// Screened Laplacian M − tL with t = t_scale · (mean edge length)².
-SpMat screened(const Mesh& mesh, double t_scale) {
-  const double h = mean_edge_length(mesh);
-  return SpMat(mass_matrix(mesh) - t_scale * h * h * cotan_laplacian(mesh));
-}
-
-/// L M⁻¹ L (positive semi-definite).
-SpMat bilaplacian(const Mesh& mesh) {
-  const SpMat L = cotan_laplacian(mesh);
-  const Eigen::VectorXd minv = mass_diagonal(mesh).cwiseInverse();
-  return SpMat(L * minv.asDiagonal() * L);
-}
-
-/// Boundary vertices (closed meshes: a cap of vertices with z above
-/// `cap_z`, and the lowest vertex, so every component is pinned).
-std::vector<int> fixed_set(const Mesh& mesh, int rings, double cap_z = 0.7) {
-  std::vector<int> seeds;
-  for (const auto& loop : boundary_loops(mesh)) seeds.insert(seeds.end(), loop.begin(), loop.end());
-  if (seeds.empty()) {
-    const ConstPointsMap V = points(mesh);
-    const double zmax = V.col(2).maxCoeff(), zmin = V.col(2).minCoeff();
-    for (Eigen::Index i = 0; i < V.rows(); ++i) {
-      if (V(i, 2) > zmin + cap_z * (zmax - zmin)) seeds.push_back(static_cast<int>(i));
-    }
-  }
-  std::sort(seeds.begin(), seeds.end());
-  seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
-  if (rings <= 1) return seeds;
-  std::vector<int> ring = k_ring(mesh, seeds, rings - 1);
-  std::sort(ring.begin(), ring.end());
-  return ring;
-}
-
-std::vector<int> complement(Eigen::Index n, const std::vector<int>& known) {
-  std::vector<char> is(static_cast<std::size_t>(n), 0);
-  for (int k : known) is[static_cast<std::size_t>(k)] = 1;
-  std::vector<int> free;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (!is[static_cast<std::size_t>(i)]) free.push_back(static_cast<int>(i));
-  }
-  return free;
-}
-
-double rel_error(const Eigen::MatrixXd& X, const Eigen::MatrixXd& ref) {
-  return (X - ref).norm() / ref.norm();
-}
-
-double true_residual(const SpMat& A, const Eigen::MatrixXd& X, const Eigen::MatrixXd& B) {
-  const Eigen::MatrixXd R = Eigen::MatrixXd(A * X) - B;
-  double m = 0.0;
-  for (Eigen::Index j = 0; j < B.cols(); ++j) m = std::max(m, R.col(j).norm() / B.col(j).norm());
-  return m;
-}
-
-/// Positions of the vertices `rows` (|rows| × 3).
-Eigen::MatrixXd positions(const Mesh& mesh, const std::vector<int>& rows) {
-  return points(mesh)(rows, Eigen::all);
-}
-
-/// A(rows, cols) as a sparse submatrix.
-SpMat submatrix(const SpMat& A, const std::vector<int>& rows, const std::vector<int>& cols) {
-  std::vector<int> cmap(static_cast<std::size_t>(A.cols()), -1), rmap(static_cast<std::size_t>(A.rows()), -1);
-  for (std::size_t k = 0; k < cols.size(); ++k) cmap[static_cast<std::size_t>(cols[k])] = static_cast<int>(k);
-  for (std::size_t k = 0; k < rows.size(); ++k) rmap[static_cast<std::size_t>(rows[k])] = static_cast<int>(k);
-  std::vector<Triplet> t;
-  for (Eigen::Index j = 0; j < A.outerSize(); ++j) {
-    for (SpMat::InnerIterator it(A, j); it; ++it) {
-      const int r = rmap[static_cast<std::size_t>(it.row())], c = cmap[static_cast<std::size_t>(j)];
-      if (r >= 0 && c >= 0) t.emplace_back(r, c, it.value());
-    }
-  }
-  SpMat S(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(cols.size()));
-  S.setFromTriplets(t.begin(), t.end());
-  return S;
-}
-
-struct NamedMesh {
-  std::string name;
-  Mesh mesh;
-};
-
-/// ~10k-vertex generated meshes and camelhead.off (when present).
-const std::vector<NamedMesh>& meshes() {
-  static const std::vector<NamedMesh> m = [] {
-    std::vector<NamedMesh> v;
-    v.push_back({"plane100", synth::plane({.nx = 100, .ny = 100})});
-    v.push_back({"sphere5", synth::sphere({.subdivisions = 5})});
-    synth::BumpOptions bo;
-    bo.patch.resolution = 100;
-    bo.patch.support = synth::SupportKind::cylinder;
-    v.push_back({"bump_cylinder100", synth::bump_patch(bo).mesh});
-    if (const auto path = test::data_file("camelhead.off")) {
-      v.push_back({"camelhead", io::read_mesh(*path)});
-    }
-    return v;
-  }();
-  return m;
-}
-
-const MeshHierarchy& hierarchy_of(std::size_t i) {
-  static std::vector<std::unique_ptr<MeshHierarchy>> cache(8);
-  if (!cache[i]) cache[i] = std::make_unique<MeshHierarchy>(build_hierarchy(meshes()[i].mesh));
-  return *cache[i];
-}
-
-void print(const std::string& what, const std::string& mesh, const std::string& backend,
-           const solvers::SolveReport& r, double err) {
-  std::printf("[mg] %-22s %-18s %-10s it=%3d res=%.2e err=%.2e\n", what.c_str(), mesh.c_str(),
-              backend.c_str(), r.iterations, r.relative_residual, err);
-}
+using namespace multigrid_test;  // the shared systems and measures
 
 // ---- hierarchy -----------------------------------------------------------------
 
@@ -339,7 +186,7 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
     return s;
   });
   // Multigrid on Q_ff itself with the constant as the only near-null vector
-  // converges slowly (150–1000 iterations; on camelhead the algebraic one
+  // converges slowly (hundreds of iterations; on camelhead the algebraic one
   // misses 1e-8 within 1000): run it only on the generated meshes, geometric
   // hierarchy. With [1 x y z] see the NearNullSpace tests; the split solver
   // is the method that also converges on camelhead.
@@ -357,7 +204,7 @@ TEST_P(Systems, ConstrainedBiLaplacianAgreesWithCholmod) {
     EXPECT_TRUE(r.converged) << backend;
     EXPECT_LE(r.relative_residual, kTol) << backend;
     EXPECT_LT(rel_error(X, Xref), 1e-4) << backend;
-    if (split) {  // with the boundary correction: 10–14 on these meshes
+    if (split) {  // with the boundary correction: a few tens at most
       EXPECT_LE(r.iterations, 20) << backend << ": outer iterations";
     }
   }
@@ -409,7 +256,8 @@ TEST(Multigrid, IterationsStayFlatFrom2500To10000Vertices) {
     // The same with the boundary correction (L_fk and the fixed masses).
     solvers::SplitBiLaplacianSolver corrected(tight(), K, mass_diagonal(mesh)(free),
                                               solvers::restrict_hierarchy(h.prolongation, free));
-    corrected.set_boundary(submatrix(cotan_laplacian(mesh), free, known), mass_diagonal(mesh)(known));
+    corrected.set_boundary(submatrix(cotan_laplacian(mesh), free, known),
+                           mass_diagonal(mesh)(known));
     corrected.compute(Q);
     const Eigen::MatrixXd Xc = corrected.solve(Bf);
     ASSERT_TRUE(corrected.last_report().converged);
@@ -494,8 +342,9 @@ TEST(Multigrid, FilteredAggregationKeepsIterationsFlatOnObtuseTriangles) {
       (filter ? filtered : plain).push_back(mg.last_report().iterations);
     }
   }
-  std::printf("[mg] sheared plane 2.5k -> 10k -> 40k: filtered %d -> %d -> %d, plain %d -> %d -> %d\n",
-              filtered[0], filtered[1], filtered[2], plain[0], plain[1], plain[2]);
+  std::printf(
+      "[mg] sheared plane 2.5k -> 10k -> 40k: filtered %d -> %d -> %d, plain %d -> %d -> %d\n",
+      filtered[0], filtered[1], filtered[2], plain[0], plain[1], plain[2]);
   EXPECT_LE(filtered[2], 1.5 * filtered[0]);
   EXPECT_LT(filtered[2], plain[2]);
 }
@@ -574,80 +423,6 @@ TEST(Multigrid, NonConvergenceIsReportedNotThrown) {
   EXPECT_EQ(split.last_report().iterations, 1);
 }
 
-TEST(Multigrid, SplitSolverReplacesTheRecurrenceResidual) {
-  // With residual_replacement = k the recurrence residual is recomputed as
-  // b − Q x every k outer iterations: a solve stopped after k iterations
-  // then records, as its last history entry, exactly the true residual
-  // that the frame reports. Either way the solve converges to cholmod's
-  // answer; a negative period is refused.
-  const Mesh& mesh = meshes()[0].mesh;
-  const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
-  const SpMat K = submatrix(SpMat(-cotan_laplacian(mesh)), free, free);
-  const Eigen::VectorXd mass = mass_diagonal(mesh)(free);
-  const SpMat Q = submatrix(bilaplacian(mesh), free, free);
-  const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
-  auto ref = solvers::make_linear_solver("cholmod");
-  ref->compute(Q);
-  const Eigen::MatrixXd Xref = ref->solve(B);
-  for (int period : {0, 3}) {
-    solvers::SplitBiLaplacianOptions so;
-    so.residual_replacement = period;
-    LinearSolverOptions stop = tight();
-    stop.max_iterations = 6;
-    solvers::SplitBiLaplacianSolver cut(stop, K, mass, std::nullopt, so);
-    cut.compute(Q);
-    const Eigen::MatrixXd Xc = cut.solve(B.col(0));
-    ASSERT_FALSE(cut.last_report().converged);
-    const double last = cut.residual_history()[0].back();
-    // The frame's true residual, from the solver's own copy of Q (the
-    // test's Q differs from it in the last bits: its upper triangle).
-    const double truth = cut.last_report().relative_residual;
-    EXPECT_NEAR(truth, true_residual(Q, Xc, B.col(0)), 1e-12 * truth);
-    std::printf("[mg] split, replacement every %d: after 6 iterations recurrence %.17e, true %.17e\n",
-                period, last, truth);
-    // Without replacement the recurrence is 5e-14 (relative) off here.
-    if (period > 0) EXPECT_NEAR(last, truth, 1e-15 * truth);
-    solvers::SplitBiLaplacianSolver full(tight(), K, mass, std::nullopt, so);
-    full.compute(Q);
-    const Eigen::MatrixXd X = full.solve(B);
-    EXPECT_TRUE(full.last_report().converged) << period;
-    EXPECT_LT(rel_error(X, Xref), 1e-4) << period;
-  }
-  solvers::SplitBiLaplacianOptions bad;
-  bad.residual_replacement = -1;
-  EXPECT_THROW(solvers::SplitBiLaplacianSolver(tight(), K, mass, std::nullopt, bad),
-               solvers::SolverError);
-  bad = {};
-  bad.boundary_aggregate = 0;
-  EXPECT_THROW(solvers::SplitBiLaplacianSolver(tight(), K, mass, std::nullopt, bad),
-               solvers::SolverError);
-  // set_boundary: the coupling's rows must be K's, one positive mass per
-  // fixed vertex.
-  const std::vector<int> known = fixed_set(mesh, 2);
-  const SpMat Lfk = submatrix(cotan_laplacian(mesh), free, known);
-  const Eigen::VectorXd mk = mass_diagonal(mesh)(known);
-  solvers::SplitBiLaplacianSolver s(tight(), K, mass);
-  EXPECT_THROW(s.set_boundary(SpMat(Lfk.topRows(10)), mk), solvers::SolverError);
-  EXPECT_THROW(s.set_boundary(Lfk, Eigen::VectorXd(mk.head(3))), solvers::SolverError);
-  Eigen::VectorXd negative = mk;
-  negative[0] = -1.0;
-  EXPECT_THROW(s.set_boundary(Lfk, negative), solvers::SolverError);
-  SpMat not_finite = Lfk;
-  not_finite.valuePtr()[0] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_THROW(s.set_boundary(not_finite, mk), solvers::SolverError);
-  // Accepted after factor() too: the correction is built at once.
-  s.compute(Q);
-  const int plain = (s.solve(B), s.last_report().iterations);
-  s.set_boundary(Lfk, mk);
-  EXPECT_GT(s.boundary_columns(), 0);
-  const Eigen::MatrixXd Xb = s.solve(B);
-  EXPECT_TRUE(s.last_report().converged);
-  EXPECT_LT(rel_error(Xb, Xref), 1e-4);
-  EXPECT_LT(s.last_report().iterations, plain);
-  std::printf("[mg] split on plane100: %d outer iterations, %d with the boundary correction\n", plain,
-              s.last_report().iterations);
-}
-
 TEST(Multigrid, ParallelSmootherIsDeterministic) {
   const Mesh& mesh = meshes()[1].mesh;
   const SpMat A = screened(mesh, 100.0);
@@ -700,7 +475,8 @@ TEST(Multigrid, BlockSolveEqualsColumnByColumnSolves) {
     int most = 0;
     for (Eigen::Index c = 0; c < B.cols(); ++c) {
       const Eigen::MatrixXd x = s.solve(B.col(c));
-      EXPECT_EQ((x.col(0) - X.col(c)).cwiseAbs().maxCoeff(), 0.0) << "pcg " << pcg << " column " << c;
+      EXPECT_EQ((x.col(0) - X.col(c)).cwiseAbs().maxCoeff(), 0.0)
+          << "pcg " << pcg << " column " << c;
       EXPECT_EQ(s.residual_history()[0], block_history[static_cast<std::size_t>(c)]) << c;
       most = std::max(most, s.last_report().iterations);
     }
@@ -783,7 +559,7 @@ TEST(Multigrid, RenumberingHandlesSeveralComponentsAndReturnsTheCallersOrder) {
   ref->compute(A);
   const Eigen::MatrixXd Xref = ref->solve(B);
   // (Without the renumbering this system does not reach 1e-8 within 200
-  // iterations — 3.4e-2 — a finding recorded in docs/multigrid.md.)
+  // iterations: the aggregation of interleaved components is poor.)
   MultigridSolver s(tight(), {.pcg = true});
   s.compute(A);
   const Eigen::MatrixXd X = s.solve(B);
@@ -900,8 +676,8 @@ TEST(Multigrid, DirectComponentErrors) {
   MultigridOptions mo{.pcg = true};
   mo.direct_component_size = 100;
   std::vector<int> where;
-  const SpMat A = block_diagonal({screened(test::grid(30, 30), 3.0), test::tridiagonal(40, 1.0, 2.0)},
-                                 where);
+  const SpMat A =
+      block_diagonal({screened(test::grid(30, 30), 3.0), test::tridiagonal(40, 1.0, 2.0)}, where);
   MultigridSolver s(tight(), mo);
   try {
     s.compute(A);
@@ -916,255 +692,8 @@ TEST(Multigrid, DirectComponentErrors) {
   EXPECT_THROW(MultigridSolver(tight(), mo), solvers::SolverError);
 }
 
-// ---- near-null spaces: multigrid on the bi-Laplacian itself -------------------
-
-TEST(NearNullSpace, TentativeProlongationIsOrthonormalAndSpansTheVectors) {
-  // Without prolongation smoothing P_0 is the tentative prolongation: the
-  // aggregates are disjoint and Gram–Schmidt runs inside each, so its
-  // columns are orthonormal and every near-null vector lies in its range.
-  solvers::AggregationOptions plain;
-  plain.prolongation_damping = 0.0;
-  for (int which : {0, 1}) {  // plane (z ≡ 0: at most 3 per aggregate), sphere
-    const Mesh& mesh = meshes()[static_cast<std::size_t>(which)].mesh;
-    const SpMat A = screened(mesh, 100.0);
-    const Eigen::MatrixXd N = solvers::polynomial_near_null(Eigen::MatrixXd(points(mesh)), 1);
-    const SpMat P = solvers::aggregation_hierarchy(A, N, plain).prolongations.at(0);
-    const SpMat S = solvers::aggregation_hierarchy(A, plain).prolongations.at(0);  // scalar
-    const Eigen::Index aggregates = S.cols();
-    const Eigen::MatrixXd PtP = Eigen::MatrixXd(SpMat(P.transpose() * P));
-    EXPECT_LT((PtP - Eigen::MatrixXd::Identity(P.cols(), P.cols())).cwiseAbs().maxCoeff(), 1e-12);
-    const Eigen::MatrixXd back = P * (P.transpose() * N);
-    EXPECT_LT((back - N).norm() / N.norm(), 1e-12);
-    if (which == 0) {
-      EXPECT_LE(P.cols(), 3 * aggregates);  // z is dropped everywhere
-      EXPECT_GE(P.cols(), 3 * aggregates * 95 / 100);
-    } else {
-      EXPECT_LE(P.cols(), 4 * aggregates);
-      EXPECT_GT(P.cols(), 3 * aggregates);  // curved: z adds an unknown
-    }
-    // With the constant alone the block path builds the scalar aggregation:
-    // the same aggregates, each column the normalised indicator.
-    const SpMat P1 = solvers::aggregation_hierarchy(
-                         A, Eigen::MatrixXd::Ones(A.rows(), 1), plain).prolongations.at(0);
-    ASSERT_EQ(P1.cols(), aggregates);
-    for (Eigen::Index c = 0; c < aggregates; ++c) {
-      const double size = S.col(c).sum();  // indicator of aggregate c
-      EXPECT_LT((Eigen::VectorXd(P1.col(c)) * std::sqrt(size) - Eigen::VectorXd(S.col(c))).norm(),
-                1e-12)
-          << "column " << c;
-    }
-  }
-}
-
-/// The constrained bi-Laplacian Q_ff of meshes()[which] (two rings fixed),
-/// its right-hand sides and cholmod's solution.
-struct QffProblem {
-  const Mesh* mesh = nullptr;
-  std::vector<int> free;
-  SpMat Q;
-  Eigen::MatrixXd B, Xref;
-};
-
-QffProblem qff_problem(int which) {
-  QffProblem p;
-  p.mesh = &meshes()[static_cast<std::size_t>(which)].mesh;
-  p.free = complement(p.mesh->n_vertices(), fixed_set(*p.mesh, 2));
-  p.Q = submatrix(bilaplacian(*p.mesh), p.free, p.free);
-  p.B = rhs3(*p.mesh)(p.free, Eigen::all);
-  auto ref = solvers::make_linear_solver("cholmod");
-  ref->compute(p.Q);
-  p.Xref = ref->solve(p.B);
-  return p;
-}
-
-TEST(NearNullSpace, BiLaplacianConvergesOnQffWithLinearFunctions) {
-  // The constrained bi-Laplacian (two rings fixed) solved by mg-pcg on Q_ff
-  // itself: with only the constant, the coarse levels miss the locally
-  // linear functions (near-zero bi-Laplacian energy) and more than twice
-  // the iterations are needed (about 120, with the filtered aggregation);
-  // with [1 x y z] it converges in tens.
-  for (int which : {0, 2}) {  // plane100, bump_cylinder100
-    const auto& [mesh_ptr, free, Q, B, Xref] = qff_problem(which);
-    const Mesh& mesh = *mesh_ptr;
-    LinearSolverOptions o = tight();
-    o.max_iterations = 1000;
-    MultigridSolver constant(o, {.pcg = true});
-    constant.compute(Q);
-    constant.solve(B);
-    MultigridSolver linear(o, {.pcg = true});
-    linear.set_near_null_space(solvers::polynomial_near_null(positions(mesh, free), 1));
-    EXPECT_EQ(linear.near_null_space().cols(), 4);
-    linear.compute(Q);
-    const Eigen::MatrixXd X = linear.solve(B);
-    const solvers::SolveReport& r = linear.last_report();
-    std::printf("[mg] bi-Laplacian on Q_ff, %s: constant %d iterations, [1 x y z] %d (error %.1e)\n",
-                meshes()[static_cast<std::size_t>(which)].name.c_str(),
-                constant.last_report().iterations, r.iterations, rel_error(X, Xref));
-    EXPECT_TRUE(r.converged);
-    EXPECT_LE(r.iterations, 60);
-    EXPECT_LT(2 * r.iterations, constant.last_report().iterations);
-    EXPECT_LE(true_residual(Q, X, B), kTol);
-    EXPECT_LT(rel_error(X, Xref), 1e-5);
-    // The fourth-order options (what the thin-plate uses): larger aggregates
-    // and the K-cycle; the same answer with less memory.
-    MultigridSolver fourth(o, solvers::fourth_order_multigrid_options());
-    fourth.set_near_null_space(linear.near_null_space());
-    fourth.compute(Q);
-    const Eigen::MatrixXd Xf = fourth.solve(B);
-    std::printf("[mg]   fourth-order options: %d iterations, %.0f%% of the memory\n",
-                fourth.last_report().iterations,
-                100.0 * static_cast<double>(fourth.memory_bytes()) / static_cast<double>(linear.memory_bytes()));
-    EXPECT_TRUE(fourth.last_report().converged);
-    EXPECT_LE(fourth.last_report().iterations, 120);
-    EXPECT_LT(rel_error(Xf, Xref), 1e-5);
-    EXPECT_LT(fourth.memory_bytes(), linear.memory_bytes());
-    // Renumbering off: another aggregation, the same answer.
-    MultigridSolver plain_order(o, {.pcg = true, .reorder = false});
-    plain_order.set_near_null_space(linear.near_null_space());
-    plain_order.compute(Q);
-    const Eigen::MatrixXd Xp = plain_order.solve(B);
-    EXPECT_TRUE(plain_order.last_report().converged);
-    EXPECT_LT(rel_error(Xp, Xref), 1e-5);
-  }
-}
-
-TEST(NearNullSpace, KCycleNeedsFewerIterationsOnTheBiLaplacian) {
-  // The K-cycle's Krylov coarse corrections make up for the weak two-level
-  // convergence of the fourth-order system: on Q_ff with [1 x y z] and the
-  // fourth-order aggregation it needs far fewer iterations than the
-  // V-cycle, stand-alone and under (flexible) CG, with the same answer.
-  for (int which : {0, 2}) {  // plane100, bump_cylinder100
-    const auto& [mesh_ptr, free, Q, B, Xref] = qff_problem(which);
-    const Mesh& mesh = *mesh_ptr;
-    const Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
-    LinearSolverOptions o = tight();
-    o.max_iterations = 1000;
-    for (bool pcg : {true, false}) {
-      int its[2] = {0, 0};
-      for (auto cycle : {solvers::MultigridCycle::V, solvers::MultigridCycle::K}) {
-        MultigridOptions mo = solvers::fourth_order_multigrid_options(pcg);
-        mo.cycle = cycle;
-        MultigridSolver mg(o, mo);
-        mg.set_near_null_space(N);
-        mg.compute(Q);
-        const Eigen::MatrixXd X = mg.solve(B);
-        const bool k = cycle == solvers::MultigridCycle::K;
-        ASSERT_TRUE(mg.last_report().converged) << "pcg " << pcg << " K " << k;
-        EXPECT_LE(true_residual(Q, X, B), kTol);
-        EXPECT_LT(rel_error(X, Xref), 1e-5);
-        ASSERT_GE(mg.level_sizes().size(), 3u) << "the K-cycle needs an intermediate level";
-        its[k ? 1 : 0] = mg.last_report().iterations;
-      }
-      std::printf("[mg] Q_ff %s, %s: V-cycle %d, K-cycle %d iterations\n",
-                  meshes()[static_cast<std::size_t>(which)].name.c_str(),
-                  pcg ? "mg-pcg" : "multigrid", its[0], its[1]);
-      EXPECT_LT(4 * its[1], 3 * its[0]) << "pcg " << pcg;
-    }
-  }
-}
-
-TEST(NearNullSpace, ImplicitProlongationEqualsTheStoredOne) {
-  // The solver applies P = T − ω D⁻¹ A T through A; the same hierarchy with
-  // P stored (aggregation_hierarchy handed over as a geometric one) must
-  // give the same cycle up to rounding.
-  const Mesh& mesh = meshes()[2].mesh;  // bump cylinder
-  const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
-  const SpMat Q = submatrix(bilaplacian(mesh), free, free);
-  const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
-  const Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
-  MultigridSolver implicit_p(tight(), {.pcg = true, .reorder = false});
-  implicit_p.set_near_null_space(N);
-  implicit_p.compute(Q);
-  const Eigen::MatrixXd Xi = implicit_p.solve(B);
-  MultigridSolver stored(tight(), {.pcg = true}, solvers::aggregation_hierarchy(Q, N));
-  stored.compute(Q);
-  const Eigen::MatrixXd Xs = stored.solve(B);
-  EXPECT_EQ(implicit_p.level_sizes(), stored.level_sizes());
-  EXPECT_NEAR(implicit_p.operator_complexity(), stored.operator_complexity(), 1e-12);
-  EXPECT_LE(std::abs(implicit_p.last_report().iterations - stored.last_report().iterations), 1);
-  EXPECT_LT(rel_error(Xi, Xs), 1e-7);
-  // The first cycles' residuals agree to rounding.
-  const auto& hi = implicit_p.residual_history()[0];
-  const auto& hs = stored.residual_history()[0];
-  for (std::size_t q = 0; q < 5 && q < hi.size() && q < hs.size(); ++q) {
-    EXPECT_NEAR(hi[q], hs[q], 1e-9 * hs[0]) << "iteration " << q;
-  }
-  // And it holds less: no smoothed prolongation.
-  EXPECT_LT(implicit_p.memory_bytes(), stored.memory_bytes());
-}
-
-TEST(NearNullSpace, ErrorsAndBackendsThatIgnoreIt) {
-  const Mesh& mesh = meshes()[0].mesh;
-  const SpMat A = screened(mesh, 1.0);
-  MultigridSolver s(tight(), {.pcg = true});
-  s.set_near_null_space(Eigen::MatrixXd::Ones(A.rows() - 1, 2));
-  try {
-    s.compute(A);
-    FAIL() << "no SolverError for a near-null space of the wrong size";
-  } catch (const solvers::SolverError& e) {
-    EXPECT_NE(std::string(e.what()).find("near-null"), std::string::npos) << e.what();
-  }
-  Eigen::MatrixXd nan = Eigen::MatrixXd::Ones(A.rows(), 2);
-  nan(3, 1) = std::nan("");
-  EXPECT_THROW(s.set_near_null_space(nan), solvers::SolverError);
-  EXPECT_THROW(solvers::aggregation_hierarchy(A, Eigen::MatrixXd::Ones(3, 1)), solvers::SolverError);
-  solvers::AggregationOptions bad;
-  bad.null_tolerance = 1.0;
-  EXPECT_THROW(solvers::aggregation_hierarchy(A, bad), solvers::SolverError);
-  // polynomial_near_null: 4 or 10 columns, centred and scaled into [-1, 1].
-  const Eigen::MatrixXd V = Eigen::MatrixXd(points(mesh)).array() * 3.0 + 7.0;
-  const Eigen::MatrixXd N1 = solvers::polynomial_near_null(V, 1);
-  const Eigen::MatrixXd N2 = solvers::polynomial_near_null(V, 2);
-  ASSERT_EQ(N1.cols(), 4);
-  ASSERT_EQ(N2.cols(), 10);
-  EXPECT_EQ(N1.col(0).minCoeff(), 1.0);
-  EXPECT_LT(N1.middleCols(1, 3).colwise().mean().cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_NEAR(N1.middleCols(1, 3).cwiseAbs().maxCoeff(), 1.0, 1e-12);
-  EXPECT_LT((N2.col(4) - N1.col(1).cwiseProduct(N1.col(1))).cwiseAbs().maxCoeff(), 1e-15);
-  EXPECT_LT((N2.col(7) - N1.col(1).cwiseProduct(N1.col(2))).cwiseAbs().maxCoeff(), 1e-15);
-  EXPECT_THROW(solvers::polynomial_near_null(V, 3), solvers::SolverError);
-  Eigen::MatrixXd Vbad = V;
-  Vbad(2, 1) = std::numeric_limits<double>::infinity();
-  EXPECT_THROW(solvers::polynomial_near_null(Vbad, 1), solvers::SolverError);
-  // Backends without a use for it say so; a geometric multigrid ignores it.
-  auto chol = solvers::make_linear_solver("cholmod");
-  EXPECT_FALSE(solvers::uses_near_null_space(*chol));
-  EXPECT_FALSE(solvers::set_near_null_space(*chol, N1));
-  auto amg = solvers::make_linear_solver("mg-pcg");
-  EXPECT_TRUE(solvers::uses_near_null_space(*amg));
-  EXPECT_TRUE(solvers::set_near_null_space(*amg, N1));
-  MultigridSolver geo(tight(), {}, hierarchy_of(0).prolongation);
-  EXPECT_FALSE(solvers::uses_near_null_space(geo));
-  EXPECT_FALSE(solvers::set_near_null_space(geo, N1));
-  // Unknowns whose near-null rows are all zero: their aggregates keep no
-  // vector (no coarse unknown, no coarse node); the smoother alone covers
-  // them and the solve still agrees with cholmod.
-  {
-    const std::vector<int> free = complement(mesh.n_vertices(), fixed_set(mesh, 2));
-    const SpMat Q = submatrix(bilaplacian(mesh), free, free);
-    const Eigen::MatrixXd B = rhs3(mesh)(free, Eigen::all);
-    Eigen::MatrixXd N = solvers::polynomial_near_null(positions(mesh, free), 1);
-    const Eigen::Index cut = N.rows() / 10;
-    N.topRows(cut).setZero();
-    LinearSolverOptions o = tight();
-    o.max_iterations = 1000;
-    MultigridSolver holes(o, {.pcg = true, .reorder = false});
-    holes.set_near_null_space(N);
-    holes.compute(Q);
-    MultigridSolver whole(o, {.pcg = true, .reorder = false});
-    whole.set_near_null_space(solvers::polynomial_near_null(positions(mesh, free), 1));
-    whole.compute(Q);
-    EXPECT_LT(holes.level_sizes().at(1), whole.level_sizes().at(1));  // fewer coarse unknowns
-    auto ref = solvers::make_linear_solver("cholmod");
-    ref->compute(Q);
-    const Eigen::MatrixXd X = holes.solve(B);
-    EXPECT_TRUE(holes.last_report().converged) << holes.last_report().iterations;
-    EXPECT_LT(rel_error(X, ref->solve(B)), 1e-5);
-  }
-}
-
 TEST(Multigrid, FactoryAndRegistry) {
-  const std::vector<std::string> names = solvers::available_linear_solver_names();
+  const std::vector<std::string> names = solvers::linear_solver_names();
   EXPECT_NE(std::find(names.begin(), names.end(), "multigrid"), names.end());
   EXPECT_NE(std::find(names.begin(), names.end(), "mg-pcg"), names.end());
   EXPECT_EQ(solvers::make_linear_solver("multigrid")->name(), "multigrid");

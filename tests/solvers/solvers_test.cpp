@@ -1,6 +1,8 @@
 // Tests of the solver layer: every LinearSolver backend (value-parameterized
-// over linear_solver_names()) and FixedQuadratic on top of each.
+// over every registered backend, linear_solver_names()) and FixedQuadratic on top of each.
 #include <gtest/gtest.h>
+
+#include <cctype>
 
 #include <Eigen/Dense>
 #include <cmath>
@@ -83,9 +85,15 @@ double true_residual(const SpMat& A, const Eigen::MatrixXd& X, const Eigen::Matr
   return m;
 }
 
-bool is_direct(const std::string& name) { return name != "cg"; }
+bool is_direct(const std::string& name) { return linear_solver_info(name).direct; }
 
-std::string backend_name(const ::testing::TestParamInfo<std::string>& info) { return info.param; }
+// gtest names allow letters, digits and '_' only ("cg-jacobi" → "cg_jacobi").
+std::string backend_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string name = info.param;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return name;
+}
 
 class Backend : public ::testing::TestWithParam<std::string> {
  protected:
@@ -431,11 +439,51 @@ TEST(CgSolver, UsesIncompleteCholeskyOnSpdMatrices) {
   EXPECT_TRUE(s.uses_incomplete_cholesky());
 }
 
-TEST(LinearSolverFactory, NamesAreStable) {
-  EXPECT_EQ(linear_solver_names(), (std::vector<std::string>{"cholmod", "ldlt", "cg"}));
-  for (const std::string& name : linear_solver_names()) {
+TEST(LinearSolverFactory, BuiltinsComeFirstInAStableOrder) {
+  const std::vector<std::string> names = linear_solver_names();
+  ASSERT_GE(names.size(), 6u);
+  EXPECT_EQ(std::vector<std::string>(names.begin(), names.begin() + 6),
+            (std::vector<std::string>{"cholmod", "ldlt", "cg", "cg-jacobi", "multigrid", "mg-pcg"}));
+  for (const std::string& name : names) {
     EXPECT_EQ(make_linear_solver(name)->name(), name);
+    EXPECT_FALSE(linear_solver_info(name).description.empty()) << name;
   }
+  EXPECT_TRUE(linear_solver_info("cholmod").direct);
+  EXPECT_TRUE(linear_solver_info("ldlt").direct);
+  EXPECT_FALSE(linear_solver_info("cg").direct);
+  EXPECT_FALSE(linear_solver_info("mg-pcg").direct);
+}
+
+TEST(LinearSolverFactory, BuiltinsCannotBeReplacedOrRemoved) {
+  const auto ldlt = [](const LinearSolverOptions& o) { return make_linear_solver("ldlt", o); };
+  EXPECT_THROW(register_linear_solver("cholmod", ldlt), SolverError);
+  EXPECT_THROW(unregister_linear_solver("mg-pcg"), SolverError);
+  EXPECT_THROW(register_linear_solver("", ldlt), SolverError);
+  EXPECT_THROW(register_linear_solver("x-empty", LinearSolverFactory{}), SolverError);
+  EXPECT_EQ(make_linear_solver("cholmod")->name(), "cholmod");
+}
+
+TEST(LinearSolverFactory, UserBackendIsListedReplacedAndRemoved) {
+  const auto ldlt = [](const LinearSolverOptions& o) { return make_linear_solver("ldlt", o); };
+  EXPECT_TRUE(register_linear_solver("x-user", ldlt, {"test backend", true}));
+  const std::vector<std::string> names = linear_solver_names();
+  EXPECT_EQ(names.back(), "x-user");
+  EXPECT_TRUE(has_linear_solver("x-user"));
+  EXPECT_EQ(linear_solver_info("x-user").description, "test backend");
+  EXPECT_EQ(make_linear_solver("x-user")->name(), "ldlt");
+  // Again: replaced in place, not listed twice.
+  EXPECT_FALSE(register_linear_solver("x-user", ldlt, {"replaced", true}));
+  EXPECT_EQ(linear_solver_names().size(), names.size());
+  EXPECT_EQ(linear_solver_info("x-user").description, "replaced");
+  // A factory that returns nothing is an error, not a null solver.
+  register_linear_solver("x-null", [](const LinearSolverOptions&) {
+    return std::unique_ptr<LinearSolver>();
+  });
+  EXPECT_THROW(make_linear_solver("x-null"), SolverError);
+  EXPECT_TRUE(unregister_linear_solver("x-user"));
+  EXPECT_TRUE(unregister_linear_solver("x-null"));
+  EXPECT_FALSE(has_linear_solver("x-user"));
+  EXPECT_THROW(make_linear_solver("x-user"), SolverError);
 }
 
 TEST(LinearSolverFactory, UnknownNameThrowsListingTheKnownOnes) {

@@ -1,0 +1,133 @@
+// blend transfer / compare against the library: the program only translates,
+// so the same options give the same bytes and the same JSON from both.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "io/mesh_io.h"
+#include "libblend/pipeline/json.h"
+#include "libblend/pipeline/transfer.h"
+#include "tests/test_support.h"
+
+namespace fs = std::filesystem;
+using blend::test::run_blend;
+using nlohmann::json;
+
+namespace {
+
+class CliTransferApi : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("blend-cli-transfer-api-" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    const auto r = run_blend("-q demo --no-scratch --patch-resolution 25 --out " +
+                             (dir_ / "demo").string());
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static std::string path(const std::string& name) { return (dir_ / name).string(); }
+  static std::string inputs() {
+    return " --patch " + path("demo/patch.ply") + " --base " + path("demo/base.ply");
+  }
+  static fs::path dir_;
+};
+fs::path CliTransferApi::dir_;
+
+json read(const std::string& p) {
+  std::ifstream in(p);
+  return json::parse(in);
+}
+
+std::string bytes(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+}  // namespace
+
+TEST_F(CliTransferApi, SameOptionsGiveTheSameBytesAndJsonFromCppAndTheProgram) {
+  const auto r = run_blend("-q transfer" + inputs() + " --method arap --threshold 0.1 --dilate 1" +
+                           " --tolerance 1e-7 --out " + path("cli.ply") + " --report " +
+                           path("cli.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json report = read(path("cli.json"));
+  // The same options from C++: the program's defaults are the library's.
+  blend::TransferOptions o;
+  o.reconstruct.method = "arap";
+  o.segment.threshold = 0.1;
+  o.segment.dilate = 1;
+  o.reconstruct.arap.tolerance = 1e-7;
+  EXPECT_EQ(report["options"], json(o));
+  const blend::Mesh patch = blend::io::read_mesh(path("demo/patch.ply"));
+  const blend::Mesh base = blend::io::read_mesh(path("demo/base.ply"));
+  const blend::TransferResult t = blend::transfer(patch, base, {}, o);
+  blend::io::write_mesh(t.blended, path("cpp.ply"));
+  EXPECT_EQ(bytes(path("cpp.ply")), bytes(path("cli.ply")));
+  // Diagnostics agree exactly except for the wall-clock times.
+  json d = t;
+  d.erase("seconds");
+  EXPECT_EQ(blend::without_timings(report["diagnostics"]), blend::without_timings(d));
+  // And the report's options feed the program back: the same bytes again.
+  std::ofstream(path("options.json")) << report["options"].dump();
+  const auto again = run_blend("-q transfer" + inputs() + " --options " + path("options.json") +
+                               " --out " + path("again.ply"));
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_EQ(bytes(path("again.ply")), bytes(path("cli.ply")));
+}
+
+TEST_F(CliTransferApi, BadOptionsFailBeforeAnyWorkNamingTheFlag) {
+  // The inputs do not exist: an option error must come first (exit 3, not
+  // the file error's 5), and nothing is written.
+  const std::string missing = " --patch " + path("nope.ply") + " --base " + path("nope.ply");
+  const auto tol = run_blend("transfer" + missing + " --tolerance -1 --out " + path("x.ply"));
+  EXPECT_EQ(tol.code, 3) << tol.output;
+  EXPECT_NE(tol.output.find("--tolerance"), std::string::npos) << tol.output;
+  EXPECT_NE(tol.output.find("reconstruct.arap.tolerance"), std::string::npos) << tol.output;
+  EXPECT_FALSE(fs::exists(path("x.ply")));
+  for (const std::string bad :
+       {"--threshold 1.5", "--anderson 99", "--blend-width 0", "--solver umfpack",
+        "--method none-such", "--arap-init sideways", "--param detail_scale=abc",
+        "--lattice-ratio 2"}) {
+    const auto res = run_blend("transfer" + missing + " " + bad + " --out " + path("x.ply"));
+    EXPECT_EQ(res.code, 3) << bad << ": " << res.output;
+    EXPECT_NE(res.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << res.output;
+  }
+  const auto cmp = run_blend("compare" + missing + " --methods arap,none-such");
+  EXPECT_EQ(cmp.code, 3) << cmp.output;
+  EXPECT_NE(cmp.output.find("none-such"), std::string::npos) << cmp.output;
+}
+
+TEST_F(CliTransferApi, EveryRegisteredSolverRunsTheWholeTransfer) {
+  for (const std::string solver : {"multigrid", "mg-pcg", "counting-cholmod"}) {
+    const auto r = run_blend("-q transfer" + inputs() + " --solver " + solver + " --out " +
+                             path("s-" + solver + ".ply") + " --report " +
+                             path("s-" + solver + ".json"));
+    ASSERT_EQ(r.code, 0) << solver << ": " << r.output;
+    const json j = read(path("s-" + solver + ".json"));
+    EXPECT_EQ(j["options"]["solver"], solver);
+    EXPECT_EQ(j["diagnostics"]["reconstruct"]["flipped_smooth_faces"], 0) << solver;
+  }
+}
+
+TEST_F(CliTransferApi, CompareSegmentsAndFitsOnce) {
+  const auto r = run_blend("-q compare" + inputs() + " --methods arap,biharmonic,lattice --json " +
+                           path("cmp.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json j = read(path("cmp.json"));
+  ASSERT_EQ(j["rows"].size(), 3u);
+  const double prepare = j["prepare_seconds"].get<double>();
+  EXPECT_GT(prepare, 0.0);
+  // Every row carries the one preparation's stage times, bit for bit: the
+  // segmentation and the fit ran once, not once per method.
+  for (const auto& row : j["rows"]) {
+    EXPECT_EQ(row["stage_seconds"]["prepare"].get<double>(), prepare) << row["method"];
+    EXPECT_EQ(row["stage_seconds"]["segment"], j["rows"][0]["stage_seconds"]["segment"]);
+    EXPECT_EQ(row["stage_seconds"]["fit"], j["rows"][0]["stage_seconds"]["fit"]);
+  }
+  EXPECT_NE(j["rows"][0]["shape_rms"], j["rows"][1]["shape_rms"]);
+}
