@@ -245,10 +245,10 @@ void to_json(json& j, const ThinPlateResult& r) {
 }
 
 void to_json(json& j, const ParameterizeResult& r) {
-  j = {{"planar_shortcut", r.planar},
-       {"report", r.report},
-       {"distortion", r.distortion},
-       {"seconds_total", r.total_seconds}};
+  j = r.report;
+  j["planar_shortcut"] = r.planar;
+  j["distortion"] = r.distortion;
+  j["seconds_total"] = r.total_seconds;
 }
 
 void to_json(json& j, const FitTimings& s) {

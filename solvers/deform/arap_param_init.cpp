@@ -56,7 +56,7 @@ MatX2 ArapParameterizer::Impl::tutte() const {
   return fixed_boundary_map(Q);
 }
 
-MatX2 ArapParameterizer::Impl::lscm() const {
+MatX2 ArapParameterizer::Impl::lscm(bool* converged) const {
   // Pins: boundary vertex 0 and the boundary vertex farthest from it in
   // 3-D (distance d0) at (0, 0) and (d0, 0).
   const int p0 = boundary.front();
@@ -94,6 +94,7 @@ MatX2 ArapParameterizer::Impl::lscm() const {
   Eigen::MatrixXd Y(4, 1);
   Y << 0.0, d0, 0.0, 0.0;
   const Eigen::MatrixXd x = fq.solve(Y);
+  if (converged) *converged = fq.last_report().converged;
   MatX2 uv(n, 2);
   uv.col(0) = x.topRows(n);
   uv.col(1) = x.bottomRows(n);
@@ -144,21 +145,25 @@ ArapParameterizer::Impl::InitialMap ArapParameterizer::Impl::initial_map() const
   const auto t0 = Clock::now();
   InitialMap r;
   const ArapInit want = opt.init;
+  bool solved = true;
   switch (want) {
     case ArapInit::tutte: r.uv = tutte(); break;
     case ArapInit::harmonic: r.uv = fixed_boundary_map(K); break;
-    case ArapInit::lscm: r.uv = lscm(); break;
+    case ArapInit::lscm: r.uv = lscm(&solved); break;
     case ArapInit::plane: r.uv = plane_projection(); break;
   }
   r.flipped = count_flipped(r.uv);
   r.used = want;
   int flipped_now = r.flipped;
   if (want == ArapInit::plane && flipped_now > 0) {
-    r.uv = lscm();
+    r.uv = lscm(&solved);
     r.used = ArapInit::lscm;
     flipped_now = count_flipped(r.uv);
   }
-  if (r.used != ArapInit::tutte && flipped_now > 0) {
+  // A flipped start, or an LSCM solve that an iterative backend did not
+  // converge (its coupled u–v system is not Laplacian-like): Tutte, whose
+  // system is a plain Laplacian.
+  if (r.used != ArapInit::tutte && (flipped_now > 0 || !solved)) {
     r.uv = tutte();
     r.used = ArapInit::tutte;
   }

@@ -147,7 +147,9 @@ struct ArapParameterizer::Impl {
   /// Tutte's embedding (uniform weights), injective for a disk.
   MatX2 tutte() const;
   /// Least-squares conformal map, two boundary vertices pinned.
-  MatX2 lscm() const;
+  /// `converged` (optional): false when the solve did not reach its
+  /// tolerance (an iterative backend); the map is then not to be used.
+  MatX2 lscm(bool* converged = nullptr) const;
 
   /// Projection onto the area-weighted least-squares plane through the
   /// area-weighted centroid, seen from the side of the mean normal.

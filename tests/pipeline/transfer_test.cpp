@@ -221,8 +221,10 @@ TEST(Transfer, ErrorsNameTheirStage) {
   try {
     transfer(p.mesh, base, {}, o);
     FAIL();
-  } catch (const InvalidInput& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("reconstruct: ", 0), 0u) << e.what();
+  } catch (const InvalidOption& e) {
+    // Found before any stage runs, named by the option's path, listing the
+    // registered methods (the plug-in too).
+    EXPECT_EQ(e.option(), "reconstruct.method");
     EXPECT_NE(std::string(e.what()).find("laplacian-coords"), std::string::npos) << e.what();
   }
   try {
@@ -369,13 +371,14 @@ TEST(Transfer, CommandLineRunsThePluginAndWritesAReport) {
   EXPECT_EQ(j["options"]["reconstruct"]["parameters"]["detail_scale"], 1.0);
   EXPECT_EQ(j["diagnostics"]["reconstruct"]["method"], "laplacian-coords");
   EXPECT_EQ(j["diagnostics"]["reconstruct"]["flipped_smooth_faces"], 0);
-  EXPECT_EQ(j["diagnostics"]["fit"]["references"], 12);
-  for (const char* s : {"segment", "thinplate", "fit", "reconstruct", "total"})
+  EXPECT_EQ(j["diagnostics"]["fit"]["references"]["count"], 12);
+  EXPECT_EQ(j["diagnostics"]["fit"]["references"]["automatic"], true);
+  for (const char* s : {"segment", "thin_plate", "fit", "prepare", "reconstruct", "total"})
     EXPECT_GE(j["seconds"][s].get<double>(), 0.0) << s;
   EXPECT_EQ(j["outputs"].size(), 3u);
   for (const auto& o : j["outputs"]) EXPECT_EQ(o["sha256"].get<std::string>().size(), 64u);
-  // A bad method name is a usage error (exit code 2), a stage error names
-  // its stage.
+  // A bad method name is an invalid option (before any work), a stage error
+  // names its stage.
   EXPECT_NE(std::system((exe.string() + " -q transfer --patch x --base y --out z --method nope"
                          " >/dev/null 2>&1").c_str()), 0);
   const std::string bad = exe.string() + " -q transfer --patch " + (dir / "patch.ply").string() +

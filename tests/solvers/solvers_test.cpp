@@ -88,6 +88,20 @@ double true_residual(const SpMat& A, const Eigen::MatrixXd& X, const Eigen::Matr
 bool is_direct(const std::string& name) { return linear_solver_info(name).direct; }
 
 // gtest names allow letters, digits and '_' only ("cg-jacobi" → "cg_jacobi").
+// Runs fn; true when it did not throw. An iterative backend may still find a
+// matrix not positive definite (a multigrid factors its coarsest level); the
+// error must then say so.
+template <typename Fn>
+bool maybe_not_spd(Fn&& fn) {
+  try {
+    fn();
+    return true;
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("not positive definite"), std::string::npos) << e.what();
+    return false;
+  }
+}
+
 std::string backend_name(const ::testing::TestParamInfo<std::string>& info) {
   std::string name = info.param;
   for (char& c : name)
@@ -127,7 +141,8 @@ TEST_P(Backend, SolvesSeveralRightHandSidesAtOnce) {
   if (is_direct(GetParam())) {
     EXPECT_EQ(r.iterations, 1);
   } else {
-    EXPECT_GT(r.iterations, 1);
+    // A multigrid factors a system this small at its coarsest level: 1.
+    EXPECT_GE(r.iterations, 1);
   }
 }
 
@@ -216,9 +231,9 @@ TEST_P(Backend, IndefiniteWithPositiveDiagonalThrowsForDirectBackends) {
   auto s = make();
   s->analyze(A);
   if (!is_direct(GetParam())) {
-    // Documented: cg checks only the diagonal; indefiniteness is not an error.
-    EXPECT_NO_THROW(s->factor(A));
-    EXPECT_NO_THROW(s->solve(Eigen::MatrixXd::Ones(n, 1)));
+    // Documented: cg checks only the diagonal; indefiniteness is not an
+    // error. A multigrid may detect it at its coarsest (direct) level.
+    if (maybe_not_spd([&] { s->factor(A); })) EXPECT_NO_THROW(s->solve(Eigen::MatrixXd::Ones(n, 1)));
     return;
   }
   try {
@@ -631,8 +646,9 @@ TEST_P(Backend, QuadraticSingularFreeBlockThrows) {
   FixedQuadratic fq;
   if (!is_direct(GetParam())) {
     // Documented: cg cannot tell singular from SPD when the diagonal is
-    // positive; but an isolated free vertex (zero diagonal) is caught.
-    EXPECT_NO_THROW(fq.precompute(Q, {}, GetParam()));
+    // positive (a multigrid may, at its coarsest level); but an isolated
+    // free vertex (zero diagonal) is caught.
+    maybe_not_spd([&] { fq.precompute(Q, {}, GetParam()); });
     SpMat isolated = Q;
     isolated.coeffRef(n - 1, n - 2) = 0.0;
     isolated.coeffRef(n - 2, n - 1) = 0.0;

@@ -1,0 +1,67 @@
+// The initial maps of the ARAP parameterization and their fallbacks when a
+// linear solve of the start does not converge.
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "libblend/core/mesh.h"
+#include "libblend/synth/synth.h"
+#include "solvers/deform/arap_param.h"
+#include "solvers/linear/linear_solver.h"
+
+using namespace blend::solvers;
+
+namespace {
+
+// A backend that solves exactly (ldlt) but reports every solve of a system
+// with more than `max_ok` unknowns as not converged, as an iterative backend
+// that ran out of iterations would.
+class UnconvergedAbove : public LinearSolver {
+ public:
+  UnconvergedAbove(Eigen::Index max_ok, const LinearSolverOptions& o)
+      : max_ok_(max_ok), inner_(make_linear_solver("ldlt", o)) {}
+  std::string name() const override { return "test-unconverged"; }
+  void analyze(const SpMat& A) override {
+    inner_->analyze(A);
+    n_ = inner_->size();
+  }
+  void factor(const SpMat& A) override {
+    inner_->factor(A);
+    n_ = inner_->size();
+  }
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B) override {
+    Eigen::MatrixXd X = inner_->solve(B);
+    report_ = inner_->last_report();
+    if (n_ > max_ok_) report_.converged = false;
+    return X;
+  }
+
+ private:
+  Eigen::Index max_ok_;
+  std::unique_ptr<LinearSolver> inner_;
+};
+
+}  // namespace
+
+TEST(ArapParamInit, AnUnconvergedLscmSolveFallsBackToTutte) {
+  blend::synth::BumpOptions o;
+  o.patch.resolution = 13;
+  o.patch.shape = blend::synth::PatchShape::disk;
+  o.count = 1;
+  const auto p = blend::synth::bump_patch(o);
+  const MatX3d V = blend::points(p.mesh);
+  const MatX3int F = blend::faces(p.mesh);
+  const Eigen::Index n = V.rows();
+  // LSCM's system has 2n − 4 unknowns, Tutte's and the global step's fewer
+  // than n: only the LSCM solve is reported unconverged.
+  register_linear_solver("test-unconverged", [n](const LinearSolverOptions& lo) {
+    return std::make_unique<UnconvergedAbove>(n, lo);
+  });
+  const auto exact = arap_parameterize(V, F, {.init = ArapInit::lscm, .backend = "ldlt"});
+  EXPECT_EQ(exact.report.init_used, ArapInit::lscm);
+  const auto r = arap_parameterize(V, F, {.init = ArapInit::lscm, .backend = "test-unconverged"});
+  EXPECT_EQ(r.report.init_requested, ArapInit::lscm);
+  EXPECT_EQ(r.report.init_used, ArapInit::tutte);
+  EXPECT_EQ(r.report.flipped, 0);
+  EXPECT_TRUE(unregister_linear_solver("test-unconverged"));
+}
