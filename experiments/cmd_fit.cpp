@@ -127,12 +127,7 @@ void add_fit(CLI::App& app, Run& run) {
         nlohmann::json j = manifest_header("fit");
         j["inputs"] = {file_entry(o->patch), file_entry(o->base)};
         if (!o->refs.empty()) j["inputs"].push_back(file_entry(o->refs));
-        j["options"] = {{"region", o->region},     {"rings", o->rings},
-                        {"margin", o->margin},     {"max_growths", o->max_growths},
-                        {"align", o->align},       {"model", o->model},
-                        {"stretch", o->stretch},   {"loss", o->loss},
-                        {"energy", o->energy},     {"solver", o->solver},
-                        {"auto_refs", o->auto_refs}};
+        j["options"] = finite_json(fo);
         j["fit"] = finite_json(r);
         j["outputs"] = {file_entry(o->out)};
         io::write_json(o->report, j);

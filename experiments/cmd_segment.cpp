@@ -13,6 +13,7 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "libblend/core/errors.h"
+#include "libblend/pipeline/json.h"
 #include "libblend/pipeline/segment.h"
 #include "libblend/pipeline/thinplate.h"
 
@@ -94,73 +95,6 @@ SegmentOptions finish(const SegmentCliOptions& o) {
   return s;
 }
 
-nlohmann::json options_json(const SegmentOptions& s) {
-  return {{"lambda", s.lambda},
-          {"threshold", s.threshold},
-          {"combine", s.combine == ScoreCombination::Max ? "max" : "mean"},
-          {"rotation", s.rotation == RotationMeasure::FaceMin ? "face-min" : "vertex"},
-          {"percentile", s.percentile},
-          {"min_scale_fraction", s.min_scale_fraction},
-          {"min_component_size", s.min_component_size},
-          {"erode", s.erode},
-          {"dilate", s.dilate},
-          {"fill_holes", s.fill_holes},
-          {"force_boundary_smooth", s.force_boundary_smooth},
-          {"fix_boundary", s.fix_boundary},
-          {"require_disk", s.require_disk},
-          {"refine", s.refine},
-          {"refine_fraction", s.refine_fraction},
-          {"refine_rings", s.refine_rings},
-          {"refine_growth", s.refine_growth},
-          {"wall_angle_deg", s.wall_angle_deg},
-          {"solver", s.solver},
-          {"refine_solver", s.refine_solver}};
-}
-
-nlohmann::json segment_json(const SegmentResult& r) {
-  const auto& d = r.diagnostics;
-  nlohmann::json comps = nlohmann::json::array();
-  for (std::size_t c = 0; c < r.components.size(); ++c)
-    comps.push_back({{"id", c},
-                     {"vertices", r.components[c].vertices.size()},
-                     {"first_vertex", r.components[c].vertices.front()},
-                     {"touches_boundary", r.components[c].touches_boundary},
-                     {"max_score", r.components[c].max_score}});
-  return {{"feature_vertices", r.feature.size()},
-          {"smooth_vertices", r.smooth.size()},
-          {"component_count", r.components.size()},
-          {"components", comps},
-          {"warnings", r.warnings},
-          {"mean_edge_length", d.mean_edge_length},
-          {"time_step", d.time_step},
-          {"scale_displacement", d.scale_displacement},
-          {"scale_rotation", d.scale_rotation},
-          {"score_quantiles",
-           {{"min", d.score_quantiles[0]},
-            {"median", d.score_quantiles[1]},
-            {"q90", d.score_quantiles[2]},
-            {"q99", d.score_quantiles[3]},
-            {"max", d.score_quantiles[4]}}},
-          {"above_threshold", d.above_threshold},
-          {"dropped_small", d.dropped_small},
-          {"added_fill", d.added_fill},
-          {"removed_erosion", d.removed_erosion},
-          {"added_dilation", d.added_dilation},
-          {"removed_boundary", d.removed_boundary},
-          {"refined", d.refined},
-          {"refine_added", d.refine_added},
-          {"refine_removed", d.refine_removed},
-          {"refine_wall_feet", d.refine_wall_feet},
-          {"mesh_components", d.mesh_components},
-          {"boundary_loops", d.boundary_loops},
-          {"smoothing_relative_residual", d.smoothing_solve.relative_residual},
-          {"seconds",
-           {{"smoothing", d.seconds_smoothing},
-            {"scores", d.seconds_scores},
-            {"cleanup", d.seconds_cleanup},
-            {"total", d.seconds_total}}}};
-}
-
 /// Smooth vertices grey, each feature component its own colour.
 void color_labels(Mesh& mesh, const SegmentResult& r) {
   static const std::array<Mesh::Color, 8> palette = {
@@ -211,8 +145,8 @@ void add_segment(CLI::App& app, Run& run) {
       if (!o->report.empty()) {
         auto j = manifest_header("segment");
         j["inputs"] = {file_entry(o->patch)};
-        j["options"] = options_json(so);
-        j["segmentation"] = segment_json(r);
+        j["options"] = so;
+        j["segmentation"] = finite_json(r);
         j["outputs"] = {file_entry(o->out)};
         j["timings"] = timer.to_json();
         io::write_json(o->report, j);
@@ -264,29 +198,11 @@ void add_thinplate(CLI::App& app, Run& run) {
           std::to_string(tp.diagnostics.relative_residual));
       timer.time("write", [&] { io::write_mesh(tp.mesh, o->out); });
       if (!o->report.empty()) {
-        const auto& d = tp.diagnostics;
         auto j = manifest_header("thinplate");
         j["inputs"] = {file_entry(o->patch)};
-        j["options"] = {{"segment", options_json(so)},
-                        {"thinplate",
-                         {{"method", *method},
-                          {"solver", *tp_solver},
-                          {"multigrid_direct_size", *mg_direct}}}};
-        j["segmentation"] = segment_json(seg);
-        j["thinplate"] = {{"free_vertices", d.free_vertices},
-                          {"fixed_vertices", d.fixed_vertices},
-                          {"system_nonzeros", d.system_nonzeros},
-                          {"relative_residual", d.relative_residual},
-                          {"refinement_steps", d.refinement_steps},
-                          {"iterations", d.iterations},
-                          {"converged", d.converged},
-                          {"max_displacement", d.max_displacement},
-                          {"warnings", tp.warnings},
-                          {"seconds",
-                           {{"build", d.seconds_build},
-                            {"factor", d.seconds_factor},
-                            {"solve", d.seconds_solve},
-                            {"total", d.seconds_total}}}};
+        j["options"] = {{"segment", so}, {"thin_plate", to}};
+        j["segmentation"] = finite_json(seg);
+        j["thin_plate"] = finite_json(tp);
         j["outputs"] = {file_entry(o->out)};
         j["timings"] = timer.to_json();
         io::write_json(o->report, j);

@@ -24,3 +24,7 @@ blend_add_library(blend_merge libblend/merge
 
 # synth/: generated bases and patches with ground truth.
 blend_add_library(blend_synth libblend/synth PUBLIC blend_core)
+
+foreach(lib blend_core blend_pipeline blend_analysis blend_maps blend_merge blend_synth)
+  blend_precompile(${lib} ${BLEND_PCH_MESH})
+endforeach()

@@ -23,6 +23,13 @@ foreach(dir ${BLEND_TEST_ROOMS})
   set(name ${room}_tests)
   add_executable(${name} ${srcs})
   target_link_libraries(${name} PRIVATE blend_test_support GTest::gtest_main)
+  # Every test executable has the same flags: one precompiled header for all.
+  if(NOT BLEND_TEST_PCH)
+    set(BLEND_TEST_PCH ${name})
+    blend_precompile(${name} ${BLEND_PCH_MESH} <gtest/gtest.h> <nlohmann/json.hpp>)
+  else()
+    blend_precompile(${name} REUSE_FROM ${BLEND_TEST_PCH})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "BLEND_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()

@@ -1,9 +1,9 @@
 #include "libblend/merge/merge.h"
 
-#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "libblend/analysis/json.h"
+#include "libblend/core/timer.h"
 #include "libblend/merge/json.h"
 #include "libblend/pipeline/json.h"
 #include "libblend/pipeline/json_detail.h"
@@ -29,7 +29,7 @@ void validate(const MergeOptions& o) {
 
 MergeResult merge(const Mesh& base, const TransferResult& transfer, const MergeOptions& options) {
   validate(options);
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer t0;
   MergeResult r;
   r.method = options.method;
   r.patch_mean_edge = refine_edge_for(transfer);
@@ -51,7 +51,7 @@ MergeResult merge(const Mesh& base, const TransferResult& transfer, const MergeO
     r.morph = std::move(m);
   }
   if (options.measure) r.quality = mesh_quality(r.mesh);
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = t0.seconds();
   return r;
 }
 

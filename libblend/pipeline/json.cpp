@@ -183,11 +183,13 @@ BLEND_DEFINE_OPTIONS(TransferOptions, segment, thin_plate, fit, reconstruct, sol
 // ---- results -------------------------------------------------------------------
 
 void to_json(json& j, const SegmentDiagnostics& d) {
+  const auto& q = d.score_quantiles;
   j = {{"mean_edge_length", d.mean_edge_length},
        {"time_step", d.time_step},
        {"scale_displacement", d.scale_displacement},
        {"scale_rotation", d.scale_rotation},
-       {"score_quantiles", d.score_quantiles},
+       {"score_quantiles",
+        {{"min", q[0]}, {"median", q[1]}, {"q90", q[2]}, {"q99", q[3]}, {"max", q[4]}}},
        {"above_threshold", d.above_threshold},
        {"dropped_small", d.dropped_small},
        {"removed_erosion", d.removed_erosion},
@@ -211,18 +213,23 @@ void to_json(json& j, const SegmentDiagnostics& d) {
        {"seconds_total", d.seconds_total}};
 }
 
+// The counts and components, then the diagnostics' fields at the same level.
 void to_json(json& j, const SegmentResult& r) {
   json comps = json::array();
-  for (std::size_t c = 0; c < r.components.size(); ++c)
+  for (std::size_t c = 0; c < r.components.size(); ++c) {
+    const auto& k = r.components[c];
     comps.push_back({{"id", c},
-                     {"vertices", r.components[c].vertices.size()},
-                     {"touches_boundary", r.components[c].touches_boundary},
-                     {"max_score", r.components[c].max_score}});
-  j = {{"feature_vertices", r.feature.size()},
-       {"smooth_vertices", r.smooth.size()},
-       {"components", comps},
-       {"warnings", r.warnings},
-       {"diagnostics", r.diagnostics}};
+                     {"vertices", k.vertices.size()},
+                     {"first_vertex", k.vertices.empty() ? -1 : k.vertices.front()},
+                     {"touches_boundary", k.touches_boundary},
+                     {"max_score", k.max_score}});
+  }
+  j = r.diagnostics;
+  j["feature_vertices"] = r.feature.size();
+  j["smooth_vertices"] = r.smooth.size();
+  j["component_count"] = r.components.size();
+  j["components"] = comps;
+  j["warnings"] = r.warnings;
 }
 
 void to_json(json& j, const ThinPlateDiagnostics& d) {
@@ -241,7 +248,9 @@ void to_json(json& j, const ThinPlateDiagnostics& d) {
 }
 
 void to_json(json& j, const ThinPlateResult& r) {
-  j = {{"vertices", r.mesh.n_vertices()}, {"warnings", r.warnings}, {"diagnostics", r.diagnostics}};
+  j = r.diagnostics;
+  j["vertices"] = r.mesh.n_vertices();
+  j["warnings"] = r.warnings;
 }
 
 void to_json(json& j, const ParameterizeResult& r) {

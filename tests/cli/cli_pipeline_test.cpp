@@ -137,7 +137,7 @@ TEST_F(CliPipeline, ThinPlateOnMultigridMatchesCholmod) {
                              " --report " + path("tp.json"));
     ASSERT_EQ(m.code, 0) << m.output;
     const auto j = read(path("tp.json"));
-    EXPECT_EQ(j.at("options").at("thinplate").at("multigrid_direct_size").get<int>(),
+    EXPECT_EQ(j.at("options").at("thin_plate").at("multigrid_direct_size").get<int>(),
               *size ? 0 : blend::ThinPlateOptions{}.multigrid_direct_size);
     const auto c = blend::io::read_mesh(path("tp-mg0.ply"));
     double w = 0.0;
