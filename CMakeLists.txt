@@ -11,6 +11,9 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Static libraries need not wait for the libraries they link to finish
+# before their own sources compile.
+set(CMAKE_OPTIMIZE_DEPENDENCIES ON)
 
 option(BLEND_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(BLEND_BUILD_BENCH "Build the Google Benchmark suites" ON)
@@ -26,6 +29,22 @@ if(CCACHE_PROGRAM)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+# A faster linker when there is one (lld, else gold): two dozen executables
+# link the static libraries. -DBLEND_FAST_LINKER=OFF keeps the default.
+option(BLEND_FAST_LINKER "Link with lld or gold when available" ON)
+if(BLEND_FAST_LINKER AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld BLEND_HAVE_LLD)
+  if(BLEND_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  else()
+    check_linker_flag(CXX -fuse-ld=gold BLEND_HAVE_GOLD)
+    if(BLEND_HAVE_GOLD)
+      add_link_options(-fuse-ld=gold)
+    endif()
+  endif()
+endif()
 include(GNUInstallDirs)
 
 # BLAS for CHOLMOD's supernodal kernels (and Ceres, whose package config

@@ -25,6 +25,13 @@ foreach(src ${BLEND_BENCH_SOURCES})
   if(name STREQUAL "cgal_peer_bench")
     target_link_libraries(${name} PRIVATE CGAL::CGAL)
     target_compile_definitions(${name} PRIVATE CGAL_EIGEN3_ENABLED)
+  elseif(NOT BLEND_BENCH_PCH)
+    # The other benchmarks share their flags: one precompiled header.
+    set(BLEND_BENCH_PCH ${name})
+    blend_precompile(${name} ${BLEND_PCH_MESH} <benchmark/benchmark.h>
+                     "${PROJECT_SOURCE_DIR}/bench/bench_support.h")
+  else()
+    blend_precompile(${name} REUSE_FROM ${BLEND_BENCH_PCH})
   endif()
   list(APPEND BLEND_BENCH_TARGETS ${name})
 endforeach()

@@ -81,9 +81,9 @@
 
 #include "bench/bench_support.h"
 #include "libblend/core/geometry.h"
-#include "libblend/core/timer.h"
-#include "libblend/synth/synth.h"
 #include "libblend/pipeline/align.h"
+#include "libblend/synth/synth.h"
+#include "solvers/common/timer.h"
 #include "solvers/deform/arap.h"
 #include "solvers/deform/arap_param.h"
 

@@ -45,8 +45,9 @@
 #include "libblend/core/geometry.h"
 #include "libblend/core/hierarchy.h"
 #include "libblend/core/laplacian.h"
-#include "libblend/synth/synth.h"
 #include "libblend/core/topology.h"
+#include "libblend/synth/synth.h"
+#include "solvers/common/timer.h"
 #include "solvers/linear/linear_solver.h"
 #include "solvers/multigrid/multigrid.h"
 #include "solvers/multigrid/split_bilaplacian.h"
@@ -119,9 +120,7 @@ namespace blend::bench {
 namespace {
 
 using solvers::SpMat;
-using Clock = std::chrono::steady_clock;
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 /// A(rows, cols).
 SpMat submatrix(const SpMat& A, const std::vector<int>& rows, const std::vector<int>& cols) {
@@ -274,9 +273,9 @@ void BM_Hierarchy(benchmark::State& state) {
   for (auto _ : state) {
     const long long before = g_live.load();
     g_peak.store(before);
-    const auto t0 = Clock::now();
+    const Timer t0;
     MeshHierarchy h = build_hierarchy(m);
-    state.counters["build_s"] = since(t0);
+    state.counters["build_s"] = t0.seconds();
     state.counters["decimate_s"] = h.decimation_seconds;
     state.counters["project_s"] = h.projection_seconds;
     state.counters["levels"] = static_cast<double>(h.level_vertices.size());
@@ -339,13 +338,13 @@ void run(benchmark::State& state, System (*make)(int), bool bilaplacian) {
     } else {
       s = std::make_unique<solvers::MultigridSolver>(tight(), tuned({.pcg = true}));
     }
-    auto t0 = Clock::now();
+    Timer t0;
     s->compute(sys.A);
-    const double setup = since(t0);
+    const double setup = t0.seconds();
     const long long setup_peak = g_peak.load() - before;
-    t0 = Clock::now();
+    t0.restart();
     const Eigen::MatrixXd X = s->solve(sys.B);
-    const double solve = since(t0);
+    const double solve = t0.seconds();
     benchmark::DoNotOptimize(X.data());
     state.counters["setup_s"] = setup;
     state.counters["solve_s"] = solve;

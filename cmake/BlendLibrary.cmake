@@ -23,6 +23,13 @@ function(blend_precompile target)
   else()
     target_precompile_headers(${target} PRIVATE ${P_UNPARSED_ARGUMENTS})
   endif()
+  # GCC 12 reports false -Wmaybe-uninitialized inside OpenMesh's and Eigen's
+  # templates (PropertyT<Vec3uc>::push_back, moved fixed-size vectors). The
+  # sources silence them with a pragma before their includes, which a
+  # precompiled header, included first, does not see.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
 endfunction()
 
 function(blend_add_library name dir)

@@ -27,6 +27,7 @@
 #include "libblend/core/errors.h"
 #include "libblend/pipeline/reconstruct.h"
 #include "solvers/common/cotan.h"
+#include "solvers/common/timer.h"
 #include "solvers/linear/linear_solver.h"
 
 namespace {
@@ -37,8 +38,7 @@ class LaplacianCoordsMethod final : public blend::ReconstructionMethod {
 
   blend::MethodOutput deform(const blend::ReconstructionProblem& p,
                              const blend::ReconstructOptions& o) override {
-    using Clock = std::chrono::steady_clock;
-    const auto t0 = Clock::now();
+    const blend::Timer t0;
     double scale = 1.0;
     if (auto it = o.parameters.find("detail_scale"); it != o.parameters.end()) scale = it->second;
     if (!std::isfinite(scale))
@@ -72,12 +72,13 @@ class LaplacianCoordsMethod final : public blend::ReconstructionMethod {
     K.setFromTriplets(trip.begin(), trip.end());
     auto solver = blend::solvers::make_linear_solver(o.solver);
     solver->compute(K);
-    const auto t1 = Clock::now();
+    const double precompute_seconds = t0.seconds();
+    const blend::Timer t1;
     const Eigen::MatrixXd X = solver->solve(rhs);
     for (Eigen::Index k = 0; k < nf; ++k) out.positions.row(p.feature[static_cast<size_t>(k)]) = X.row(k);
     out.relative_residual = solver->last_report().relative_residual;
-    out.seconds_precompute = std::chrono::duration<double>(t1 - t0).count();
-    out.seconds_solve = std::chrono::duration<double>(Clock::now() - t1).count();
+    out.seconds_precompute = precompute_seconds;
+    out.seconds_solve = t1.seconds();
     out.metrics["detail_scale"] = scale;
     out.metrics["free_vertices"] = static_cast<double>(nf);
     return out;

@@ -4,7 +4,9 @@ file(GLOB BLEND_EXPERIMENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 add_executable(blend ${BLEND_EXPERIMENT_SOURCES})
 target_link_libraries(blend PRIVATE libblend blend_examples CLI11::CLI11)
 target_compile_options(blend PRIVATE -Wall -Wextra)
-blend_precompile(blend ${BLEND_PCH_MESH} <nlohmann/json.hpp> <CLI/CLI.hpp>)
+blend_precompile(blend ${BLEND_PCH_MESH} <nlohmann/json.hpp> <CLI/CLI.hpp>
+                 "${PROJECT_SOURCE_DIR}/experiments/cli.h"
+                 "${PROJECT_SOURCE_DIR}/libblend/pipeline/transfer.h")
 install(TARGETS blend RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Version string with the git commit, when built from a checkout.

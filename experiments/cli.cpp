@@ -1,10 +1,10 @@
 #include "experiments/cli.h"
 
-#include "solvers/linear/linear_solver.h"
-
 #include <iostream>
 
 #include "io/sha256.h"
+#include "solvers/common/timer.h"
+#include "solvers/linear/linear_solver.h"
 
 #ifndef BLEND_VERSION
 #define BLEND_VERSION "0.0.0"
@@ -22,9 +22,9 @@ void log(const std::string& message) {
 }
 
 void StageTimer::time(const std::string& stage, const std::function<void()>& fn) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer t0;
   fn();
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double s = t0.seconds();
   stages_.push_back({{"stage", stage}, {"seconds", s}});
   log("  " + stage + ": " + std::to_string(s) + " s");
 }

@@ -21,14 +21,14 @@
 
 #include "experiments/cli.h"
 #include "experiments/figures_support.h"
-#include "libblend/pipeline/json.h"
 #include "io/atomic_file.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
-#include "libblend/core/timer.h"
+#include "libblend/pipeline/json.h"
 #include "libblend/pipeline/region.h"
+#include "solvers/common/timer.h"
 #include "solvers/deform/arap.h"
 
 namespace blend::cli::figures {

@@ -5,7 +5,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake ccache pkg-config
+  build-essential cmake ninja-build ccache pkg-config lld
   libopenmesh-dev libeigen3-dev libsuitesparse-dev libceres-dev libopenexr-dev
   libgtest-dev libgmock-dev libbenchmark-dev libbenchmark-tools
   libnanoflann-dev nlohmann-json3-dev libcli11-dev libssl-dev

@@ -10,6 +10,8 @@ target_compile_definitions(blend_test_support PUBLIC
   BLEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BLEND_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
+option(BLEND_UNITY_TESTS "Compile the test files of a room in batches (unity build)" ON)
+
 file(GLOB BLEND_TEST_ROOMS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${BLEND_TEST_ROOMS})
   if(NOT IS_DIRECTORY ${dir})
@@ -23,10 +25,17 @@ foreach(dir ${BLEND_TEST_ROOMS})
   set(name ${room}_tests)
   add_executable(${name} ${srcs})
   target_link_libraries(${name} PRIVATE blend_test_support GTest::gtest_main)
+  # A few test files per compiler run: gtest's and Eigen's templates are
+  # instantiated and compiled once per batch, not once per file.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ${BLEND_UNITY_TESTS}
+                                           UNITY_BUILD_BATCH_SIZE 4)
   # Every test executable has the same flags: one precompiled header for all.
   if(NOT BLEND_TEST_PCH)
     set(BLEND_TEST_PCH ${name})
-    blend_precompile(${name} ${BLEND_PCH_MESH} <gtest/gtest.h> <nlohmann/json.hpp>)
+    blend_precompile(${name} ${BLEND_PCH_MESH} <gtest/gtest.h> <nlohmann/json.hpp>
+                     "${PROJECT_SOURCE_DIR}/libblend/pipeline/transfer.h"
+                     "${PROJECT_SOURCE_DIR}/libblend/synth/synth.h"
+                     "${PROJECT_SOURCE_DIR}/tests/test_support.h")
   else()
     blend_precompile(${name} REUSE_FROM ${BLEND_TEST_PCH})
   endif()

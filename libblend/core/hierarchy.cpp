@@ -13,16 +13,13 @@
 #include "libblend/core/errors.h"
 #include "libblend/core/spatial.h"
 #include "solvers/common/parallel.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 void check_options(const HierarchyOptions& o) {
   if (!(o.ratio > 0.0 && o.ratio < 1.0)) {
@@ -69,40 +66,6 @@ Mesh decimate(const Mesh& fine, std::size_t target, double max_deviation_deg,
   m.garbage_collection();
   m.release_face_normals();
   return m;
-}
-
-/// Closest point to p on triangle (a, b, c), as barycentric weights
-/// (Ericson, Real-Time Collision Detection, §5.1.5).
-Eigen::Vector3d closest_barycentric(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                    const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0 && d2 <= 0.0) return {1.0, 0.0, 0.0};
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0 && d4 <= d3) return {0.0, 1.0, 0.0};
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-    const double v = d1 / (d1 - d3);
-    return {1.0 - v, v, 0.0};
-  }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0 && d5 <= d6) return {0.0, 0.0, 1.0};
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-    const double w = d2 / (d2 - d6);
-    return {1.0 - w, 0.0, w};
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return {0.0, 1.0 - w, w};
-  }
-  const double denom = va + vb + vc;
-  if (!(std::abs(denom) > 0.0)) return {1.0, 0.0, 0.0};  // degenerate triangle
-  const double v = vb / denom, w = vc / denom;
-  return {1.0 - v - w, v, w};
 }
 
 }  // namespace
@@ -155,7 +118,7 @@ SparseMatrix projection_prolongation(const Mesh& fine, const Mesh& coarse, int s
         const Eigen::Vector3d a = Vc.row(Fc(f, 0)).transpose();
         const Eigen::Vector3d b = Vc.row(Fc(f, 1)).transpose();
         const Eigen::Vector3d c = Vc.row(Fc(f, 2)).transpose();
-        const Eigen::Vector3d w = closest_barycentric(p, a, b, c);
+        const Eigen::Vector3d w = closest_point_on_triangle(p, a, b, c).bary;
         const double d2 = (w[0] * a + w[1] * b + w[2] * c - p).squaredNorm();
         if (d2 < best) {
           best = d2;
@@ -211,16 +174,16 @@ MeshHierarchy build_hierarchy(const Mesh& mesh, const HierarchyOptions& options)
     const auto target = std::max<std::size_t>(
         static_cast<std::size_t>(options.coarsest_vertices) / 2,
         static_cast<std::size_t>(std::llround(options.ratio * static_cast<double>(n))));
-    auto t0 = Clock::now();
+    Timer t0;
     Mesh c = decimate(*current, target, options.max_normal_deviation_deg, options.max_aspect_ratio);
-    h.decimation_seconds += seconds_since(t0);
+    h.decimation_seconds += t0.seconds();
     if (c.n_faces() == 0 || static_cast<double>(c.n_vertices()) > 0.9 * static_cast<double>(n)) {
       break;  // the decimater is stuck (boundary / fold-over limits)
     }
-    t0 = Clock::now();
+    t0.restart();
     h.prolongation.prolongations.push_back(
         projection_prolongation(*current, c, options.search_neighbours, options.threads));
-    h.projection_seconds += seconds_since(t0);
+    h.projection_seconds += t0.seconds();
     h.level_vertices.push_back(static_cast<int>(c.n_vertices()));
     h.coarse.push_back(std::move(c));
     current = &h.coarse.back();

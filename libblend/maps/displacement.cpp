@@ -8,9 +8,9 @@
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
-#include "libblend/pipeline/region.h"
 #include "libblend/core/spatial.h"
-#include "libblend/core/timer.h"
+#include "libblend/pipeline/region.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 

@@ -3,11 +3,11 @@
 #include <nlohmann/json.hpp>
 
 #include "libblend/analysis/json.h"
-#include "libblend/core/timer.h"
 #include "libblend/merge/json.h"
 #include "libblend/pipeline/json.h"
 #include "libblend/pipeline/json_detail.h"
 #include "libblend/pipeline/option_check.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 

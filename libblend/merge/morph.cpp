@@ -8,11 +8,11 @@
 #include <sstream>
 #include <utility>
 
+#include "libblend/analysis/quality.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
-#include "libblend/analysis/quality.h"
 #include "libblend/core/spatial.h"
-#include "libblend/core/timer.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 

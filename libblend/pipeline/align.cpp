@@ -9,7 +9,7 @@
 #include <numbers>
 #include <vector>
 
-#include "libblend/core/timer.h"
+#include "solvers/common/timer.h"
 #include "solvers/linear/solver_error.h"
 
 namespace blend::solvers {

@@ -7,8 +7,8 @@
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/spatial.h"
-#include "libblend/core/timer.h"
 #include "libblend/core/validate.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 

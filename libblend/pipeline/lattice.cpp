@@ -11,10 +11,10 @@
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
-#include "libblend/pipeline/parameterize.h"
 #include "libblend/core/spatial.h"
-#include "libblend/core/timer.h"
+#include "libblend/pipeline/parameterize.h"
 #include "solvers/common/parallel.h"
+#include "solvers/common/timer.h"
 #include "solvers/linear/linear_solver.h"
 
 namespace blend {

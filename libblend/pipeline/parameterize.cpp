@@ -4,8 +4,8 @@
 #include <Eigen/Geometry>
 
 #include "libblend/core/errors.h"
-#include "libblend/core/timer.h"
 #include "libblend/core/validate.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 

@@ -6,21 +6,18 @@
 #include <cmath>
 #include <mutex>
 
-#include "solvers/common/registry.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/topology.h"
 #include "libblend/pipeline/region.h"
 #include "libblend/pipeline/segment.h"
-#include "libblend/core/topology.h"
+#include "solvers/common/registry.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 MatX3 smooth_rows(const MatX3& X, const std::vector<int>& idx) {
   MatX3 out(static_cast<Eigen::Index>(idx.size()), 3);
@@ -391,7 +388,7 @@ ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
                               const std::vector<FeatureComponent>* components,
                               const MatX2& thin_plate_uv, ReconstructionMethod* prepared) {
   return in_stage([&] {
-    const auto t_total = Clock::now();
+    const Timer t_total;
     const auto n = static_cast<Eigen::Index>(patch.n_vertices());
     if (n == 0) throw InvalidInput("the patch is empty");
     if (static_cast<Eigen::Index>(thin_plate.n_vertices()) != n)
@@ -445,10 +442,10 @@ ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
     r.seconds_precompute = out.seconds_precompute;
     r.seconds_solve = out.seconds_solve;
 
-    const auto t0 = Clock::now();
+    const Timer t0;
     r.blend = blend_boundary(patch, fitted, r.positions, smooth, components, options.blend,
                              options.blend_width);
-    r.seconds_blend = since(t0);
+    r.seconds_blend = t0.seconds();
 
     const MatX3i F = faces(patch);
     r.flipped_faces = count_flipped_faces(r.positions, fitted, F);
@@ -458,7 +455,7 @@ ReconstructResult reconstruct(const Mesh& patch, const Mesh& thin_plate,
       r.max_detail = std::max(r.max_detail, (r.positions.row(i) - fitted.row(i)).norm());
     if (diag > 0) r.max_detail /= diag;
     r.mesh = with_points(patch, r.positions);
-    r.seconds_total = since(t_total);
+    r.seconds_total = t_total.seconds();
     return r;
   });
 }

@@ -9,10 +9,10 @@
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/laplacian.h"
-#include "libblend/pipeline/thinplate.h"
-#include "libblend/core/timer.h"
 #include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
+#include "libblend/pipeline/thinplate.h"
+#include "solvers/common/timer.h"
 #include "solvers/linear/quadratic.h"
 
 namespace blend {

@@ -4,10 +4,10 @@
 #include <sstream>
 
 #include "libblend/core/errors.h"
-#include "libblend/pipeline/segment.h"
-#include "libblend/core/timer.h"
 #include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
+#include "libblend/pipeline/segment.h"
+#include "solvers/common/timer.h"
 #include "solvers/multigrid/multigrid.h"
 
 namespace blend {

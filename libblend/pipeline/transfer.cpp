@@ -4,15 +4,12 @@
 
 #include "libblend/core/errors.h"
 #include "libblend/core/validate.h"
+#include "solvers/common/timer.h"
 
 namespace blend {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Re-throws with the stage name in front (type kept), unless the message
 // already names a stage (the fit and reconstruct stages prefix their own).
@@ -38,7 +35,7 @@ auto in_stage(const std::string& stage, Fn&& fn) -> decltype(fn()) {
 PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
                                   std::vector<Reference> references,
                                   const TransferOptions& options) {
-  const auto t_total = Clock::now();
+  const Timer t_total;
   validate(options);
   PreparedTransfer p;
   p.patch = &patch;
@@ -48,36 +45,36 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
     if (o.progress) o.progress(line);
   };
 
-  auto t0 = Clock::now();
+  Timer t0;
   in_stage("patch", [&] { require_valid(validate(patch), "patch"); });
-  p.seconds.validate = since(t0);
+  p.seconds.validate = t0.seconds();
 
   say("segment: " + std::to_string(patch.n_vertices()) + " patch vertices");
-  t0 = Clock::now();
+  t0.restart();
   p.segmentation = in_stage("segment", [&] { return segment(patch, o.segment); });
-  p.seconds.segment = since(t0);
+  p.seconds.segment = t0.seconds();
   for (const auto& w : p.segmentation.warnings) p.warnings.push_back("segment: " + w);
   say("segment: " + std::to_string(p.segmentation.feature.size()) + " feature vertices in " +
       std::to_string(p.segmentation.components.size()) + " components (" +
       std::to_string(p.seconds.segment) + " s)");
 
-  t0 = Clock::now();
+  t0.restart();
   p.thin_plate =
       in_stage("thinplate", [&] { return thin_plate(patch, p.segmentation, o.thin_plate); });
-  p.seconds.thin_plate = since(t0);
+  p.seconds.thin_plate = t0.seconds();
   for (const auto& w : p.thin_plate.warnings) p.warnings.push_back("thinplate: " + w);
   say("thinplate: relative residual " + std::to_string(p.thin_plate.diagnostics.relative_residual) +
       " (" + std::to_string(p.seconds.thin_plate) + " s)");
 
   say("fit: placement, region, parameterize, align, map");
-  t0 = Clock::now();
+  t0.restart();
   // fit_thin_plate prefixes its own stages ("base:", "placement:", ...).
   p.fit = fit_thin_plate(p.thin_plate.mesh, base, std::move(references), o.fit);
-  p.seconds.fit = since(t0);
+  p.seconds.fit = t0.seconds();
   p.seconds.fit_stages = p.fit.seconds;
   say("fit: " + std::to_string(p.fit.region.mesh.n_vertices()) + " region vertices, " +
       std::to_string(p.fit.region_growths) + " growths (" + std::to_string(p.seconds.fit) + " s)");
-  p.seconds.prepare = since(t_total);
+  p.seconds.prepare = t_total.seconds();
   return p;
 }
 
@@ -85,7 +82,7 @@ namespace {
 
 // Stage 8 on a preparation whose parts are moved into the result.
 TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& options) {
-  const auto t_start = Clock::now();
+  const Timer t_start;
   if (p.patch == nullptr) throw InvalidInput("reconstruct: the preparation has no patch");
   TransferOptions t = p.options;
   t.reconstruct = options;
@@ -96,18 +93,18 @@ TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& op
   r.seconds = p.seconds;
   r.warnings = std::move(p.warnings);
   if (t.progress) t.progress("reconstruct: method " + t.reconstruct.method);
-  const auto t0 = Clock::now();
+  const Timer t0;
   // The method's factorizations (they need only P, 𝒫 and I_smooth), timed
   // apart. They run after the fit, not beside it: both are bound by sparse
   // factorizations and solves competing for memory bandwidth
   // (docs/transfer.md).
   auto prepared =
       prepare_reconstruction(patch, p.thin_plate.mesh, p.segmentation.smooth, t.reconstruct);
-  r.seconds.reconstruct_prepare = since(t0);
+  r.seconds.reconstruct_prepare = t0.seconds();
   r.reconstruction = reconstruct(patch, p.thin_plate.mesh, points(p.fit.fitted),
                                  p.segmentation.smooth, t.reconstruct, &p.segmentation.components,
                                  p.fit.patch_uv.uv, prepared.get());
-  r.seconds.reconstruct = since(t0);
+  r.seconds.reconstruct = t0.seconds();
   for (const auto& w : r.reconstruction.warnings) r.warnings.push_back("reconstruct: " + w);
   if (t.progress)
     t.progress("reconstruct: " + std::to_string(r.reconstruction.iterations) + " iterations, " +
@@ -117,7 +114,7 @@ TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& op
   r.segmentation = std::move(p.segmentation);
   r.thin_plate = std::move(p.thin_plate);
   r.fit = std::move(p.fit);
-  r.seconds.total = r.seconds.prepare + since(t_start);
+  r.seconds.total = r.seconds.prepare + t_start.seconds();
   return r;
 }
 

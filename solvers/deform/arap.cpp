@@ -9,18 +9,15 @@
 #include <sstream>
 #include <utility>
 
-#include "solvers/deform/anderson.h"
 #include "solvers/common/parallel.h"
+#include "solvers/common/timer.h"
+#include "solvers/deform/anderson.h"
 
 namespace blend::solvers {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 [[noreturn]] void fail(const std::string& what) { throw SolverError("ARAP: " + what); }
 
@@ -557,7 +554,7 @@ ArapDeformer& ArapDeformer::operator=(ArapDeformer&&) noexcept = default;
 void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
                               const Eigen::Ref<const RowMatX3i>& F,
                               const std::vector<int>& constrained, const ArapOptions& options) {
-  const auto t0 = Clock::now();
+  const Timer t0;
   impl_.reset();
   check_iteration_options(options);
   if (V0.rows() == 0) fail("V0 has no vertices");
@@ -571,16 +568,16 @@ void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
     if (what.rfind("ARAP: ", 0) == 0) throw;
     fail(what);  // cotan validation errors, re-prefixed
   }
-  const double operator_seconds = seconds_since(t0);
+  const double operator_seconds = t0.seconds();
   // The cell data does not depend on the constrained set: with a second
   // thread it is built while K_ff is analysed and factored (the results are
   // the same either way).
   double cells_seconds = 0.0;
   Impl& im = *impl;
   auto cells = [&] {
-    const auto tc = Clock::now();
+    const Timer tc;
     im.build_cells(V0, F, W);
-    cells_seconds = seconds_since(tc);
+    cells_seconds = tc.seconds();
   };
   if (resolve_threads(options.num_threads) >= 2) {
     auto pending = std::async(std::launch::async, cells);
@@ -596,20 +593,20 @@ void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
     impl->factor_constrained(constrained);
   }
   impl->mesh_seconds = operator_seconds + cells_seconds;
-  impl->precompute_seconds = seconds_since(t0);
+  impl->precompute_seconds = t0.seconds();
   impl_ = std::move(impl);
 }
 
 void ArapDeformer::set_constrained(const std::vector<int>& constrained) {
   if (!impl_) fail("set_constrained() called before a successful precompute()");
-  const auto t0 = Clock::now();
+  const Timer t0;
   try {
     impl_->factor_constrained(constrained);
   } catch (...) {
     impl_.reset();
     throw;
   }
-  impl_->precompute_seconds = impl_->mesh_seconds + seconds_since(t0);
+  impl_->precompute_seconds = impl_->mesh_seconds + t0.seconds();
 }
 
 void ArapDeformer::set_options(const ArapOptions& options) {
@@ -630,7 +627,7 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
                                const Eigen::Ref<const RowMatX3>& initial_guess) {
   if (!impl_) fail("solve() called before a successful precompute()");
   Impl& d = *impl_;
-  const auto t_start = Clock::now();
+  const Timer t_start;
   const auto nk = static_cast<Eigen::Index>(d.constrained.size());
   if (targets.rows() != nk) {
     fail("targets has " + std::to_string(targets.rows()) +
@@ -672,10 +669,10 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
   const double floor = eps64 * eps64 * (d.rest_energy_scale + d.weight_sum * rho * rho);
 
   // Cells with only constrained vertices keep their rotation and energy.
-  auto t_local = Clock::now();
+  Timer t_local;
   const double frozen_energy = d.local_step(P, d.frozen_cells, threads);
   double energy = frozen_energy + d.local_step(P, d.active_cells, threads);
-  result.local_step_seconds += seconds_since(t_local);
+  result.local_step_seconds += t_local.seconds();
   result.energy.push_back(energy);
   result.converged = std::abs(energy) <= floor;
   const bool has_free = !d.free_vertices.empty();
@@ -695,7 +692,7 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
       for (int c = 0; c < 3; ++c) P(d.free_vertices[f], c) = cols[c * nf + f];
   };
   for (int it = 0; it < d.options.max_iterations && !result.converged && has_free; ++it) {
-    const auto t_it = Clock::now();
+    const Timer t_it;
     d.assemble_rhs(KfkY, threads);
     const Eigen::MatrixXd Xf = d.solver->solve(d.rhs);
     result.max_relative_residual =
@@ -712,8 +709,8 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
       next = proposal.data();
     }
     scatter(next);
-    result.global_step_seconds += seconds_since(t_it);
-    t_local = Clock::now();
+    result.global_step_seconds += t_it.seconds();
+    t_local.restart();
     energy = frozen_energy + d.local_step(P, d.active_cells, threads);
     if (extrapolated && !(energy < previous)) {
       // Safeguard: the plain global step never raises the energy.
@@ -722,18 +719,18 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
       scatter(next);
       energy = frozen_energy + d.local_step(P, d.active_cells, threads);
     }
-    result.local_step_seconds += seconds_since(t_local);
+    result.local_step_seconds += t_local.seconds();
     if (anderson) x_cur = Eigen::Map<const Eigen::VectorXd>(next, 3 * nf);
     result.energy.push_back(energy);
     result.iterations = it + 1;
-    result.iteration_seconds.push_back(seconds_since(t_it));
+    result.iteration_seconds.push_back(t_it.seconds());
     if (std::abs(energy) <= floor ||
         std::abs(previous - energy) <= d.options.tolerance * std::abs(previous)) {
       result.converged = true;
     }
   }
   if (!has_free) result.converged = true;
-  result.solve_seconds = seconds_since(t_start);
+  result.solve_seconds = t_start.seconds();
   return result;
 }
 

@@ -21,10 +21,8 @@ void fail(const std::string& what) { throw SolverError("arap_param: " + what); }
 
 namespace {
 
-using arap_param_detail::Clock;
 using arap_param_detail::cross2;
 using arap_param_detail::fail;
-using arap_param_detail::seconds_since;
 
 /// Isometric 2-D frame of a 3-D triangle: p0 = (0,0), p1 = (l1, 0),
 /// p2 = (x2, y2) with y2 > 0; area and barycentric gradients g (g0x, g0y,
@@ -226,7 +224,7 @@ void check_options(const ArapParamOptions& options) {
 void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
                                    const Eigen::Ref<const MatX3int>& F,
                                    const ArapParamOptions& options) {
-  const auto t0 = Clock::now();
+  const Timer t0;
   impl_.reset();
   check_options(options);
   if (!V.allFinite()) fail("vertex positions are not finite");
@@ -329,7 +327,7 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
     im->sd_solver = make_linear_solver(options.backend, options.solver_options);
     im->sd_solver->analyze(im->H);
   }
-  im->precompute_seconds = seconds_since(t0);
+  im->precompute_seconds = t0.seconds();
   impl_ = std::move(im);
 }
 
@@ -361,13 +359,13 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   rep.init_seconds = im.init_seconds;
   rep.precompute_seconds = im.precompute_seconds;
 
-  const auto t_start = Clock::now();
+  const Timer t_start;
   // Every triangle must start positive.
   std::fill(im.positive.begin(), im.positive.end(), 1);
   int bad = 0;
-  auto tl = Clock::now();
+  Timer tl;
   double E = im.local(uv, bad);
-  rep.local_seconds += seconds_since(tl);
+  rep.local_seconds += tl.seconds();
   if (bad > 0) {
     fail("the initial map has " + std::to_string(bad) +
          " flipped or degenerate triangles (signed UV area <= 0); the flip-free iterations "
@@ -396,17 +394,17 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   // the energy does not rise). Sets tau (0: stalled, uv back at u_prev);
   // returns the energy at the new uv.
   auto line_search_step = [&](double& tau) {
-    auto ts = Clock::now();
+    Timer ts;
     const double tmax = im.opt.line_search ? im.max_step() : 2.0 / im.opt.step_fraction;
     tau = std::min(tmax > 1.0 / im.opt.step_fraction ? 1.0 : im.opt.step_fraction * tmax, 1.0);
-    rep.line_search_seconds += seconds_since(ts);
+    rep.line_search_seconds += ts.seconds();
     for (int halvings = 0;; ++halvings) {
-      ts = Clock::now();
+      ts.restart();
       im.blend_into(uv, tau);
-      rep.line_search_seconds += seconds_since(ts);
-      tl = Clock::now();
+      rep.line_search_seconds += ts.seconds();
+      tl.restart();
       const double E_new = im.local(uv, bad);
-      rep.local_seconds += seconds_since(tl);
+      rep.local_seconds += tl.seconds();
       // SD: also require that the energy does not increase (the ARAP step
       // cannot increase it, see the header).
       if ((bad == 0 && (!im.sd || E_new <= E)) || !im.opt.line_search) return E_new;
@@ -420,28 +418,28 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   };
   for (int it = 0; it < im.opt.max_iterations && !rep.converged; ++it) {
     im.u_prev = uv;
-    auto tg = Clock::now();
+    Timer tg;
     if (im.sd) {
       im.global_step_sd(uv, rep.last_solve);
     } else {
       im.global_step(uv, rep.last_solve);
     }
-    rep.global_seconds += seconds_since(tg);
+    rep.global_seconds += tg.seconds();
 
     double E_new = E;
     double tau = 1.0;
     bool extrapolated = false;
     if (anderson) {
-      auto ta = Clock::now();
+      Timer ta;
       const Eigen::Map<const Eigen::VectorXd> x(im.u_prev.data(), 2 * im.n);
       const Eigen::Map<const Eigen::VectorXd> g(im.u_glob.data(), 2 * im.n);
       const Eigen::VectorXd& proposal = anderson->step(x, g);
-      rep.line_search_seconds += seconds_since(ta);
+      rep.line_search_seconds += ta.seconds();
       if (anderson->history_used() > 0) {
         Eigen::Map<Eigen::VectorXd>(uv.data(), 2 * im.n) = proposal;
-        tl = Clock::now();
+        tl.restart();
         E_new = im.local(uv, bad);
-        rep.local_seconds += seconds_since(tl);
+        rep.local_seconds += tl.seconds();
         extrapolated = bad == 0 && E_new < E;
         if (extrapolated) {
           ++rep.anderson_accepted;
@@ -489,7 +487,7 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   }
   rep.energy = E;
   rep.flipped = im.count_flipped(uv);
-  rep.solve_seconds = seconds_since(t_start);
+  rep.solve_seconds = t_start.seconds();
   return rep;
 }
 

@@ -12,8 +12,6 @@
 
 namespace blend::solvers {
 
-using arap_param_detail::Clock;
-using arap_param_detail::seconds_since;
 
 MatX2 ArapParameterizer::Impl::circle_boundary() const {
   const std::size_t nbv = boundary.size();
@@ -142,7 +140,7 @@ MatX2 ArapParameterizer::Impl::plane_projection() const {
 }
 
 ArapParameterizer::Impl::InitialMap ArapParameterizer::Impl::initial_map() const {
-  const auto t0 = Clock::now();
+  const Timer t0;
   InitialMap r;
   const ArapInit want = opt.init;
   bool solved = true;
@@ -167,7 +165,7 @@ ArapParameterizer::Impl::InitialMap ArapParameterizer::Impl::initial_map() const
     r.uv = tutte();
     r.used = ArapInit::tutte;
   }
-  r.seconds = seconds_since(t0);
+  r.seconds = t0.seconds();
   return r;
 }
 

@@ -4,17 +4,14 @@
 #include <chrono>
 #include <cmath>
 
+#include "solvers/common/timer.h"
 #include "solvers/linear/quadratic.h"
 
 namespace blend::solvers {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 [[noreturn]] void fail(const std::string& what) { throw SolverError("biharmonic: " + what); }
 
@@ -48,7 +45,7 @@ void BiharmonicDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
                                     const Eigen::Ref<const RowMatX3i>& F,
                                     const std::vector<int>& constrained,
                                     const BiharmonicOptions& options) {
-  const auto t0 = Clock::now();
+  const Timer t0;
   impl_.reset();
   if (!(options.refinement_threshold >= 0) || !std::isfinite(options.refinement_threshold)) {
     fail("options.refinement_threshold must be finite and >= 0");
@@ -105,14 +102,14 @@ void BiharmonicDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
     fail(e.what());
   }
   impl->constrained = constrained;
-  impl->precompute_seconds = seconds_since(t0);
+  impl->precompute_seconds = t0.seconds();
   impl_ = std::move(impl);
 }
 
 BiharmonicResult BiharmonicDeformer::solve(const Eigen::Ref<const RowMatX3>& displacements) {
   if (!impl_) fail("solve() called before a successful precompute()");
   Impl& d = *impl_;
-  const auto t0 = Clock::now();
+  const Timer t0;
   const auto nk = static_cast<Eigen::Index>(d.constrained.size());
   if (displacements.rows() != nk) {
     fail("displacements has " + std::to_string(displacements.rows()) +
@@ -174,7 +171,7 @@ BiharmonicResult BiharmonicDeformer::solve(const Eigen::Ref<const RowMatX3>& dis
   result.relative_residual = res;
   result.refinement_steps = steps;
   result.precompute_seconds = d.precompute_seconds;
-  result.solve_seconds = seconds_since(t0);
+  result.solve_seconds = t0.seconds();
   return result;
 }
 

@@ -11,17 +11,14 @@
 #include <utility>
 #include <vector>
 
+#include "solvers/common/timer.h"
 #include "solvers/deform/arap_param.h"
 
 namespace blend::solvers {
 
 namespace arap_param_detail {
 
-using Clock = std::chrono::steady_clock;
 
-inline double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 /// Throws SolverError("arap_param: " + what).
 [[noreturn]] void fail(const std::string& what);

@@ -2,6 +2,7 @@
 // (renumbering, directly factored components, Galerkin levels, coarsest
 // factor) and its accessors. The cycle is in cycle.cpp, the outer
 // iterations in solve.cpp, the coarsening in aggregation.cpp.
+#include "solvers/common/timer.h"
 #include "solvers/multigrid/multigrid.h"
 
 #include <algorithm>
@@ -166,18 +167,18 @@ SpMat MultigridSolver::full_matrix(const SpMat& lower) {
 }
 
 void MultigridSolver::factor_lower(const SpMat& lower) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer t0;
   SpMat A = full_matrix(lower);
   factor_full(A);
-  setup_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  setup_seconds_ = t0.seconds();
 }
 
 void MultigridSolver::factor_lower_owned(SpMat&& lower) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Timer t0;
   SpMat A = full_matrix(lower);
   SpMat().swap(lower);  // the hierarchy's finest level is the only copy from here on
   factor_full(A);
-  setup_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  setup_seconds_ = t0.seconds();
 }
 
 void MultigridSolver::factor_full(SpMat& A) {

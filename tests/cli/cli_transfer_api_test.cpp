@@ -43,7 +43,7 @@ json read(const std::string& p) {
   return json::parse(in);
 }
 
-std::string bytes(const std::string& p) {
+std::string file_contents(const std::string& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
@@ -67,7 +67,7 @@ TEST_F(CliTransferApi, SameOptionsGiveTheSameBytesAndJsonFromCppAndTheProgram) {
   const blend::Mesh base = blend::io::read_mesh(path("demo/base.ply"));
   const blend::TransferResult t = blend::transfer(patch, base, {}, o);
   blend::io::write_mesh(t.blended, path("cpp.ply"));
-  EXPECT_EQ(bytes(path("cpp.ply")), bytes(path("cli.ply")));
+  EXPECT_EQ(file_contents(path("cpp.ply")), file_contents(path("cli.ply")));
   // Diagnostics agree exactly except for the wall-clock times.
   json d = t;
   d.erase("seconds");
@@ -77,7 +77,7 @@ TEST_F(CliTransferApi, SameOptionsGiveTheSameBytesAndJsonFromCppAndTheProgram) {
   const auto again = run_blend("-q transfer" + inputs() + " --options " + path("options.json") +
                                " --out " + path("again.ply"));
   ASSERT_EQ(again.code, 0) << again.output;
-  EXPECT_EQ(bytes(path("again.ply")), bytes(path("cli.ply")));
+  EXPECT_EQ(file_contents(path("again.ply")), file_contents(path("cli.ply")));
 }
 
 TEST_F(CliTransferApi, BadOptionsFailBeforeAnyWorkNamingTheFlag) {

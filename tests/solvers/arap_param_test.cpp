@@ -1,6 +1,7 @@
 // ARAP parameterization numerics (solvers/deform/arap_param.h) on meshes built in
 // code: isometry of developable patches, injectivity and orientation,
 // monotone energy, thread-count independence, error cases.
+#include "solvers/common/timer.h"
 #include "solvers/deform/arap_param.h"
 
 #include <gtest/gtest.h>
@@ -267,10 +268,10 @@ TEST(ArapParam, StartComputedAlongsidePrecomputeIsTheSameAndTimedOnce) {
     ArapParameterizer on_demand, alongside;
     on_demand.precompute(m.V, m.F, {.init = init, .max_iterations = 0, .threads = 1});
     alongside.precompute(m.V, m.F, {.init = init, .max_iterations = 0, .threads = 2});
-    const auto t0 = std::chrono::steady_clock::now();
+    const blend::Timer t0;
     MatX2 a = on_demand.initialize();
     const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        t0.seconds();
     MatX2 b = alongside.initialize();
     EXPECT_EQ(a, b) << to_string(init);  // bit for bit
     const auto ra = on_demand.solve(a), rb = alongside.solve(b);

@@ -1,5 +1,5 @@
-// libblend/core/timer.h: seconds are non-negative, non-decreasing, and restart.
-#include "libblend/core/timer.h"
+// solvers/common/timer.h: seconds are non-negative, non-decreasing, and restart.
+#include "solvers/common/timer.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,6 @@
 #pragma once
-// Stage timer: the wall-clock seconds that results and reports carry.
+// Stage timer: the wall-clock seconds that results and reports carry; the
+// one stopwatch of every layer (solvers up).
 
 #include <chrono>
 
