@@ -29,6 +29,11 @@ foreach(dir ${BLEND_TEST_ROOMS})
   # instantiated and compiled once per batch, not once per file.
   set_target_properties(${name} PROPERTIES UNITY_BUILD ${BLEND_UNITY_TESTS}
                                            UNITY_BUILD_BATCH_SIZE 4)
+  # In a batch, GCC takes the included test files for headers and warns that
+  # fixtures in their anonymous namespaces have internal linkage.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${name} PRIVATE -Wno-subobject-linkage)
+  endif()
   # Every test executable has the same flags: one precompiled header for all.
   if(NOT BLEND_TEST_PCH)
     set(BLEND_TEST_PCH ${name})
