@@ -6,7 +6,6 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
-#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <sstream>

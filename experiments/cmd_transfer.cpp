@@ -12,7 +12,6 @@
 #endif
 #include <cmath>
 #include <filesystem>
-#include <optional>
 
 #include "experiments/cli.h"
 #include "experiments/transfer_flags.h"

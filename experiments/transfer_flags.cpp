@@ -1,7 +1,6 @@
 #include "experiments/transfer_flags.h"
 
 #include <map>
-#include <mutex>
 
 #include "io/json_io.h"
 #include "libblend/core/errors.h"
@@ -84,7 +83,7 @@ void TransferFlags::add_to(CLI::App* cmd, bool with_method) {
                     "boundary blending: auto (when features touch the boundary), on, off");
   bind<double>(cmd, "--blend-width", "reconstruct.blend_width",
                "blending band width relative to the patch's bounding-box diagonal");
-  params_option_ = cmd->add_option("--param", *params_,
+  cmd->add_option("--param", *params_,
                                    "method parameter NAME=VALUE (repeatable) [reconstruct.parameters]");
   flag_table()["reconstruct.parameters"] = "--param";
 }

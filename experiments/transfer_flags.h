@@ -42,7 +42,6 @@ class TransferFlags {
   std::vector<Flag> flags_;
   std::shared_ptr<std::string> options_file_ = std::make_shared<std::string>();
   std::shared_ptr<std::vector<std::string>> params_ = std::make_shared<std::vector<std::string>>();
-  CLI::Option* params_option_ = nullptr;
 };
 
 /// The command-line flag bound to an option path, or "" (for messages).
