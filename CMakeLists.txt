@@ -85,7 +85,7 @@ add_subdirectory(render)
 add_library(libblend INTERFACE)
 add_library(libblend::libblend ALIAS libblend)
 set(BLEND_LIBRARIES blend_solvers blend_core blend_pipeline blend_analysis blend_maps
-                    blend_merge blend_synth blend_io blend_render)
+                    blend_merge blend_synth blend_repair blend_io blend_render)
 target_link_libraries(libblend INTERFACE ${BLEND_LIBRARIES})
 
 if(BLEND_BUILD_EXPERIMENTS OR BLEND_BUILD_TESTS OR BLEND_BUILD_BENCH)

@@ -48,6 +48,8 @@ void add_quality(CLI::App& app, Run& run);    // experiments/cmd_quality.cpp
 void add_render(CLI::App& app, Run& run);     // experiments/cmd_render.cpp
 void add_displacement(CLI::App& app, Run& run);  // experiments/cmd_displacement.cpp (export-map, apply-map)
 void add_figures(CLI::App& app, Run& run);    // experiments/cmd_figures.cpp
+void add_sweep(CLI::App& app, Run& run);     // experiments/cmd_sweep.cpp
+void add_repair(CLI::App& app, Run& run);     // experiments/cmd_repair.cpp
 
 /// Accepts any registered linear solver backend name (checked when the
 /// command line is parsed, so plug-ins registered in main() count).

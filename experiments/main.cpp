@@ -42,6 +42,8 @@ int main(int argc, char** argv) {
   add_render(app, run);
   add_displacement(app, run);
   add_figures(app, run);
+  add_sweep(app, run);
+  add_repair(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -4,7 +4,7 @@ find_package(Ceres REQUIRED)
 # core/: the mesh type, validation, topology, operators, spatial queries.
 blend_add_library(blend_core libblend/core
   PUBLIC blend_solvers OpenMeshCore OpenMeshTools Eigen3::Eigen
-  PRIVATE Threads::Threads)
+  PRIVATE Threads::Threads CGAL::CGAL)
 target_compile_definitions(blend_core PUBLIC _USE_MATH_DEFINES)
 
 # pipeline/: the transfer's stages, from segmentation to reconstruction.
@@ -25,6 +25,10 @@ blend_add_library(blend_merge libblend/merge
 # synth/: generated bases and patches with ground truth.
 blend_add_library(blend_synth libblend/synth PUBLIC blend_core)
 
-foreach(lib blend_core blend_pipeline blend_analysis blend_maps blend_merge blend_synth)
+# repair/: mesh repair with CGAL's Polygon Mesh Processing.
+blend_add_library(blend_repair libblend/repair PUBLIC blend_core PRIVATE CGAL::CGAL)
+
+foreach(lib blend_core blend_pipeline blend_analysis blend_maps blend_merge blend_synth
+            blend_repair)
   blend_precompile(${lib} ${BLEND_PCH_MESH})
 endforeach()

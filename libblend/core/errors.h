@@ -9,6 +9,8 @@
 //   │   │   └── blend::InvalidOption an option, named by its path
 //   │   │                             ("reconstruct.arap.tolerance")
 //   │   ├── blend::TopologyError     non-manifold, not a disk, handles, ...
+//   │   │   └── blend::CannotFit     the patch is larger than the disk the
+//   │   │                             base offers where it is placed
 //   │   └── blend::IoError           unreadable / unwritable / wrong format
 //   └── blend::solvers::SolverError  factorization or solve failure
 #include <stdexcept>
@@ -47,6 +49,20 @@ class InvalidOption : public InvalidInput {
 class TopologyError : public Error {
  public:
   explicit TopologyError(const std::string& what) : Error(what) {}
+};
+
+/// The fit found no region of the base that is a topological disk and holds
+/// the whole patch: the base is too small, thin or handled there for a patch
+/// this size. largest_size() estimates the largest patch (bounding-box
+/// diagonal, patch units) that would fit at that place; 0 when unknown.
+class CannotFit : public TopologyError {
+ public:
+  CannotFit(const std::string& what, double largest_size)
+      : TopologyError(what), largest_size_(largest_size) {}
+  double largest_size() const { return largest_size_; }
+
+ private:
+  double largest_size_ = 0.0;
 };
 
 class IoError : public Error {

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/spatial.h"
+#include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
 #include "solvers/common/timer.h"
 
@@ -49,6 +51,43 @@ Eigen::Vector2d region_uv_of(const Reference& ref, const Mesh& base, const Regio
   return p;
 }
 
+// Largest UV distance of an outside vertex from the region's vertices (an
+// upper bound of its distance from the region, tight for fine regions).
+double uv_overhang(const MatX2& aligned, const std::vector<int>& outside, const MatX2& region_uv) {
+  MatX3 R = MatX3::Zero(region_uv.rows(), 3);
+  R.leftCols(2) = region_uv;
+  const PointTree tree(R);
+  double worst = 0.0;
+  for (int v : outside) {
+    const Eigen::Vector3d q(aligned(v, 0), aligned(v, 1), 0.0);
+    worst = std::max(worst, std::sqrt(tree.nearest(q).squared_distance));
+  }
+  return worst;
+}
+
+// The patch-UV positions of the references' patch vertices.
+MatX2 reference_uv(const std::vector<Reference>& refs, const MatX2& uv) {
+  MatX2 src(static_cast<Eigen::Index>(refs.size()), 2);
+  for (size_t i = 0; i < refs.size(); ++i)
+    src.row(static_cast<Eigen::Index>(i)) = uv.row(refs[i].patch_vertex);
+  return src;
+}
+
+// Largest patch size that fits the fit's region: the region's inner radius
+// about the references' aligned centroid over the footprint's outer radius
+// about it, times the patch size.
+double largest_fitting_size(const FitResult& r, const MatX2& src, double size) {
+  const Eigen::RowVector2d c = r.alignment.transform.apply_rows(src).colwise().mean();
+  double inner = std::numeric_limits<double>::infinity();
+  for (const auto& loop : boundary_loops(r.region.mesh))
+    for (int v : loop) inner = std::min(inner, (r.region_uv.uv.row(v) - c).norm());
+  double outer = 0.0;
+  for (Eigen::Index i = 0; i < r.aligned_uv.rows(); ++i)
+    outer = std::max(outer, (r.aligned_uv.row(i) - c).norm());
+  if (!(outer > 0) || !std::isfinite(inner)) return 0.0;
+  return size * std::min(1.0, inner / outer);
+}
+
 }  // namespace
 
 Mesh reversed_faces(const Mesh& mesh) {
@@ -73,6 +112,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     check_references(refs, thin_plate, base);
   });
   r.references = refs;
+  r.reference_spread = reference_spread(refs, thin_plate);
   // Orientation of the patch relative to the base at the references (area-
   // weighted normals of the touched vertices only: the base may be large).
   {
@@ -113,9 +153,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     r.patch_uv = in_stage("parameterize (patch)", [&] { return parameterize(plate, po); });
   }
   r.seconds.parameterize_patch = t0.seconds();
-  MatX2 src(static_cast<Eigen::Index>(refs.size()), 2);
-  for (size_t i = 0; i < refs.size(); ++i)
-    src.row(static_cast<Eigen::Index>(i)) = r.patch_uv.uv.row(refs[i].patch_vertex);
+  MatX2 src = reference_uv(refs, r.patch_uv.uv);
 
   // Region size.
   // Geodesic: each reference covers the thin-plate vertices nearest to it;
@@ -156,29 +194,91 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     ro.radius = *std::max_element(seed_radius.begin(), seed_radius.end());
   }
 
+  // Radii (or rings) as scale × the starting ones.
+  const RegionOptions start = ro;
+  auto set_scale = [&](double scale) {
+    ro.radius = start.radius * scale;
+    for (size_t i = 0; i < ro.seed_radius.size(); ++i) ro.seed_radius[i] = start.seed_radius[i] * scale;
+    ro.rings = std::max(1, static_cast<int>(std::ceil(start.rings * scale)));
+  };
+  const double reach = ro.method == RegionMethod::Rings
+                           ? std::max(1, start.rings) * mean_edge_length(base)
+                           : std::max(start.radius, 1e-12);
+  double scale = 1.0;
+  double ceiling = std::numeric_limits<double>::infinity();  // smallest scale known not a disk
+  std::string ceiling_reason;
+  bool have_fit = false;  // r.region / region_uv / alignment / map hold a mapped disk
+  FitResult last;         // the last mapped disk
+  auto stop_growing = [&](const std::string& why) {
+    ceiling = scale;
+    ceiling_reason = why;
+  };
+
   for (int attempt = 0;; ++attempt) {
     // 4. Region.
     t0.restart();
-    r.region = in_stage("region", [&] { return extract_region(base, region_seeds, ro); });
+    set_scale(scale);
+    bool is_disk = true;
+    try {
+      r.region = in_stage("region", [&] { return extract_region(base, region_seeds, ro); });
+    } catch (const TopologyError& e) {
+      is_disk = false;
+      const std::string what = e.what();
+      if (what.find("no base face") != std::string::npos) {
+        r.seconds.region += t0.seconds();
+        if (attempt >= options.max_growths) throw;
+        ++r.region_growths;
+        scale *= 2.0;
+        continue;
+      }
+      stop_growing(what);
+    }
+    r.seconds.region += t0.seconds();
+    if (!is_disk) {
+      if (have_fit) break;  // the last disk is the largest there is
+      if (r.region_shrinks >= 6)
+        throw CannotFit("region: no disk-shaped region of the base holds the references here: " +
+                            ceiling_reason,
+                        0.0);
+      ++r.region_shrinks;
+      scale *= 0.75;
+      continue;
+    }
     r.region_radius = ro.radius;
     r.region_rings = ro.rings;
-    r.seconds.region += t0.seconds();
-    auto grow = [&] {
-      ++r.region_growths;
-      if (ro.method == RegionMethod::Geodesic) {
-        ro.radius *= options.grow_factor;
-        for (auto& x : ro.seed_radius) x *= options.grow_factor;
-      } else
-        ro.rings = std::max(ro.rings + 1,
-                            static_cast<int>(std::ceil(ro.rings * options.grow_factor)));
-    };
-    if (r.region.seeds_excluded > 0) {
-      if (attempt >= options.max_growths)
-        throw TopologyError("region: " + std::to_string(r.region.seeds_excluded) +
-                            " reference base vertices are not connected to the others within "
-                            "the region; grow the region or check the references");
-      grow();
-      continue;
+    // Seeds left out of the kept piece. Footprint seeds of a part the ball
+    // wrapped around (the far side of a thin part) are simply dropped; a
+    // reference left out is dropped too when the references were automatic
+    // and enough remain, else the region grows to join it.
+    {
+      std::vector<char> in_region(base.n_vertices(), 0);
+      for (int v : r.region.base_vertex) in_region[static_cast<size_t>(v)] = 1;
+      std::vector<Reference> kept;
+      for (const auto& ref : refs) {
+        bool inside = true;
+        for (int sd : reference_seeds(base, {ref})) inside = inside && in_region[static_cast<size_t>(sd)];
+        if (inside) kept.push_back(ref);
+      }
+      const size_t dropped = refs.size() - kept.size();
+      if (dropped > 0 && r.auto_references && kept.size() >= 3 && 2 * kept.size() >= refs.size()) {
+        r.warnings.push_back("region: " + std::to_string(dropped) +
+                             " automatic references on a part of the base not joined to the "
+                             "others within the region were dropped");
+        refs = std::move(kept);
+        r.references = refs;
+        r.reference_spread = reference_spread(refs, thin_plate);
+        src = reference_uv(refs, r.patch_uv.uv);
+      } else if (dropped > 0) {
+        if (attempt >= options.max_growths || scale * options.grow_factor >= ceiling)
+          throw CannotFit("region: " + std::to_string(dropped) +
+                              " references are not connected to the others within the largest "
+                              "disk-shaped region; the patch spans parts of the base that no "
+                              "disk joins here (check the references or place it elsewhere)",
+                          0.0);
+        ++r.region_growths;
+        scale *= options.grow_factor;
+        continue;
+      }
     }
 
     // 5b. Flatten the region.
@@ -230,11 +330,60 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
                              points(r.region.mesh), options.map);
     });
     r.seconds.map += t0.seconds();
+    have_fit = true;
     if (r.map.complete()) break;
+    last = r;
     if (attempt >= options.max_growths) {
-      in_stage("map", [&] { require_complete(r.map); });
+      stop_growing("the most growths (max_growths = " + std::to_string(options.max_growths) +
+                   ") were made");
+      break;
     }
-    grow();
+    // Grow by what is missing: the overhang, as a UV (≈ surface) distance.
+    const double overhang = uv_overhang(r.aligned_uv, r.map.outside, r.region_uv.uv);
+    double next = std::max(scale * options.grow_factor, scale + 1.25 * overhang / reach);
+    if (next >= ceiling) next = 0.5 * (scale + ceiling);
+    if (next - scale < 0.02 * scale) {
+      stop_growing(ceiling_reason.empty() ? "the region cannot grow further" : ceiling_reason);
+      break;
+    }
+    ++r.region_growths;
+    scale = next;
+  }
+  if (!r.map.complete()) {
+    // The largest disk did not hold the patch: the last mapped one.
+    if (!last.map.complete() && last.region.mesh.n_vertices() > 0) {
+      const int growths = r.region_growths, shrinks = r.region_shrinks;
+      const auto sec = r.seconds;
+      r = std::move(last);
+      r.region_growths = growths;
+      r.region_shrinks = shrinks;
+      r.seconds = sec;
+    }
+    const int n_out = static_cast<int>(r.map.outside.size());
+    const double n = static_cast<double>(plate.n_vertices());
+    if (n_out <= static_cast<int>(std::floor(options.project_outside * n))) {
+      MapOptions snap = options.map;
+      const double diag = (r.region_uv.uv.colwise().maxCoeff() - r.region_uv.uv.colwise().minCoeff()).norm();
+      snap.tolerance = 1.01 * uv_overhang(r.aligned_uv, r.map.outside, r.region_uv.uv) / diag + options.map.tolerance;
+      r.map = map_barycentric(r.aligned_uv, r.region_uv.uv, faces(r.region.mesh),
+                              points(r.region.mesh), snap);
+      r.projected_outside = n_out;
+      r.warnings.push_back("map: " + std::to_string(n_out) + " thin-plate vertices (" +
+                           std::to_string(100.0 * n_out / n) +
+                           "%) fell outside the largest region and were snapped onto its rim");
+    } else {
+      const double size = bounding_box_diagonal(plate);
+      const double fits = largest_fitting_size(r, src, size);
+      throw CannotFit("region: the patch does not fit on the base here: it is larger than the "
+                      "largest disk the base offers around the references (" +
+                          std::to_string(n_out) + " of " + std::to_string(plate.n_vertices()) +
+                          " thin-plate vertices outside after " +
+                          std::to_string(r.region_growths) + " growths; growth stopped because " +
+                          ceiling_reason + "); a patch up to about " + std::to_string(fits) +
+                          " across (bounding-box diagonal; this one is " + std::to_string(size) +
+                          ") would fit, or place it elsewhere",
+                      fits);
+    }
   }
   r.fitted = with_points(plate, r.map.positions);
   r.seconds.total = t_total.seconds();

@@ -6,10 +6,19 @@
 // on the base surface.
 //
 // Automatic growth: when aligned thin-plate vertices fall outside the region's
-// UV map, the region is grown (rings × grow_factor, or the geodesic radius ×
-// grow_factor) and the region is flattened, aligned and mapped again, at most
-// max_growths times; FitResult::region_growths says how many it took. Still
-// outside after that: InvalidInput with the count.
+// UV map, the region grows by what is missing — its radii (or rings) by
+// 1.25 × the overhang, the largest UV distance of an outside vertex from the
+// region, and at least by grow_factor — and is flattened, aligned and mapped
+// again, until the patch fits, the region stops being a disk (it wraps around
+// a handle or a thin part, reaches a second boundary, or covers the closed
+// base) or max_growths growths were made. A starting region that is no disk
+// is shrunk (radii × 0.75, at most 6 times) to the largest ball that is one.
+// FitResult::region_growths / region_shrinks say what it took. When the
+// patch still does not fit: with project_outside, up to that share of the
+// thin-plate's vertices snap onto the region's rim (a warning with their
+// count); otherwise CannotFit, which says why and estimates the largest
+// patch that would fit there (the region's inner radius around the
+// references over the aligned footprint's outer radius, × the patch size).
 //
 // Orientation: when the patch's normals face away from the base's at the
 // references (mean cosine < 0), the thin-plate's faces are reversed before
@@ -54,8 +63,15 @@ struct FitOptions {
   /// makes up for it.
   bool footprint_region = true;
   double footprint_margin = 0.1;
-  int max_growths = 4;
-  double grow_factor = 1.5;
+  /// Growths at most (a safety cap: growth stops earlier when the patch
+  /// fits or the region stops being a disk).
+  int max_growths = 12;
+  /// The least factor by which one growth enlarges the radii or rings.
+  double grow_factor = 1.2;
+  /// Share of the thin-plate's vertices that may stay outside the largest
+  /// region and be snapped onto its rim (with a warning); 0: none, the fit
+  /// fails with CannotFit instead.
+  double project_outside = 0.0;
   /// Options of both flattenings. LSCM start for the base region (exact for
   /// developable pieces, so ARAP needs few iterations; falls back to Tutte
   /// when it flips a triangle); Anderson-accelerated ARAP iterations
@@ -81,6 +97,10 @@ struct FitResult {
   Mesh fitted;                       ///< 𝒫′ (thin-plate connectivity, on the base)
   std::vector<Reference> references;
   bool auto_references = false;
+  ReferenceSpread reference_spread;  ///< how well the references pin the rotation
+  int region_shrinks = 0;            ///< shrinks of a starting region that was no disk
+  int projected_outside = 0;         ///< thin-plate vertices snapped onto the rim
+  std::vector<std::string> warnings;
   bool patch_flipped = false;
   Region region;
   int region_growths = 0;

@@ -151,6 +151,8 @@ BLEND_DEFINE_ENUM(RotationMeasure, {RotationMeasure::FaceMin, "face-min"},
 BLEND_DEFINE_ENUM(ThinPlateMethod, {ThinPlateMethod::Biharmonic, "biharmonic"},
                   {ThinPlateMethod::Split, "split"})
 BLEND_DEFINE_ENUM(MassType, {MassType::Barycentric, "barycentric"}, {MassType::Voronoi, "voronoi"})
+BLEND_DEFINE_ENUM(ReferenceStrategy, {ReferenceStrategy::spread, "spread"},
+                  {ReferenceStrategy::closest, "closest"})
 BLEND_DEFINE_ENUM(RegionMethod, {RegionMethod::Rings, "rings"}, {RegionMethod::Geodesic, "geodesic"})
 BLEND_DEFINE_ENUM(AlignMethod, {AlignMethod::Procrustes, "procrustes"}, {AlignMethod::Ceres, "ceres"})
 BLEND_DEFINE_ENUM(LatticePriority, {LatticePriority::EdgeLength, "edge-length"},
@@ -166,12 +168,13 @@ BLEND_DEFINE_OPTIONS(SegmentOptions, lambda, threshold, combine, rotation, perce
                      fix_boundary, require_disk, solver, smoothing_max_iterations, refine_solver)
 BLEND_DEFINE_OPTIONS(ThinPlateOptions, method, mass, solver, tolerance, multigrid_direct_size,
                      refinement_threshold, max_refinement_steps, max_residual)
-BLEND_DEFINE_OPTIONS(AutoReferenceOptions, k, max_distance)
+BLEND_DEFINE_OPTIONS(AutoReferenceOptions, k, strategy, band, max_distance)
 BLEND_DEFINE_OPTIONS(RegionOptions, method, rings, radius, seed_radius)
 BLEND_DEFINE_OPTIONS(ParameterizeOptions, arap, what, planar_tolerance)
 BLEND_DEFINE_OPTIONS(MapOptions, tolerance)
 BLEND_DEFINE_OPTIONS(FitOptions, auto_references, region, geodesic_margin, footprint_region,
-                     footprint_margin, max_growths, grow_factor, parameterize, patch_init,
+                     footprint_margin, max_growths, grow_factor, project_outside, parameterize,
+                     patch_init,
                      align_method, align, map)
 BLEND_DEFINE_OPTIONS(LatticeOptions, priority, ratio, min_vertices, keep_boundary,
                      max_normal_deviation_deg, min_aspect_ratio, arap, snap_smooth, snap_solver,
@@ -271,12 +274,17 @@ void to_json(json& j, const FitTimings& s) {
 }
 
 void to_json(json& j, const FitResult& r) {
-  j = {{"references", {{"count", r.references.size()}, {"automatic", r.auto_references}}},
+  j = {{"references",
+        {{"count", r.references.size()},
+         {"automatic", r.auto_references},
+         {"spread", r.reference_spread.spread},
+         {"isotropy", r.reference_spread.isotropy}}},
        {"patch_flipped", r.patch_flipped},
        {"region",
         {{"vertices", r.region.mesh.n_vertices()},
          {"faces", r.region.mesh.n_faces()},
          {"growths", r.region_growths},
+         {"shrinks", r.region_shrinks},
          {"rings", r.region_rings},
          {"geodesic_radius", r.region_radius},
          {"holes_filled", r.region.holes_filled},
@@ -285,7 +293,8 @@ void to_json(json& j, const FitResult& r) {
        {"parameterize_patch", r.patch_uv},
        {"parameterize_region", r.region_uv},
        {"alignment", r.alignment},
-       {"map", {{"outside", r.map.outside.size()}}},
+       {"map", {{"outside", r.map.outside.size()}, {"projected", r.projected_outside}}},
+       {"warnings", r.warnings},
        {"seconds", r.seconds}};
 }
 

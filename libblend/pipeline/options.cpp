@@ -86,6 +86,7 @@ void check(const Check& c, const solvers::AlignOptions& o) {
 void check(const Check& c, const FitOptions& o) {
   c.at_least("auto_references.k", o.auto_references.k, 2);
   c.positive("auto_references.max_distance", o.auto_references.max_distance);
+  c.non_negative("auto_references.band", o.auto_references.band);
   c.at_least("region.rings", o.region.rings, 0);
   if (!(std::isfinite(o.region.radius) && o.region.radius >= 0.0))
     c.fail("region.radius", "must be finite and >= 0 (0: from the thin-plate's extent), got " +
@@ -104,6 +105,7 @@ void check(const Check& c, const FitOptions& o) {
     c.fail("align.model", "'" + solvers::to_string(o.align.model) +
                               "' needs align_method 'ceres' (procrustes is rigid)");
   c.non_negative("map.tolerance", o.map.tolerance);
+  c.range("project_outside", o.project_outside, 0.0, 1.0, false, true);
 }
 
 void check(const Check& c, const LatticeOptions& o) {

@@ -1,21 +1,33 @@
 #include "libblend/pipeline/placement.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <set>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/spatial.h"
+#include "libblend/core/surface_tree.h"
 
 namespace blend {
 
-std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
-                                       const AutoReferenceOptions& options) {
-  if (options.k < 2)
-    throw InvalidInput("auto references: k must be at least 2, got " + std::to_string(options.k));
-  if (patch.n_vertices() == 0 || base.n_vertices() == 0)
-    throw InvalidInput("auto references: empty patch or base");
+namespace {
+
+void refuse_far(double closest, double size, const AutoReferenceOptions& options) {
+  if (closest > options.max_distance * size) {
+    throw InvalidInput("the patch is " + std::to_string(closest) +
+                       " away from the base, more than " + std::to_string(options.max_distance) +
+                       " × its size (" + std::to_string(size) +
+                       "): place it near the base or give references explicitly");
+  }
+}
+
+// The paper's: k closest (patch vertex, base vertex) pairs.
+std::vector<Reference> closest_vertex_pairs(const Mesh& patch, const Mesh& base,
+                                            const AutoReferenceOptions& options) {
   const PointTree tree(points(base));
   const auto P = points(patch);
   struct Pair {
@@ -32,17 +44,89 @@ std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
                     [](const Pair& a, const Pair& b) {
                       return a.d2 < b.d2 || (a.d2 == b.d2 && a.p < b.p);
                     });
-  const double size = bounding_box_diagonal(patch);
-  const double closest = std::sqrt(pairs.front().d2);
-  if (closest > options.max_distance * size) {
-    throw InvalidInput("the patch is " + std::to_string(closest) +
-                       " away from the base, more than " + std::to_string(options.max_distance) +
-                       " × its size (" + std::to_string(size) +
-                       "): place it near the base or give references explicitly");
-  }
+  refuse_far(std::sqrt(pairs.front().d2), bounding_box_diagonal(patch), options);
   std::vector<Reference> refs;
   for (size_t i = 0; i < k; ++i) refs.push_back({pairs[i].p, pairs[i].b, -1, {}});
   return refs;
+}
+
+// Surface references spread over the contact footprint.
+std::vector<Reference> spread_surface_points(const Mesh& patch, const Mesh& base,
+                                             const AutoReferenceOptions& options) {
+  const auto P = points(patch);
+  const double size = bounding_box_diagonal(patch);
+  // Only the base near the patch: every surface point within max_distance ×
+  // size of a patch vertex lies in the patch's box grown by that much.
+  const Eigen::Vector3d reach = Eigen::Vector3d::Constant(options.max_distance * size);
+  const Eigen::Vector3d lo = P.colwise().minCoeff().transpose() - reach;
+  const Eigen::Vector3d hi = P.colwise().maxCoeff().transpose() + reach;
+  std::unique_ptr<SurfaceTree> tree;
+  try {
+    tree = std::make_unique<SurfaceTree>(base, lo, hi);
+  } catch (const InvalidInput&) {
+    refuse_far(std::numeric_limits<double>::infinity(), size, options);
+  }
+  const auto n = static_cast<size_t>(P.rows());
+  std::vector<SurfaceTree::Hit> hit(n);
+  std::vector<double> d(n);
+  for (size_t i = 0; i < n; ++i) {
+    hit[i] = tree->closest(P.row(static_cast<Eigen::Index>(i)).transpose());
+    d[i] = std::sqrt(hit[i].squared_distance);
+  }
+  std::vector<int> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return d[a] < d[b]; });
+  refuse_far(d[order[0]], size, options);
+  const auto k = std::min<size_t>(static_cast<size_t>(options.k), n);
+  size_t m = 0;  // candidates: order[0, m)
+  while (m < n && d[order[m]] <= d[order[0]] + options.band * size) ++m;
+  m = std::max(m, k);
+  // Farthest-point sampling among the candidates, from the closest pair.
+  std::vector<double> gap(m, std::numeric_limits<double>::infinity());
+  std::vector<Reference> refs;
+  size_t next = 0;
+  for (size_t r = 0; r < k; ++r) {
+    const int v = order[next];
+    refs.push_back({v, -1, hit[v].face, hit[v].bary});
+    const Eigen::RowVector3d pv = P.row(v);
+    size_t far = 0;
+    for (size_t c = 0; c < m; ++c) {
+      gap[c] = std::min(gap[c], (P.row(order[c]) - pv).squaredNorm());
+      if (gap[c] > gap[far]) far = c;
+    }
+    next = far;
+  }
+  return refs;
+}
+
+}  // namespace
+
+std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
+                                       const AutoReferenceOptions& options) {
+  if (options.k < 2)
+    throw InvalidInput("auto references: k must be at least 2, got " + std::to_string(options.k));
+  if (patch.n_vertices() == 0 || base.n_vertices() == 0)
+    throw InvalidInput("auto references: empty patch or base");
+  return options.strategy == ReferenceStrategy::closest
+             ? closest_vertex_pairs(patch, base, options)
+             : spread_surface_points(patch, base, options);
+}
+
+ReferenceSpread reference_spread(const std::vector<Reference>& refs, const Mesh& patch) {
+  ReferenceSpread s;
+  if (refs.empty()) return s;
+  const auto P = points(patch);
+  MatX3 Q(static_cast<Eigen::Index>(refs.size()), 3);
+  for (size_t i = 0; i < refs.size(); ++i)
+    Q.row(static_cast<Eigen::Index>(i)) = P.row(refs[i].patch_vertex);
+  const MatX3 C = Q.rowwise() - Q.colwise().mean();
+  const double size = bounding_box_diagonal(patch);
+  const double n = static_cast<double>(refs.size());
+  if (size > 0) s.spread = std::sqrt(C.squaredNorm() / n) / size;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C.transpose() * C / n);
+  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);  // ascending
+  if (ev[2] > 0) s.isotropy = std::sqrt(ev[1] / ev[2]);
+  return s;
 }
 
 void check_references(const std::vector<Reference>& refs, const Mesh& patch, const Mesh& base) {

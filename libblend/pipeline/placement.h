@@ -19,21 +19,49 @@ struct Reference {
   Eigen::Vector3d bary = Eigen::Vector3d::Zero();
 };
 
+enum class ReferenceStrategy {
+  /// Closest points on the base surface (a face and barycentric weights),
+  /// k of them spread over the contact footprint: the patch vertices whose
+  /// surface distance is within `band` of the closest one's, thinned to k by
+  /// farthest-point sampling from the closest pair. Works on bases coarser
+  /// than the patch and gives the rotation a wide lever.
+  spread,
+  /// The paper's: the k closest (patch vertex, base vertex) pairs.
+  closest,
+};
+
 struct AutoReferenceOptions {
-  /// Number of closest thin-plate/base vertex pairs (paper: 20).
+  /// Number of references (paper: 20).
   int k = 20;
+  ReferenceStrategy strategy = ReferenceStrategy::spread;
+  /// spread: the distance band, as a fraction of the patch's bounding-box
+  /// diagonal, above the closest pair's distance. Fewer than k candidates
+  /// in the band: the k closest pairs are the candidates.
+  double band = 0.05;
   /// Refuse a patch whose closest vertex is farther from the base than
   /// max_distance × the patch's bounding-box diagonal (it was probably not
   /// placed near the base at all).
   double max_distance = 1.0;
 };
 
-/// The k closest (patch vertex, base vertex) pairs, with distinct patch
-/// vertices, closest first (ties broken by patch vertex index), found with a
-/// k-d tree over the base vertices. Throws InvalidInput when k < 2, a mesh is
-/// empty, or the patch is farther than max_distance from the base.
+/// Automatic references with distinct patch vertices. spread: surface
+/// references (SurfaceTree), the closest pair first, then farthest-point
+/// order. closest: vertex references, the k closest pairs, closest first
+/// (ties broken by patch vertex index), from a k-d tree over the base
+/// vertices. Throws InvalidInput when k < 2, a mesh is empty, or the patch
+/// is farther than max_distance from the base.
 std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
                                        const AutoReferenceOptions& options = {});
+
+/// How well references pin a rotation down, from their patch positions:
+/// `spread` is their RMS distance from their centroid over the patch's
+/// bounding-box diagonal; `isotropy` the ratio of the second to the first
+/// principal standard deviation (0: on a line, 1: round).
+struct ReferenceSpread {
+  double spread = 0.0;
+  double isotropy = 0.0;
+};
+ReferenceSpread reference_spread(const std::vector<Reference>& refs, const Mesh& patch);
 
 /// Checks references against the meshes: at least 2, indices in range,
 /// barycentric weights finite, non-negative and summing to 1 (±1e-6), no patch

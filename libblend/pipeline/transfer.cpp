@@ -72,6 +72,7 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
   p.fit = fit_thin_plate(p.thin_plate.mesh, base, std::move(references), o.fit);
   p.seconds.fit = t0.seconds();
   p.seconds.fit_stages = p.fit.seconds;
+  for (const auto& w : p.fit.warnings) p.warnings.push_back("fit: " + w);
   say("fit: " + std::to_string(p.fit.region.mesh.n_vertices()) + " region vertices, " +
       std::to_string(p.fit.region_growths) + " growths (" + std::to_string(p.seconds.fit) + " s)");
   p.seconds.prepare = t_total.seconds();
