@@ -22,6 +22,7 @@ enum ExitCode : int {
   kTopology = 4,      ///< blend::TopologyError
   kIo = 5,            ///< blend::IoError
   kSolver = 6,        ///< blend::SolverError
+  kQuality = 7,       ///< --strict: a quality gate failed (libblend/pipeline/gates.h)
 };
 
 /// Global flags shared by every subcommand.

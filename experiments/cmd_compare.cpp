@@ -46,7 +46,7 @@ void add_compare(CLI::App& app, Run& run) {
                   "reconstruction methods, comma-separated (any registered names)")
       ->delimiter(',')
       ->capture_default_str();
-  o->flags.add_to(cmd, /*with_method=*/false);
+  o->flags.add_to(cmd, TransferFlags::Scope::transfer_without_method);
   cmd->add_option("--json", o->json, "also write the rows and full metrics as JSON");
   cmd->callback([&run, o] {
     run = [o] {

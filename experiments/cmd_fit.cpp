@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "experiments/cli.h"
+#include "experiments/transfer_flags.h"
 #include "libblend/pipeline/json.h"
 #include "io/json_io.h"
 #include "io/mesh_io.h"
@@ -16,51 +17,10 @@ namespace {
 
 struct FitCliOptions {
   std::string patch, base, refs, out, report, uv_out;
-  int auto_refs = 20;
-  std::string region = "geodesic";
-  int rings = 10;
-  double margin = 0.25;
-  int max_growths = 4;
-  std::string align = "procrustes";
-  std::string model = "rigid";
-  double stretch = 1.0;
-  std::string loss = "squared";
-  std::string energy = "arap";
-  std::string solver = "cholmod";
+  TransferFlags flags;  // the fit's part of the shared group
 };
 
 }  // namespace
-
-// FitOptions from the command-line spellings (see blend fit --help). Throws
-// InvalidInput for inconsistent choices (a stretch model without --align
-// ceres).
-FitOptions fit_options_from(const std::string& region, int rings, double margin, int max_growths,
-                            const std::string& align, const std::string& model, double stretch,
-                            const std::string& loss, const std::string& energy,
-                            const std::string& solver, int auto_refs) {
-  FitOptions o;
-  o.auto_references.k = auto_refs;
-  o.region.method = region == "rings" ? RegionMethod::Rings : RegionMethod::Geodesic;
-  o.region.rings = rings;
-  o.geodesic_margin = margin;
-  o.max_growths = max_growths;
-  o.align_method = align == "ceres" ? AlignMethod::Ceres : AlignMethod::Procrustes;
-  o.align.model = model == "scale"     ? solvers::AlignModel::scale
-                  : model == "stretch" ? solvers::AlignModel::stretch
-                  : model == "warp"    ? solvers::AlignModel::warp
-                                       : solvers::AlignModel::rigid;
-  o.align.stretch_weight = stretch;
-  o.align.loss = loss == "huber"    ? solvers::AlignLoss::huber
-                 : loss == "cauchy" ? solvers::AlignLoss::cauchy
-                                    : solvers::AlignLoss::squared;
-  o.parameterize.arap.energy = energy == "symmetric-dirichlet"
-                                   ? solvers::ParamEnergy::symmetric_dirichlet
-                                   : solvers::ParamEnergy::arap;
-  o.parameterize.arap.backend = solver;
-  if (model != "rigid" && align != "ceres")
-    throw InvalidInput("--model " + model + " needs --align ceres");
-  return o;
-}
 
 void add_fit(CLI::App& app, Run& run) {
   auto* cmd = app.add_subcommand(
@@ -70,40 +30,12 @@ void add_fit(CLI::App& app, Run& run) {
   cmd->add_option("--base", o->base, "base mesh")->required();
   cmd->add_option("-o,--out", o->out, "fitted thin-plate output mesh")->required();
   cmd->add_option("--refs", o->refs, "placement references (JSON; see docs/fitting.md)");
-  cmd->add_option("--auto-refs", o->auto_refs, "number of automatic closest-pair references")
-      ->capture_default_str();
-  cmd->add_option("--region", o->region, "region method")
-      ->check(CLI::IsMember({"rings", "geodesic"}))
-      ->capture_default_str();
-  cmd->add_option("--rings", o->rings, "rings: starting ring count")->capture_default_str();
-  cmd->add_option("--margin", o->margin, "geodesic: radius margin over the thin-plate's extent")
-      ->capture_default_str();
-  cmd->add_option("--max-growths", o->max_growths, "automatic region growths at most")
-      ->capture_default_str();
-  cmd->add_option("--align", o->align, "alignment")
-      ->check(CLI::IsMember({"procrustes", "ceres"}))
-      ->capture_default_str();
-  cmd->add_option("--model", o->model, "ceres: transform model")
-      ->check(CLI::IsMember({"rigid", "scale", "stretch", "warp"}))
-      ->capture_default_str();
-  cmd->add_option("--stretch", o->stretch, "ceres: stretch-penalty weight (0 = free)")
-      ->capture_default_str();
-  cmd->add_option("--loss", o->loss, "ceres: loss on the references")
-      ->check(CLI::IsMember({"squared", "huber", "cauchy"}))
-      ->capture_default_str();
-  cmd->add_option("--energy", o->energy, "parameterization energy")
-      ->check(CLI::IsMember({"arap", "symmetric-dirichlet"}))
-      ->capture_default_str();
-  cmd->add_option("--solver", o->solver, "linear solver backend")
-      ->check(linear_solver_check())
-      ->capture_default_str();
+  o->flags.add_to(cmd, TransferFlags::Scope::fit);
   cmd->add_option("--report", o->report, "write a JSON report");
   cmd->add_option("--uv-out", o->uv_out, "directory for the two UV meshes (patch-uv.obj, region-uv.obj)");
   cmd->callback([&run, o] {
     run = [o] {
-      const FitOptions fo =
-          fit_options_from(o->region, o->rings, o->margin, o->max_growths, o->align, o->model,
-                           o->stretch, o->loss, o->energy, o->solver, o->auto_refs);
+      const FitOptions fo = resolve(o->flags.options()).fit;
       const Mesh plate = io::read_mesh(o->patch);
       const Mesh base = io::read_mesh(o->base);
       std::vector<Reference> refs;
@@ -119,6 +51,7 @@ void add_fit(CLI::App& app, Run& run) {
         io::write_mesh(uv_mesh(r.region.mesh, r.region_uv.uv),
                        std::filesystem::path(o->uv_out) / "region-uv.obj");
       }
+      for (const auto& w : r.warnings) log("warning: " + w);
       log("  region: " + std::to_string(r.region.mesh.n_vertices()) + " vertices, " +
           std::to_string(r.region_growths) + " growths; alignment rms " +
           std::to_string(r.alignment.rms) + "; " + std::to_string(r.seconds.total) + " s");

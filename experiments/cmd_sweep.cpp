@@ -81,8 +81,11 @@ void add_sweep(CLI::App& app, Run& run) {
       std::map<std::string, std::pair<int, int>> per_base;
       double stage[6] = {0, 0, 0, 0, 0, 0};
       for (const auto& c : r.cases) {
+        std::string gates;
+        for (const auto& g : c.failed_gates) gates += (gates.empty() ? " (gates failed: " : ", ") + g;
+        if (!gates.empty()) gates += ")";
         std::printf("%-18s %-12s %3d  %s\n", c.base.c_str(), c.patch.c_str(), c.position,
-                    c.ok ? "ok" : (c.error_type + ": " + c.message).c_str());
+                    c.ok ? ("ok" + gates).c_str() : (c.error_type + ": " + c.message).c_str());
         auto& pb = per_base[c.base];
         pb.second += 1;
         pb.first += c.ok;
@@ -112,7 +115,8 @@ void add_sweep(CLI::App& app, Run& run) {
           cases.push_back({{"base", c.base}, {"patch", c.patch}, {"position", c.position},
                            {"base_vertex", c.base_vertex}, {"ok", c.ok},
                            {"error_type", c.error_type}, {"message", c.message},
-                           {"warnings", c.warnings}, {"seconds", c.seconds}});
+                           {"warnings", c.warnings}, {"failed_gates", c.failed_gates},
+                           {"seconds", c.seconds}});
         j["cases"] = cases;
         j["success_rate"] = r.success_rate();
         io::write_json(o->report, j);

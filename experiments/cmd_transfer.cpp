@@ -157,13 +157,18 @@ void add_transfer(CLI::App& app, Run& run) {
       TransferResult r;
       timer.time("transfer", [&] { r = transfer(patch, base, refs, t); });
       for (const auto& w : r.warnings) log("warning: " + w);
+      // --strict: a failed gate writes no mesh (only the report, which says why).
+      const bool rejected = o->flags.strict() && r.gates_failed();
+      if (rejected)
+        for (const auto& g : r.gates)
+          if (!g.passed) log("error: quality gate " + g.name + " failed: " + g.message);
       // Merge before writing anything, so that a failed merge writes nothing.
       MergeResult merged;
-      if (merging) {
+      if (merging && !rejected) {
         timer.time("merge", [&] { merged = merge(base, r, mo); });
         for (const auto& w : merged.warnings) log("warning: merge: " + w);
       }
-      timer.time("write", [&] {
+      if (!rejected) timer.time("write", [&] {
         io::write_mesh(merging ? merged.mesh : r.blended, o->out);
         if (!o->blended_out.empty()) io::write_mesh(r.blended, o->blended_out);
         if (!o->thinplate_out.empty()) io::write_mesh(r.thin_plate.mesh, o->thinplate_out);
@@ -171,7 +176,7 @@ void add_transfer(CLI::App& app, Run& run) {
         if (!o->segmentation_out.empty())
           write_segmentation(patch, r.segmentation, o->segmentation_out);
       });
-      log("wrote " + o->out + (merging ? " (the base merged by " + o->merge + ", " +
+      if (!rejected) log("wrote " + o->out + (merging ? " (the base merged by " + o->merge + ", " +
                                             std::to_string(merged.mesh.n_vertices()) + " vertices; "
                                       : " (") +
           std::to_string(r.reconstruction.flipped_smooth_faces) + " flipped smooth faces, " +
@@ -182,14 +187,18 @@ void add_transfer(CLI::App& app, Run& run) {
         if (!o->refs.empty()) j["inputs"]["refs"] = file_entry(o->refs);
         j["options"] = finite_json(t);
         if (merging) j["merge_options"] = mo;
-        nlohmann::json outs = nlohmann::json::array({file_entry(o->out)});
-        for (const auto* p :
-             {&o->thinplate_out, &o->fitted_out, &o->segmentation_out, &o->blended_out})
-          if (!p->empty()) outs.push_back(file_entry(*p));
+        nlohmann::json outs = nlohmann::json::array();
+        if (!rejected) {
+          outs.push_back(file_entry(o->out));
+          for (const auto* p :
+               {&o->thinplate_out, &o->fitted_out, &o->segmentation_out, &o->blended_out})
+            if (!p->empty()) outs.push_back(file_entry(*p));
+        }
         j["outputs"] = outs;
+        j["rejected"] = rejected;
         j.update(transfer_report(r));
         j["timings"] = timer.to_json();
-        if (merging) j["merge"] = merged;
+        if (merging && !rejected) j["merge"] = merged;
         // Distortion metrics (libblend/analysis/metrics.h, docs/metrics.md);
         // a failure to measure is reported, not fatal: P′ is already written.
         try {
@@ -202,7 +211,7 @@ void add_transfer(CLI::App& app, Run& run) {
         }
         io::write_json(o->report, j);
       }
-      return kOk;
+      return rejected ? kQuality : kOk;
     };
   });
 }

@@ -46,10 +46,51 @@ CLI::Option* TransferFlags::bind(CLI::App* cmd, const std::string& flag, const s
   return opt;
 }
 
-void TransferFlags::add_to(CLI::App* cmd, bool with_method) {
+// The fit stages' flags (placement, region, parameterization, alignment).
+void TransferFlags::add_fit_flags(CLI::App* cmd) {
+  bind<int>(cmd, "--auto-refs", "fit.auto_references.k", "number of automatic references");
+  bind<std::string>(cmd, "--ref-strategy", "fit.auto_references.strategy",
+                    "automatic references: spread (surface points over the contact footprint) "
+                    "or closest (the paper's closest vertex pairs)")
+      ->check(CLI::IsMember({"spread", "closest"}));
+  bind<double>(cmd, "--ref-band", "fit.auto_references.band",
+               "spread: distance band above the closest pair, fraction of the patch diagonal");
+  bind<std::string>(cmd, "--region", "fit.region.method", "region method: geodesic or rings")
+      ->check(CLI::IsMember({"geodesic", "rings"}));
+  bind<int>(cmd, "--rings", "fit.region.rings", "rings: starting ring count");
+  bind<double>(cmd, "--margin", "fit.geodesic_margin",
+               "geodesic without footprint: radius margin over the thin-plate's extent");
+  bind<double>(cmd, "--footprint-margin", "fit.footprint_margin",
+               "geodesic: ball radius around each footprint vertex, fraction of the patch "
+               "diagonal");
+  bind<int>(cmd, "--max-growths", "fit.max_growths", "region growths at most");
+  bind<double>(cmd, "--project-outside", "fit.project_outside",
+               "share of thin-plate vertices that may stay outside the largest region and snap "
+               "onto its rim (0: fail with 'cannot fit' instead)");
+  bind<std::string>(cmd, "--energy", "fit.parameterize.arap.energy",
+                    "parameterization energy: arap or symmetric-dirichlet")
+      ->check(CLI::IsMember({"arap", "symmetric-dirichlet"}));
+  bind<std::string>(cmd, "--align", "fit.align_method",
+                    "alignment: procrustes (rigid, closed form) or ceres (--model)")
+      ->check(CLI::IsMember({"procrustes", "ceres"}));
+  bind<std::string>(cmd, "--model", "fit.align.model",
+                    "ceres: rigid, scale, stretch or warp")
+      ->check(CLI::IsMember({"rigid", "scale", "stretch", "warp"}));
+  bind<double>(cmd, "--stretch", "fit.align.stretch_weight",
+               "ceres: stretch-penalty weight (0: free)");
+  bind<std::string>(cmd, "--loss", "fit.align.loss", "ceres: loss on the references: squared, "
+                                                     "huber or cauchy")
+      ->check(CLI::IsMember({"squared", "huber", "cauchy"}));
+}
+
+void TransferFlags::add_to(CLI::App* cmd, Scope scope) {
+  scope_ = scope;
   cmd->add_option("--options", *options_file_,
-                  "TransferOptions as JSON (e.g. a report's \"options\"); flags override it");
-  if (with_method)
+                  scope == Scope::fit
+                      ? "FitOptions as JSON (e.g. a fit report's \"options\"); flags override it"
+                      : "TransferOptions as JSON (e.g. a report's \"options\"); flags override "
+                        "it");
+  if (scope == Scope::transfer)
     bind<std::string>(cmd, "--method", "reconstruct.method",
                       "reconstruction method (any registered name)");
   // "auto": each stage's own default backend (the empty string in the library).
@@ -66,10 +107,13 @@ void TransferFlags::add_to(CLI::App* cmd, bool with_method) {
     flag_table()["solver"] = "--solver";
   }
   bind<int>(cmd, "--threads", "num_threads", "threads (0: hardware, at most 8)");
+  add_fit_flags(cmd);
+  if (scope == Scope::fit) return;
+  cmd->add_flag("--strict", *strict_,
+                "a failed quality gate (docs/quality-gates.md) is an error: exit code 7, no mesh "
+                "written");
   bind<double>(cmd, "--threshold", "segment.threshold", "segmentation threshold tau in [0, 1)");
   bind<int>(cmd, "--dilate", "segment.dilate", "rings of feature dilation");
-  bind<int>(cmd, "--auto-refs", "fit.auto_references.k",
-            "automatic references: the K closest thin-plate/base vertex pairs");
   bind<int>(cmd, "--max-iterations", "reconstruct.arap.max_iterations", "ARAP iterations at most");
   bind<double>(cmd, "--tolerance", "reconstruct.arap.tolerance",
                "ARAP relative energy change to stop");
@@ -92,7 +136,10 @@ TransferOptions TransferFlags::options() const {
   nlohmann::json j = TransferOptions{};
   try {
     if (!options_file_->empty()) {
-      j.merge_patch(io::read_json(*options_file_));
+      if (scope_ == Scope::fit)
+        j["fit"].merge_patch(io::read_json(*options_file_));
+      else
+        j.merge_patch(io::read_json(*options_file_));
     }
     for (const Flag& f : flags_)
       if (f.option->count() > 0) j[pointer(f.path)] = f.value();

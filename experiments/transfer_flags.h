@@ -21,13 +21,21 @@ namespace blend::cli {
 
 class TransferFlags {
  public:
-  /// Adds the group to `cmd`. `with_method`: also --method (compare has its
-  /// own --methods).
-  void add_to(CLI::App* cmd, bool with_method = true);
+  /// What a subcommand runs: the whole transfer (transfer, demo, sweep), the
+  /// transfer with its own method list (compare: no --method), or the fit
+  /// stages only (fit: the fit and solver flags; --options holds
+  /// FitOptions, e.g. a fit report's "options").
+  enum class Scope { transfer, transfer_without_method, fit };
+
+  /// Adds the group to `cmd`.
+  void add_to(CLI::App* cmd, Scope scope = Scope::transfer);
 
   /// The options: defaults, then --options FILE, then the flags given.
   /// Validated (blend::validate); throws InvalidOption naming the flag.
   TransferOptions options() const;
+
+  /// --strict: a failed quality gate is an error (exit code 7), not a warning.
+  bool strict() const { return *strict_; }
 
  private:
   struct Flag {
@@ -38,9 +46,13 @@ class TransferFlags {
   template <typename T>
   CLI::Option* bind(CLI::App* cmd, const std::string& flag, const std::string& path,
                     const std::string& help);
+  void add_fit_flags(CLI::App* cmd);
+
+  Scope scope_ = Scope::transfer;
 
   std::vector<Flag> flags_;
   std::shared_ptr<std::string> options_file_ = std::make_shared<std::string>();
+  std::shared_ptr<bool> strict_ = std::make_shared<bool>(false);
   std::shared_ptr<std::vector<std::string>> params_ = std::make_shared<std::vector<std::string>>();
 };
 

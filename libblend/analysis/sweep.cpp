@@ -119,6 +119,8 @@ SweepResult run_sweep(const std::vector<NamedMesh>& bases, const std::vector<Nam
           const TransferResult r = transfer(placed, base, {}, options.transfer);
           c.ok = true;
           c.warnings = r.warnings;
+          for (const auto& g : r.gates)
+            if (!g.passed) c.failed_gates.push_back(g.name);
           c.seconds = r.seconds;
         } catch (const InvalidInput& e) {
           c.error_type = "InvalidInput";

@@ -54,6 +54,7 @@ struct SweepCase {
   std::string error_type;    ///< InvalidInput, TopologyError, SolverError (empty when ok)
   std::string message;       ///< the error's message (its stage first)
   std::vector<std::string> warnings;
+  std::vector<std::string> failed_gates;  ///< names of the quality gates that failed
   TransferTimings seconds;
 };
 

@@ -181,7 +181,11 @@ BLEND_DEFINE_OPTIONS(LatticeOptions, priority, ratio, min_vertices, keep_boundar
                      locate_tolerance)
 BLEND_DEFINE_OPTIONS(ReconstructOptions, method, solver, num_threads, arap, arap_initial_guess,
                      biharmonic, lattice, parameters, blend, blend_width)
-BLEND_DEFINE_OPTIONS(TransferOptions, segment, thin_plate, fit, reconstruct, solver, num_threads)
+BLEND_DEFINE_OPTIONS(QualityGateOptions, enabled, max_facing_away, max_feature_share,
+                     feature_boundary, max_area_distortion, max_angle_distortion, max_flips,
+                     max_mapped_stretch)
+BLEND_DEFINE_OPTIONS(TransferOptions, segment, thin_plate, fit, reconstruct, quality, solver,
+                     num_threads)
 
 // ---- results -------------------------------------------------------------------
 
@@ -333,6 +337,11 @@ void to_json(json& j, const TransferTimings& s) {
        {"prepare", s.prepare},     {"total", s.total},             {"fit_stages", s.fit_stages}};
 }
 
+void to_json(json& j, const GateResult& g) {
+  j = {{"name", g.name},           {"stage", g.stage},   {"value", g.value},
+       {"threshold", g.threshold}, {"passed", g.passed}, {"message", g.message}};
+}
+
 void to_json(json& j, const TransferResult& r) {
   j = finite_json({{"patch", {{"vertices", r.blended.n_vertices()}, {"faces", r.blended.n_faces()}}},
                    {"segmentation", r.segmentation},
@@ -340,6 +349,7 @@ void to_json(json& j, const TransferResult& r) {
                    {"fit", r.fit},
                    {"reconstruct", r.reconstruction},
                    {"warnings", r.warnings},
+                   {"gates", r.gates},
                    {"seconds", r.seconds}});
 }
 

@@ -75,6 +75,9 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
   for (const auto& w : p.fit.warnings) p.warnings.push_back("fit: " + w);
   say("fit: " + std::to_string(p.fit.region.mesh.n_vertices()) + " region vertices, " +
       std::to_string(p.fit.region_growths) + " growths (" + std::to_string(p.seconds.fit) + " s)");
+  p.gates = check_gates(patch, p, o.quality);
+  for (const auto& g : p.gates)
+    if (!g.passed) p.warnings.push_back("quality: " + g.name + ": " + g.message);
   p.seconds.prepare = t_total.seconds();
   return p;
 }
@@ -93,6 +96,7 @@ TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& op
   TransferResult r;
   r.seconds = p.seconds;
   r.warnings = std::move(p.warnings);
+  r.gates = std::move(p.gates);
   if (t.progress) t.progress("reconstruct: method " + t.reconstruct.method);
   const Timer t0;
   // The method's factorizations (they need only P, 𝒫 and I_smooth), timed
@@ -120,6 +124,12 @@ TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& op
 }
 
 }  // namespace
+
+bool TransferResult::gates_failed() const {
+  for (const auto& g : gates)
+    if (!g.passed) return true;
+  return false;
+}
 
 TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options) {
   return reconstruct_from(prepared, options);

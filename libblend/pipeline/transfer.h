@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "libblend/pipeline/fit.h"
+#include "libblend/pipeline/gates.h"
 #include "libblend/core/mesh.h"
 #include "libblend/pipeline/reconstruct.h"
 #include "libblend/pipeline/segment.h"
@@ -50,6 +51,9 @@ struct TransferOptions {
   ThinPlateOptions thin_plate{};
   FitOptions fit{};
   ReconstructOptions reconstruct{};
+  /// Thresholds of the quality gates (libblend/pipeline/gates.h), checked
+  /// after stages 1–7; a failed gate is a warning.
+  QualityGateOptions quality{};
   /// When non-empty, the linear solver backend of every stage (segment,
   /// thin-plate, parameterization, reconstruction), overriding theirs; any
   /// registered name (solvers::linear_solver_names()). Empty: each stage's
@@ -81,6 +85,9 @@ struct TransferResult {
   ReconstructResult reconstruction;
   TransferTimings seconds;
   std::vector<std::string> warnings;  ///< of every stage, prefixed with its name
+  std::vector<GateResult> gates;      ///< every quality gate, passed or not
+  /// True when some gate failed (its message is also among the warnings).
+  bool gates_failed() const;
 };
 
 /// Checks every option (ranges, registered solver and method names, choices
@@ -105,6 +112,7 @@ struct PreparedTransfer {
   FitResult fit;               ///< 𝒫′ = fit.fitted
   TransferTimings seconds;     ///< validate, segment, thin_plate, fit, prepare
   std::vector<std::string> warnings;
+  std::vector<GateResult> gates;  ///< quality gates of stages 1–7
 };
 
 /// Validates the options (validate()), then segments the patch, builds its

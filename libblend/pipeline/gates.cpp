@@ -1,0 +1,158 @@
+#include "libblend/pipeline/gates.h"
+
+#include <Eigen/SVD>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/transfer.h"
+
+namespace blend {
+
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+// Nearest-rank quantile of the finite values (0 when none).
+double finite_quantile(std::vector<double> v, double q) {
+  std::vector<double> f;
+  for (double x : v)
+    if (std::isfinite(x)) f.push_back(x);
+  return f.empty() ? 0.0 : quantile(std::move(f), q);
+}
+
+struct Flattening {
+  double area_q95 = 0.0, angle_q95 = 0.0;
+};
+
+// Per-triangle area distortion max(r, 1/r) and angle distortion σ1/σ2 of a
+// UV map, 95% quantiles over the triangles that are not flipped.
+Flattening flattening(const Mesh& mesh, const MatX2& uv) {
+  const MatX3i F = faces(mesh);
+  const auto X = points(mesh);
+  std::vector<double> area, angle;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d p0 = X.row(F(f, 0)).transpose(), e1 = X.row(F(f, 1)).transpose() - p0,
+                          e2 = X.row(F(f, 2)).transpose() - p0;
+    const double a3 = 0.5 * e1.cross(e2).norm();
+    const Eigen::Vector2d u1 = (uv.row(F(f, 1)) - uv.row(F(f, 0))).transpose(),
+                          u2 = (uv.row(F(f, 2)) - uv.row(F(f, 0))).transpose();
+    const double auv = 0.5 * (u1.x() * u2.y() - u1.y() * u2.x());
+    if (!(a3 > 0) || !(auv > 0)) continue;
+    const double r = auv / a3;
+    area.push_back(std::max(r, 1.0 / r));
+    // The triangle in its own plane: e1 along x.
+    const double l1 = e1.norm();
+    const Eigen::Vector3d x = e1 / l1;
+    const Eigen::Vector3d y = (e2 - e2.dot(x) * x).normalized();
+    Eigen::Matrix2d S, U;
+    S << l1, e2.dot(x), 0.0, e2.dot(y);
+    U << u1.x(), u2.x(), u1.y(), u2.y();
+    const Eigen::JacobiSVD<Eigen::Matrix2d> svd(U * S.inverse());
+    const Eigen::Vector2d s = svd.singularValues();
+    angle.push_back(s[1] > 0 ? s[0] / s[1] : std::numeric_limits<double>::infinity());
+  }
+  return {finite_quantile(area, 0.95), finite_quantile(angle, 0.95)};
+}
+
+}  // namespace
+
+double facing_away_share(const Mesh& mesh) {
+  if (mesh.n_faces() == 0) return 0.0;
+  const MatX3 N = face_normals(mesh);
+  const Eigen::VectorXd A = face_areas(mesh);
+  const Eigen::Vector3d mean = N.transpose() * A;
+  const double total = A.sum();
+  if (!(total > 0)) return 0.0;
+  if (!(mean.norm() > 1e-12 * total)) return 0.5;
+  double away = 0.0;
+  for (Eigen::Index f = 0; f < N.rows(); ++f)
+    if (N.row(f).dot(mean) <= 0) away += A[f];
+  return away / total;
+}
+
+std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& p,
+                                    const QualityGateOptions& o) {
+  std::vector<GateResult> g;
+  if (!o.enabled) return g;
+  auto add = [&](const std::string& name, const std::string& stage, double value,
+                 double threshold, bool passed, const std::string& message) {
+    g.push_back({name, stage, value, threshold, passed, message});
+  };
+
+  const double away = facing_away_share(patch);
+  add("height_field", "patch", away, o.max_facing_away, away <= o.max_facing_away,
+      fmt(100.0 * away) + "% of the patch's area faces away from its mean normal" +
+          (away <= o.max_facing_away
+               ? ""
+               : ": the patch is no height field over its mean plane (it folds over or wraps "
+                 "around), so it cannot be flattened onto the base without distortion"));
+
+  const double n = static_cast<double>(patch.n_vertices());
+  const double share = n > 0 ? static_cast<double>(p.segmentation.feature.size()) / n : 0.0;
+  add("feature_share", "segment", share, o.max_feature_share, share <= o.max_feature_share,
+      fmt(100.0 * share) + "% of the patch's vertices are features" +
+          (share <= o.max_feature_share
+               ? ""
+               : ": too little smooth support to fit (raise --threshold or cut a larger patch)"));
+
+  int touching = 0;
+  for (const auto& c : p.segmentation.components) touching += c.touches_boundary ? 1 : 0;
+  add("feature_boundary", "segment", touching, 0, !o.feature_boundary || touching == 0,
+      std::to_string(touching) + " feature components touch the patch boundary" +
+          (touching == 0 ? "" : ": they are cut off there (the boundary blend fades them)"));
+
+  const FitResult& fit = p.fit;
+  const Mesh plate = fit.patch_flipped ? reversed_faces(p.thin_plate.mesh) : p.thin_plate.mesh;
+  const struct {
+    const char* what;
+    const Mesh* mesh;
+    const ParameterizeResult* uv;
+  } flats[] = {{"patch", &plate, &fit.patch_uv}, {"base region", &fit.region.mesh, &fit.region_uv}};
+  for (const auto& f : flats) {
+    const std::string who = std::string("the ") + f.what + "'s flattening";
+    const Flattening d = flattening(*f.mesh, f.uv->uv);
+    add("flatten_area", "fit", d.area_q95, o.max_area_distortion,
+        d.area_q95 <= o.max_area_distortion,
+        who + ": 95% of its triangles change area by at most a factor " + fmt(d.area_q95));
+    add("flatten_angle", "fit", d.angle_q95, o.max_angle_distortion,
+        d.angle_q95 <= o.max_angle_distortion,
+        who + ": 95% of its triangles have an angle distortion of at most " + fmt(d.angle_q95));
+    const int flips = f.uv->distortion.flipped;
+    add("flatten_flips", "fit", flips, o.max_flips, flips <= o.max_flips,
+        who + ": " + std::to_string(flips) + " flipped triangles");
+    const bool blocked = f.uv->report.stop == solvers::ArapStop::blocked;
+    add("flatten_stopped", "fit", blocked ? 1 : 0, 0, !blocked,
+        who + (blocked ? ": its line search stopped blocked (a triangle was about to flip)"
+                       : ": its iterations ended normally"));
+  }
+
+  // Edge stretch of the fitted thin-plate against the thin-plate.
+  {
+    const MatX3i F = faces(p.thin_plate.mesh);
+    const auto A = points(p.thin_plate.mesh);
+    const auto B = points(fit.fitted);
+    std::vector<double> ratio;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = F(f, k), b = F(f, (k + 1) % 3);
+        if (a > b) continue;  // interior edges once (boundary ones may be skipped)
+        const double l0 = (A.row(a) - A.row(b)).norm(), l1 = (B.row(a) - B.row(b)).norm();
+        if (l0 > 0 && l1 > 0) ratio.push_back(std::max(l1 / l0, l0 / l1));
+      }
+    const double q = finite_quantile(ratio, 0.95);
+    add("mapped_stretch", "fit", q, o.max_mapped_stretch, q <= o.max_mapped_stretch,
+        "95% of the fitted thin-plate's edges change length by at most a factor " + fmt(q));
+  }
+  add("projected_outside", "fit", fit.projected_outside, 0, fit.projected_outside == 0,
+      std::to_string(fit.projected_outside) + " thin-plate vertices snapped onto the region's rim");
+  return g;
+}
+
+}  // namespace blend
