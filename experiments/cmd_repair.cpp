@@ -85,7 +85,8 @@ int run_repair(const RepairCliOptions& c) {
   for (const auto& line : rep.changes) log("  " + line);
   log("  result: " + std::to_string(rep.vertices_after) + " vertices, " +
       std::to_string(rep.faces_after) + " faces, " + std::to_string(rep.components_after) +
-      " components, " + (rep.valid ? "valid" : "NOT valid"));
+      (rep.components_after == 1 ? " component, " : " components, ") +
+      (rep.valid ? "valid" : "NOT valid"));
   for (const auto& p : rep.problems) log("    - " + p);
   io::write_mesh(r.mesh, c.out);
   if (!c.report.empty()) {
@@ -120,7 +121,7 @@ void add_repair(CLI::App& app, Run& run) {
                   "diagonal)^2; default), largest, or N (the N largest by face count)");
   cmd->add_option("--negligible-size", o->negligible_size,
                   "with --keep significant: the fraction of the bounding-box diagonal whose "
-                  "square is the smallest area kept (default 0.01)");
+                  "square is the smallest area kept (default 0.001)");
   cmd->add_option("--needle-threshold", o->needle_threshold,
                   "a face whose longest edge exceeds this many times its shortest is a needle "
                   "(default 1000)");

@@ -11,6 +11,7 @@
 #include "io/json_io.h"
 #include "io/mesh_io.h"
 #include "libblend/analysis/sweep.h"
+#include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/pipeline/json.h"
 
@@ -20,12 +21,13 @@ namespace {
 
 struct SweepCliOptions {
   std::vector<std::string> bases, sources;
-  double cut_radius = 0.1;
+  double cut_radius = 0.05;
+  std::string center = "relief";
   int positions = SweepOptions{}.positions;
   double size = SweepOptions{}.patch_size;
   double lift = SweepOptions{}.lift;
   unsigned seed = SweepOptions{}.seed;
-  std::string report, disks_out;
+  std::string report, disks_out, out_dir;
   TransferFlags flags;
 };
 
@@ -45,6 +47,10 @@ void add_sweep(CLI::App& app, Run& run) {
   cmd->add_option("--cut-radius", o->cut_radius,
                   "geodesic radius of the cut disk, fraction of the source's diagonal")
       ->capture_default_str();
+  cmd->add_option("--center", o->center,
+                  "centre of the cut disk: relief (the most height-field-like of 32 candidates), "
+                  "interior (farthest from the boundary) or a vertex index")
+      ->capture_default_str();
   cmd->add_option("--positions", o->positions, "positions per base")->capture_default_str();
   cmd->add_option("--size", o->size, "patch diagonal as a fraction of the base's diagonal")
       ->capture_default_str();
@@ -53,6 +59,9 @@ void add_sweep(CLI::App& app, Run& run) {
   cmd->add_option("--seed", o->seed, "random seed of the positions")->capture_default_str();
   cmd->add_option("--report", o->report, "JSON report: options and every case");
   cmd->add_option("--disks-out", o->disks_out, "directory to write the cut disks to (NAME-disk.obj)");
+  cmd->add_option("--out-dir", o->out_dir,
+                  "directory for every case's placed patch and blended result "
+                  "(BASE-PATCH-POSITION-placed.obj, -blended.obj)");
   o->flags.add_to(cmd);
   cmd->callback([&run, o] {
     run = [o] {
@@ -67,17 +76,44 @@ void add_sweep(CLI::App& app, Run& run) {
       for (const auto& b : o->bases) bases.push_back({stem(b), io::read_mesh(b)});
       for (const auto& s : o->sources) {
         const Mesh source = io::read_mesh(s);
-        const Mesh disk = cut_disk(source, interior_vertex(source),
-                                   o->cut_radius * bounding_box_diagonal(source));
+        const double radius = o->cut_radius * bounding_box_diagonal(source);
+        int center = 0;
+        if (o->center == "relief") {
+          center = relief_center(source, radius, 32, o->seed);
+        } else if (o->center == "interior") {
+          center = interior_vertex(source);
+        } else {
+          try {
+            size_t used = 0;
+            center = std::stoi(o->center, &used);
+            if (used != o->center.size()) throw std::invalid_argument(o->center);
+          } catch (const std::logic_error&) {
+            throw InvalidInput("--center expects relief, interior or a vertex index, got '" +
+                               o->center + "'");
+          }
+          if (center < 0 || center >= static_cast<int>(source.n_vertices()))
+            throw InvalidInput("--center " + o->center + " is not a vertex of " + s);
+        }
+        const Mesh disk = cut_disk(source, center, radius);
         log("sweep: " + stem(s) + ": a disk of " + std::to_string(disk.n_vertices()) +
-            " vertices");
+            " vertices around vertex " + std::to_string(center));
         if (!o->disks_out.empty()) {
           std::filesystem::create_directories(o->disks_out);
           io::write_mesh(disk, std::filesystem::path(o->disks_out) / (stem(s) + "-disk.obj"));
         }
         patches.push_back({stem(s), disk});
       }
-      const SweepResult r = run_sweep(bases, patches, so);
+      SweepObserver write;
+      if (!o->out_dir.empty()) {
+        std::filesystem::create_directories(o->out_dir);
+        write = [o](const SweepCase& c, const Mesh& placed, const TransferResult* t) {
+          const auto name = c.base + "-" + c.patch + "-" + std::to_string(c.position);
+          const std::filesystem::path dir(o->out_dir);
+          io::write_mesh(placed, dir / (name + "-placed.obj"));
+          if (t) io::write_mesh(t->blended, dir / (name + "-blended.obj"));
+        };
+      }
+      const SweepResult r = run_sweep(bases, patches, so, write);
       std::map<std::string, std::pair<int, int>> per_base;
       double stage[6] = {0, 0, 0, 0, 0, 0};
       for (const auto& c : r.cases) {
@@ -100,7 +136,8 @@ void add_sweep(CLI::App& app, Run& run) {
       for (const auto& [name, n] : per_base)
         std::printf("%-18s %d/%d\n", name.c_str(), n.first, n.second);
       const int ok = r.succeeded();
-      std::printf("success: %d/%zu (%.1f%%)\n", ok, r.cases.size(), 100.0 * r.success_rate());
+      std::printf("success: %d/%zu (%.1f%%); every quality gate passed: %d/%zu\n", ok,
+                  r.cases.size(), 100.0 * r.success_rate(), r.clean(), r.cases.size());
       if (ok > 0)
         std::printf("mean seconds: segment %.3f, thin-plate %.3f, fit %.3f, reconstruct %.3f, "
                     "total %.3f\n",
@@ -119,6 +156,7 @@ void add_sweep(CLI::App& app, Run& run) {
                            {"seconds", c.seconds}});
         j["cases"] = cases;
         j["success_rate"] = r.success_rate();
+        j["clean"] = r.clean();
         io::write_json(o->report, j);
       }
       return kOk;

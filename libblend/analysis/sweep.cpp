@@ -8,6 +8,7 @@
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/topology.h"
+#include "libblend/pipeline/gates.h"
 #include "libblend/pipeline/region.h"
 
 namespace blend {
@@ -36,6 +37,25 @@ Mesh cut_disk(const Mesh& source, int center, double radius) {
   ro.method = RegionMethod::Geodesic;
   ro.radius = radius;
   return extract_region(source, {center}, ro).mesh;
+}
+
+int relief_center(const Mesh& source, double radius, int candidates, unsigned seed) {
+  int best = -1;
+  double best_away = 2.0;
+  for (int v : sample_vertices(source, candidates, seed)) {
+    try {
+      const double away = facing_away_share(cut_disk(source, v, radius));
+      if (away < best_away) {
+        best_away = away;
+        best = v;
+      }
+    } catch (const TopologyError&) {
+    }
+  }
+  if (best < 0)
+    throw TopologyError("relief centre: no candidate's ball of radius " + std::to_string(radius) +
+                        " is a disk");
+  return best;
 }
 
 Mesh place_patch(const Mesh& patch, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
@@ -87,12 +107,17 @@ int SweepResult::succeeded() const {
                                         [](const SweepCase& c) { return c.ok; }));
 }
 
+int SweepResult::clean() const {
+  return static_cast<int>(std::count_if(cases.begin(), cases.end(),
+                                        [](const SweepCase& c) { return c.clean(); }));
+}
+
 double SweepResult::success_rate() const {
   return cases.empty() ? 0.0 : static_cast<double>(succeeded()) / static_cast<double>(cases.size());
 }
 
 SweepResult run_sweep(const std::vector<NamedMesh>& bases, const std::vector<NamedMesh>& patches,
-                      const SweepOptions& options) {
+                      const SweepOptions& options, const SweepObserver& observe) {
   if (options.positions < 0) throw InvalidInput("sweep: positions must be >= 0");
   if (!(options.patch_size > 0) || !std::isfinite(options.patch_size))
     throw InvalidInput("sweep: patch size must be positive");
@@ -115,8 +140,9 @@ SweepResult run_sweep(const std::vector<NamedMesh>& bases, const std::vector<Nam
         c.base_vertex = v;
         const Mesh placed = place_patch(p.mesh, points(base).row(v).transpose(),
                                         normals.row(v).transpose(), size, options.lift, spin);
+        TransferResult r;
         try {
-          const TransferResult r = transfer(placed, base, {}, options.transfer);
+          r = transfer(placed, base, {}, options.transfer);
           c.ok = true;
           c.warnings = r.warnings;
           for (const auto& g : r.gates)
@@ -126,12 +152,13 @@ SweepResult run_sweep(const std::vector<NamedMesh>& bases, const std::vector<Nam
           c.error_type = "InvalidInput";
           c.message = e.what();
         } catch (const TopologyError& e) {
-          c.error_type = "TopologyError";
+          c.error_type = dynamic_cast<const CannotFit*>(&e) ? "CannotFit" : "TopologyError";
           c.message = e.what();
         } catch (const SolverError& e) {
           c.error_type = "SolverError";
           c.message = e.what();
         }
+        if (observe) observe(c, placed, c.ok ? &r : nullptr);
         result.cases.push_back(std::move(c));
       }
     }

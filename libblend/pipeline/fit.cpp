@@ -74,10 +74,10 @@ MatX2 reference_uv(const std::vector<Reference>& refs, const MatX2& uv) {
 }
 
 // Largest patch size that fits the fit's region: the region's inner radius
-// about the references' aligned centroid over the footprint's outer radius
+// about the aligned footprint's centroid over the footprint's outer radius
 // about it, times the patch size.
-double largest_fitting_size(const FitResult& r, const MatX2& src, double size) {
-  const Eigen::RowVector2d c = r.alignment.transform.apply_rows(src).colwise().mean();
+double largest_fitting_size(const FitResult& r, double size) {
+  const Eigen::RowVector2d c = r.aligned_uv.colwise().mean();
   double inner = std::numeric_limits<double>::infinity();
   for (const auto& loop : boundary_loops(r.region.mesh))
     for (int v : loop) inner = std::min(inner, (r.region_uv.uv.row(v) - c).norm());
@@ -112,7 +112,6 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     check_references(refs, thin_plate, base);
   });
   r.references = refs;
-  r.reference_spread = reference_spread(refs, thin_plate);
   // Orientation of the patch relative to the base at the references (area-
   // weighted normals of the touched vertices only: the base may be large).
   {
@@ -154,6 +153,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   }
   r.seconds.parameterize_patch = t0.seconds();
   MatX2 src = reference_uv(refs, r.patch_uv.uv);
+  r.reference_spread = solvers::reference_spread(src);
 
   // Region size.
   // Geodesic: each reference covers the thin-plate vertices nearest to it;
@@ -208,6 +208,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   double ceiling = std::numeric_limits<double>::infinity();  // smallest scale known not a disk
   std::string ceiling_reason;
   bool have_fit = false;  // r.region / region_uv / alignment / map hold a mapped disk
+  size_t previous_faces = 0;  // faces of the last mapped region
   FitResult last;         // the last mapped disk
   auto stop_growing = [&](const std::string& why) {
     ceiling = scale;
@@ -266,7 +267,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
                              "others within the region were dropped");
         refs = std::move(kept);
         r.references = refs;
-        r.reference_spread = reference_spread(refs, thin_plate);
+        r.reference_spread = solvers::reference_spread(reference_uv(refs, r.patch_uv.uv));
         src = reference_uv(refs, r.patch_uv.uv);
       } else if (dropped > 0) {
         if (attempt >= options.max_growths || scale * options.grow_factor >= ceiling)
@@ -333,6 +334,11 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     have_fit = true;
     if (r.map.complete()) break;
     last = r;
+    if (r.region.mesh.n_faces() == previous_faces) {
+      stop_growing("the region holds all of the base it can reach (an open base ends there)");
+      break;
+    }
+    previous_faces = r.region.mesh.n_faces();
     if (attempt >= options.max_growths) {
       stop_growing("the most growths (max_growths = " + std::to_string(options.max_growths) +
                    ") were made");
@@ -373,7 +379,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
                            "%) fell outside the largest region and were snapped onto its rim");
     } else {
       const double size = bounding_box_diagonal(plate);
-      const double fits = largest_fitting_size(r, src, size);
+      const double fits = largest_fitting_size(r, size);
       throw CannotFit("region: the patch does not fit on the base here: it is larger than the "
                       "largest disk the base offers around the references (" +
                           std::to_string(n_out) + " of " + std::to_string(plate.n_vertices()) +

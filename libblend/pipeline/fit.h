@@ -97,7 +97,9 @@ struct FitResult {
   Mesh fitted;                       ///< 𝒫′ (thin-plate connectivity, on the base)
   std::vector<Reference> references;
   bool auto_references = false;
-  ReferenceSpread reference_spread;  ///< how well the references pin the rotation
+  /// How well the references pin the rotation: their spread in the patch's
+  /// UV map (rms, and aspect 0: collinear … 1: round), before alignment.
+  solvers::ReferenceSpread reference_spread;
   int region_shrinks = 0;            ///< shrinks of a starting region that was no disk
   int projected_outside = 0;         ///< thin-plate vertices snapped onto the rim
   std::vector<std::string> warnings;

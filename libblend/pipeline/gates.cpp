@@ -102,11 +102,25 @@ std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& p
                ? ""
                : ": too little smooth support to fit (raise --threshold or cut a larger patch)"));
 
-  int touching = 0;
-  for (const auto& c : p.segmentation.components) touching += c.touches_boundary ? 1 : 0;
-  add("feature_boundary", "segment", touching, 0, !o.feature_boundary || touching == 0,
-      std::to_string(touching) + " feature components touch the patch boundary" +
-          (touching == 0 ? "" : ": they are cut off there (the boundary blend fades them)"));
+  // Boundary vertices next to a feature vertex: where detail is cut off.
+  {
+    int rim = 0, cut = 0;
+    for (auto v : patch.vertices()) {
+      if (!patch.is_boundary(v)) continue;
+      ++rim;
+      bool next_to_feature = p.segmentation.is_feature[static_cast<size_t>(v.idx())] != 0;
+      for (auto w : patch.vv_range(v))
+        next_to_feature = next_to_feature || p.segmentation.is_feature[static_cast<size_t>(w.idx())];
+      cut += next_to_feature ? 1 : 0;
+    }
+    const double cut_share = rim > 0 ? static_cast<double>(cut) / rim : 0.0;
+    const bool passed = cut_share <= o.max_feature_boundary;
+    add("feature_boundary", "segment", cut_share, o.max_feature_boundary, passed,
+        fmt(100.0 * cut_share) + "% of the patch boundary runs next to features" +
+            (passed ? ""
+                    : ": the features are cut off there, so their height is lost near the "
+                      "boundary (cut a larger patch around them)"));
+  }
 
   const FitResult& fit = p.fit;
   const Mesh plate = fit.patch_flipped ? reversed_faces(p.thin_plate.mesh) : p.thin_plate.mesh;

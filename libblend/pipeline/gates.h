@@ -11,8 +11,8 @@
 //                                     from its mean normal (a patch that is
 //                                     no height field over its mean plane)
 //   feature_share        segment      share of patch vertices marked feature
-//   feature_boundary     segment      feature components touching the
-//                                     patch boundary
+//   feature_boundary     segment      share of the patch boundary next to
+//                                     features (detail cut off there)
 //   flatten_area         fit          95% quantile of the area distortion
 //                                     max(r, 1/r) of each flattening
 //   flatten_angle        fit          95% quantile of the angle distortion
@@ -37,9 +37,10 @@ struct QualityGateOptions {
   /// height_field: most area share of faces facing away from the mean normal.
   double max_facing_away = 0.01;
   /// feature_share: most share of the patch's vertices marked feature.
-  double max_feature_share = 0.6;
-  /// feature_boundary: whether a feature touching the patch boundary fails.
-  bool feature_boundary = true;
+  double max_feature_share = 0.9;
+  /// feature_boundary: most share of the patch's boundary vertices next to
+  /// a feature vertex.
+  double max_feature_boundary = 0.5;
   /// flatten_area / flatten_angle: largest 95% quantiles (1: undistorted).
   double max_area_distortion = 2.0;
   double max_angle_distortion = 2.0;

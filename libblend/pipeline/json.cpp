@@ -182,7 +182,7 @@ BLEND_DEFINE_OPTIONS(LatticeOptions, priority, ratio, min_vertices, keep_boundar
 BLEND_DEFINE_OPTIONS(ReconstructOptions, method, solver, num_threads, arap, arap_initial_guess,
                      biharmonic, lattice, parameters, blend, blend_width)
 BLEND_DEFINE_OPTIONS(QualityGateOptions, enabled, max_facing_away, max_feature_share,
-                     feature_boundary, max_area_distortion, max_angle_distortion, max_flips,
+                     max_feature_boundary, max_area_distortion, max_angle_distortion, max_flips,
                      max_mapped_stretch)
 BLEND_DEFINE_OPTIONS(TransferOptions, segment, thin_plate, fit, reconstruct, quality, solver,
                      num_threads)
@@ -281,8 +281,8 @@ void to_json(json& j, const FitResult& r) {
   j = {{"references",
         {{"count", r.references.size()},
          {"automatic", r.auto_references},
-         {"spread", r.reference_spread.spread},
-         {"isotropy", r.reference_spread.isotropy}}},
+         {"spread_rms", r.reference_spread.rms},
+         {"spread_aspect", r.reference_spread.aspect}}},
        {"patch_flipped", r.patch_flipped},
        {"region",
         {{"vertices", r.region.mesh.n_vertices()},

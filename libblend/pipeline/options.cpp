@@ -154,6 +154,7 @@ void validate(const TransferOptions& options) {
   check(top.sub("reconstruct"), o.reconstruct);
   const Check q = top.sub("quality");
   q.range("max_facing_away", o.quality.max_facing_away, 0.0, 1.0, false, false);
+  q.range("max_feature_boundary", o.quality.max_feature_boundary, 0.0, 1.0, false, false);
   q.range("max_feature_share", o.quality.max_feature_share, 0.0, 1.0, false, false);
   q.range("max_area_distortion", o.quality.max_area_distortion, 1.0, 1e300, false, false);
   q.range("max_angle_distortion", o.quality.max_angle_distortion, 1.0, 1e300, false, false);

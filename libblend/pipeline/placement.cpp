@@ -1,6 +1,5 @@
 #include "libblend/pipeline/placement.h"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -110,23 +109,6 @@ std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
   return options.strategy == ReferenceStrategy::closest
              ? closest_vertex_pairs(patch, base, options)
              : spread_surface_points(patch, base, options);
-}
-
-ReferenceSpread reference_spread(const std::vector<Reference>& refs, const Mesh& patch) {
-  ReferenceSpread s;
-  if (refs.empty()) return s;
-  const auto P = points(patch);
-  MatX3 Q(static_cast<Eigen::Index>(refs.size()), 3);
-  for (size_t i = 0; i < refs.size(); ++i)
-    Q.row(static_cast<Eigen::Index>(i)) = P.row(refs[i].patch_vertex);
-  const MatX3 C = Q.rowwise() - Q.colwise().mean();
-  const double size = bounding_box_diagonal(patch);
-  const double n = static_cast<double>(refs.size());
-  if (size > 0) s.spread = std::sqrt(C.squaredNorm() / n) / size;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C.transpose() * C / n);
-  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);  // ascending
-  if (ev[2] > 0) s.isotropy = std::sqrt(ev[1] / ev[2]);
-  return s;
 }
 
 void check_references(const std::vector<Reference>& refs, const Mesh& patch, const Mesh& base) {

@@ -53,16 +53,6 @@ struct AutoReferenceOptions {
 std::vector<Reference> auto_references(const Mesh& patch, const Mesh& base,
                                        const AutoReferenceOptions& options = {});
 
-/// How well references pin a rotation down, from their patch positions:
-/// `spread` is their RMS distance from their centroid over the patch's
-/// bounding-box diagonal; `isotropy` the ratio of the second to the first
-/// principal standard deviation (0: on a line, 1: round).
-struct ReferenceSpread {
-  double spread = 0.0;
-  double isotropy = 0.0;
-};
-ReferenceSpread reference_spread(const std::vector<Reference>& refs, const Mesh& patch);
-
 /// Checks references against the meshes: at least 2, indices in range,
 /// barycentric weights finite, non-negative and summing to 1 (±1e-6), no patch
 /// vertex used twice. Throws InvalidInput naming the offending reference.

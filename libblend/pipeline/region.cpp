@@ -148,9 +148,17 @@ Region extract_region(const Mesh& base, const std::vector<int>& seeds,
     for (size_t f = 0; f < out.size(); ++f) out[f] = !in[f];
     int nc = 0;
     const auto cl = face_components(base, out, nc);
-    if (nc == 0)
-      throw TopologyError("region covers the whole closed base; it cannot be flattened as a disk "
-                          "(use a smaller region or fewer rings)");
+    if (nc == 0) {
+      bool open = false;
+      for (auto h : base.halfedges())
+        if (base.is_boundary(h)) {
+          open = true;
+          break;
+        }
+      if (!open)
+        throw TopologyError("region covers the whole closed base; it cannot be flattened as a "
+                            "disk (use a smaller region or fewer rings)");
+    }
     std::vector<int> size(nc, 0);
     std::vector<char> on_boundary(nc, 0);
     for (auto f : base.faces()) {

@@ -30,25 +30,12 @@ auto in_stage(const std::string& stage, Fn&& fn) -> decltype(fn()) {
   }
 }
 
-}  // namespace
-
-PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
-                                  std::vector<Reference> references,
-                                  const TransferOptions& options) {
-  const Timer t_total;
-  validate(options);
-  PreparedTransfer p;
-  p.patch = &patch;
-  p.options = resolve(options);
+// Stages 2–7 (segment, thin-plate, fit) into p (validated options, patch checked).
+void prepare_stages(PreparedTransfer& p, const Mesh& patch, const Mesh& base,
+                    std::vector<Reference> references,
+                    const std::function<void(const std::string&)>& say) {
   const TransferOptions& o = p.options;
-  auto say = [&](const std::string& line) {
-    if (o.progress) o.progress(line);
-  };
-
   Timer t0;
-  in_stage("patch", [&] { require_valid(validate(patch), "patch"); });
-  p.seconds.validate = t0.seconds();
-
   say("segment: " + std::to_string(patch.n_vertices()) + " patch vertices");
   t0.restart();
   p.segmentation = in_stage("segment", [&] { return segment(patch, o.segment); });
@@ -75,6 +62,49 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
   for (const auto& w : p.fit.warnings) p.warnings.push_back("fit: " + w);
   say("fit: " + std::to_string(p.fit.region.mesh.n_vertices()) + " region vertices, " +
       std::to_string(p.fit.region_growths) + " growths (" + std::to_string(p.seconds.fit) + " s)");
+}
+
+}  // namespace
+
+PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
+                                  std::vector<Reference> references,
+                                  const TransferOptions& options) {
+  const Timer t_total;
+  validate(options);
+  PreparedTransfer p;
+  p.patch = &patch;
+  p.options = resolve(options);
+  const TransferOptions& o = p.options;
+  auto say = [&](const std::string& line) {
+    if (o.progress) o.progress(line);
+  };
+
+  Timer t0;
+  in_stage("patch", [&] { require_valid(validate(patch), "patch"); });
+  p.seconds.validate = t0.seconds();
+
+  // A patch that is no height field is named in the warnings at once, and
+  // in any error of a later stage (it is the likely cause).
+  const double away = facing_away_share(patch);
+  std::string fold_note;
+  if (o.quality.enabled && away > o.quality.max_facing_away)
+    fold_note = "the patch is no height field over its mean plane (" +
+                std::to_string(100.0 * away) + "% of its area faces away from its mean normal)";
+  try {
+    prepare_stages(p, patch, base, std::move(references), say);
+  } catch (const CannotFit& e) {
+    if (fold_note.empty()) throw;
+    throw CannotFit(std::string(e.what()) + "; note: " + fold_note, e.largest_size());
+  } catch (const InvalidInput& e) {
+    if (fold_note.empty()) throw;
+    throw InvalidInput(std::string(e.what()) + "; note: " + fold_note);
+  } catch (const TopologyError& e) {
+    if (fold_note.empty()) throw;
+    throw TopologyError(std::string(e.what()) + "; note: " + fold_note);
+  } catch (const SolverError& e) {
+    if (fold_note.empty()) throw;
+    throw SolverError(std::string(e.what()) + "; note: " + fold_note);
+  }
   p.gates = check_gates(patch, p, o.quality);
   for (const auto& g : p.gates)
     if (!g.passed) p.warnings.push_back("quality: " + g.name + ": " + g.message);

@@ -21,7 +21,9 @@
 #include <cmath>
 #include <cstddef>
 #include <iterator>
+#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "libblend/core/errors.h"
@@ -43,12 +45,15 @@ using Polygon = std::vector<std::size_t>;
 // counts live behind a pointer).
 struct OrientCounts {
   std::vector<char> reversed;  // per polygon: an odd number of reversals
-  int non_manifold_edges = 0, non_manifold_vertices = 0, duplicated_points = 0;
+  std::set<std::pair<std::size_t, std::size_t>> non_manifold_edges;  // reported once per face on it
+  int non_manifold_vertices = 0, duplicated_points = 0;
 };
 
 struct CountingVisitor : PMP::Default_orientation_visitor {
   OrientCounts* counts = nullptr;
-  void non_manifold_edge(std::size_t, std::size_t, std::size_t) { ++counts->non_manifold_edges; }
+  void non_manifold_edge(std::size_t a, std::size_t b, std::size_t) {
+    counts->non_manifold_edges.insert({std::min(a, b), std::max(a, b)});
+  }
   void non_manifold_vertex(std::size_t, std::size_t) { ++counts->non_manifold_vertices; }
   void duplicated_vertex(std::size_t, std::size_t) { ++counts->duplicated_points; }
   void polygon_orientation_reversed(std::size_t id) { counts->reversed[id] ^= 1; }
@@ -85,7 +90,8 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
     r.duplicate_points_merged =
         static_cast<int>(PMP::merge_duplicate_points_in_polygon_soup(points, polygons));
     if (r.duplicate_points_merged > 0)
-      changes.push_back("merged " + plural(r.duplicate_points_merged, "duplicate point", "duplicate points") +
+      changes.push_back("merged " +
+                        plural(r.duplicate_points_merged, "duplicate point", "duplicate points") +
                         " (same position as another point)");
   }
   std::vector<Point3> kept_isolated;  // with remove_isolated_vertices = false
@@ -96,7 +102,8 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
     if (!o.remove_isolated_vertices)
       for (std::size_t v = 0; v < points.size(); ++v)
         if (!used[v]) kept_isolated.push_back(points[v]);
-    const int isolated = static_cast<int>(PMP::remove_isolated_points_in_polygon_soup(points, polygons));
+    const int isolated =
+        static_cast<int>(PMP::remove_isolated_points_in_polygon_soup(points, polygons));
     if (o.remove_isolated_vertices) {
       r.isolated_vertices_removed = isolated;
       if (isolated > 0)
@@ -116,9 +123,11 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
   r.duplicate_faces_removed =
       static_cast<int>(PMP::merge_duplicate_polygons_in_polygon_soup(points, polygons));
   if (r.duplicate_faces_removed > 0)
-    changes.push_back("removed " + plural(r.duplicate_faces_removed, "duplicate face", "duplicate faces") +
+    changes.push_back("removed " +
+                      plural(r.duplicate_faces_removed, "duplicate face", "duplicate faces") +
                       " (same vertices as another face)");
-  const int orphans = static_cast<int>(PMP::remove_isolated_points_in_polygon_soup(points, polygons));
+  const int orphans =
+      static_cast<int>(PMP::remove_isolated_points_in_polygon_soup(points, polygons));
   if (polygons.empty())
     throw InvalidInput("repair: no face is left after removing the degenerate and duplicate faces");
 
@@ -130,10 +139,12 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
   PMP::orient_polygon_soup(points, polygons, NP::visitor(visitor));
   if (!o.split_non_manifold_vertices && oc.duplicated_points > 0)
     throw TopologyError(
-        "repair: the mesh has " + plural(oc.non_manifold_vertices, "non-manifold vertex", "non-manifold vertices") +
-        " and " + plural(oc.non_manifold_edges, "non-manifold edge", "non-manifold edges") +
+        "repair: the mesh has " +
+        plural(oc.non_manifold_vertices, "non-manifold vertex", "non-manifold vertices") + " and " +
+        plural(static_cast<int>(oc.non_manifold_edges.size()), "non-manifold edge",
+               "non-manifold edges") +
         ", and splitting them is off (split_non_manifold_vertices = false)");
-  r.non_manifold_edges_split = oc.non_manifold_edges;
+  r.non_manifold_edges_split = static_cast<int>(oc.non_manifold_edges.size());
   r.non_manifold_vertices_split = oc.non_manifold_vertices;
   r.vertices_added_by_splitting = oc.duplicated_points;
   if (!PMP::is_polygon_soup_a_polygon_mesh(polygons))
@@ -164,11 +175,14 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
     sm.remove_property_map(fcc);
   }
   if (r.non_manifold_edges_split > 0)
-    changes.push_back("split " + plural(r.non_manifold_edges_split, "non-manifold edge", "non-manifold edges") +
-                      " (three or more faces)");
+    changes.push_back(
+        "split " + plural(r.non_manifold_edges_split, "non-manifold edge", "non-manifold edges") +
+        " (three or more faces)");
   if (r.non_manifold_vertices_split > 0)
-    changes.push_back("split " + plural(r.non_manifold_vertices_split, "non-manifold vertex", "non-manifold vertices") +
-                      " into one per fan");
+    changes.push_back(
+        "split " +
+        plural(r.non_manifold_vertices_split, "non-manifold vertex", "non-manifold vertices") +
+        " into one per fan");
   if (r.faces_reoriented > 0)
     changes.push_back("reversed " + plural(r.faces_reoriented, "face", "faces") +
                       " that disagreed with their neighbours' orientation");
@@ -201,14 +215,15 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
   // ---- 5. non-manifold vertices the collapses made ---------------------------------
   if (o.split_non_manifold_vertices) {
     std::vector<std::vector<VI>> split;
-    const auto added = PMP::duplicate_non_manifold_vertices(
-        sm, NP::output_iterator(std::back_inserter(split)));
+    const auto added =
+        PMP::duplicate_non_manifold_vertices(sm, NP::output_iterator(std::back_inserter(split)));
     if (!split.empty()) {
       r.non_manifold_vertices_split += static_cast<int>(split.size());
       r.vertices_added_by_splitting += static_cast<int>(added);
-      changes.push_back("split " +
-                        plural(static_cast<int>(split.size()), "non-manifold vertex", "non-manifold vertices") +
-                        " left by the degenerate-face repair");
+      changes.push_back(
+          "split " +
+          plural(static_cast<int>(split.size()), "non-manifold vertex", "non-manifold vertices") +
+          " left by the degenerate-face repair");
     }
   }
 
@@ -225,8 +240,9 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
   } else if (o.keep == KeepComponents::Significant && o.negligible_size > 0 &&
              r.components_before > 1) {
     const CGAL::Bbox_3 b = PMP::bbox(sm);
-    const double d = std::sqrt(CGAL::square(b.xmax() - b.xmin()) + CGAL::square(b.ymax() - b.ymin()) +
-                               CGAL::square(b.zmax() - b.zmin()));
+    const double d =
+        std::sqrt(CGAL::square(b.xmax() - b.xmin()) + CGAL::square(b.ymax() - b.ymin()) +
+                  CGAL::square(b.zmax() - b.zmin()));
     const double area = CGAL::square(o.negligible_size * d);
     const auto np = NP::area_threshold(area).volume_threshold(0.0);
     // When every component is negligible, none is removed.
@@ -238,13 +254,13 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
   if (r.components_removed > 0) {
     sm.collect_garbage();
     r.faces_in_removed_components = faces_before_components - face_count(sm);
-    changes.push_back("removed " + plural(r.components_removed, "connected component", "connected components") +
-                      " of " + std::to_string(r.components_before) + " (" +
-                      plural(r.faces_in_removed_components, "face", "faces") + ", " +
-                      (o.keep == KeepComponents::Largest
-                           ? "kept the " + std::to_string(o.keep_count) + " largest"
-                           : std::string("negligible area")) +
-                      ")");
+    changes.push_back(
+        "removed " + plural(r.components_removed, "connected component", "connected components") +
+        " of " + std::to_string(r.components_before) + " (" +
+        plural(r.faces_in_removed_components, "face", "faces") + ", " +
+        (o.keep == KeepComponents::Largest ? "kept the " + std::to_string(o.keep_count) + " largest"
+                                           : std::string("negligible area")) +
+        ")");
   }
   r.components_after = r.components_before - r.components_removed;
 
@@ -268,9 +284,9 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
     }
     sm.remove_property_map(fcc);
     if (r.components_reoriented > 0)
-      changes.push_back("turned " +
-                        plural(r.components_reoriented, "closed component", "closed components") +
-                        " outward (" + plural(r.faces_in_reoriented_components, "face", "faces") + ")");
+      changes.push_back(
+          "turned " + plural(r.components_reoriented, "closed component", "closed components") +
+          " outward (" + plural(r.faces_in_reoriented_components, "face", "faces") + ")");
   }
 
   // ---- 8. back to a blend::Mesh --------------------------------------------------------
@@ -300,7 +316,8 @@ RepairResult repair_soup(std::vector<Point3> points, std::vector<Polygon> polygo
   try {
     result.mesh = make_mesh(V, F);
   } catch (const Error& e) {
-    throw Error(std::string("repair: internal error: the repaired mesh cannot be built: ") + e.what());
+    throw Error(std::string("repair: internal error: the repaired mesh cannot be built: ") +
+                e.what());
   }
   r.vertices_after = static_cast<int>(result.mesh.n_vertices());
   r.faces_after = static_cast<int>(result.mesh.n_faces());

@@ -78,15 +78,17 @@ struct RepairOptions {
   /// component the majority keeps its orientation.
   bool fix_orientation = true;
   /// Which components to keep. Significant by default: it drops debris and
-  /// keeps the real parts of a model (the ogre's teeth and eyes are
-  /// separate components; keeping only the largest would drop 58% of it).
+  /// keeps the real parts of a model (ogre.obj has 44 components, small
+  /// parts among them; keeping only the largest would drop 58% of its faces).
   KeepComponents keep = KeepComponents::Significant;
   /// With KeepComponents::Largest: how many of the largest to keep (≥ 1).
   int keep_count = 1;
   /// With KeepComponents::Significant: a component whose surface area is at
-  /// most (negligible_size · bounding-box diagonal)² is removed (PMP's own
-  /// default, 1%). ≥ 0.
-  double negligible_size = 0.01;
+  /// most (negligible_size · bounding-box diagonal)² is removed; 0 removes
+  /// none. ≥ 0. When every component is that small, none is removed. PMP's
+  /// own default, 0.01, removes one of ogre.obj's 768-face parts (area 0.17,
+  /// threshold 0.21); 0.001 removes only debris.
+  double negligible_size = 0.001;
 };
 
 /// Every change repair() made, counted. Counts refer to elements of the
@@ -105,12 +107,12 @@ struct RepairReport {
   /// reshaped: their number before step 4 minus their number after it, plus
   /// those dropped in step 1.
   int degenerate_faces_removed = 0;
-  int degenerate_faces_left = 0;  ///< degenerate faces PMP could not repair
+  int degenerate_faces_left = 0;        ///< degenerate faces PMP could not repair
   int non_manifold_edges_split = 0;     ///< edges with 3+ faces (soup input)
   int non_manifold_vertices_split = 0;  ///< vertices split into one per fan
   int vertices_added_by_splitting = 0;  ///< the copies those splits made
-  int faces_reoriented = 0;       ///< faces reversed to agree with their neighbours
-  int components_reoriented = 0;  ///< closed components turned outward
+  int faces_reoriented = 0;             ///< faces reversed to agree with their neighbours
+  int components_reoriented = 0;        ///< closed components turned outward
   int faces_in_reoriented_components = 0;
   int polygons_triangulated = 0;  ///< soup faces with more than 3 vertices
   int components_before = 0;      ///< after splitting, before step 6

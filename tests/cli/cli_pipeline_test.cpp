@@ -162,7 +162,8 @@ TEST_F(CliPipeline, FitErrorsAreClear) {
   auto r = run_blend("fit --patch " + path("demo/patch.ply") + " --base " + path("demo/base.ply") +
                      " --model stretch --out " + path("x.ply"));
   EXPECT_EQ(r.code, 3) << r.output;
-  EXPECT_NE(r.output.find("--align ceres"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--model (fit.align.model)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("needs align_method 'ceres'"), std::string::npos) << r.output;
   // A reference file that is not JSON.
   {
     std::ofstream f(path("refs.json"));

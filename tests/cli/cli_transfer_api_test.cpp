@@ -131,3 +131,62 @@ TEST_F(CliTransferApi, CompareSegmentsAndFitsOnce) {
   }
   EXPECT_NE(j["rows"][0]["shape_rms"], j["rows"][1]["shape_rms"]);
 }
+
+TEST_F(CliTransferApi, FitFlagsReachTheTransferAndTheCeresStretchAlignmentRuns) {
+  const auto r = run_blend("-q transfer" + inputs() +
+                           " --align ceres --model stretch --stretch 0.5 --loss huber"
+                           " --ref-strategy spread --auto-refs 16 --max-growths 6 --out " +
+                           path("ceres.ply") + " --report " + path("ceres.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json j = read(path("ceres.json"));
+  EXPECT_EQ(j["options"]["fit"]["align_method"], "ceres");
+  EXPECT_EQ(j["options"]["fit"]["align"]["model"], "stretch");
+  EXPECT_EQ(j["options"]["fit"]["align"]["stretch_weight"], 0.5);
+  EXPECT_EQ(j["options"]["fit"]["align"]["loss"], "huber");
+  EXPECT_EQ(j["options"]["fit"]["auto_references"]["k"], 16);
+  EXPECT_EQ(j["diagnostics"]["fit"]["references"]["count"], 16);
+  // The same options from C++ give the same bytes: the program only
+  // translates.
+  blend::TransferOptions o;
+  o.fit.align_method = blend::AlignMethod::Ceres;
+  o.fit.align.model = blend::solvers::AlignModel::stretch;
+  o.fit.align.stretch_weight = 0.5;
+  o.fit.align.loss = blend::solvers::AlignLoss::huber;
+  o.fit.auto_references.k = 16;
+  o.fit.max_growths = 6;
+  EXPECT_EQ(j["options"], json(o));
+  const blend::TransferResult t = blend::transfer(blend::io::read_mesh(path("demo/patch.ply")),
+                                                  blend::io::read_mesh(path("demo/base.ply")), {}, o);
+  EXPECT_TRUE(t.fit.alignment.converged) << t.fit.alignment.message;
+  blend::io::write_mesh(t.blended, path("ceres-cpp.ply"));
+  EXPECT_EQ(file_contents(path("ceres-cpp.ply")), file_contents(path("ceres.ply")));
+  // A stretch model without Ceres is refused, naming the flag.
+  const auto bad = run_blend("transfer" + inputs() + " --model stretch --out " + path("x.ply"));
+  EXPECT_EQ(bad.code, 3) << bad.output;
+  EXPECT_NE(bad.output.find("--model"), std::string::npos) << bad.output;
+}
+
+TEST_F(CliTransferApi, StrictTurnsAFailedGateIntoExitSevenAndWritesNoMesh) {
+  std::ofstream(path("tight.json")) << R"({"quality": {"max_feature_share": 0.001}})";
+  const std::string args = "transfer" + inputs() + " --options " + path("tight.json");
+  const auto lax = run_blend(args + " --out " + path("lax.ply"));
+  EXPECT_EQ(lax.code, 0) << lax.output;
+  EXPECT_NE(lax.output.find("warning: quality: feature_share"), std::string::npos) << lax.output;
+  EXPECT_TRUE(fs::exists(path("lax.ply")));
+  const auto strict =
+      run_blend(args + " --strict --out " + path("strict.ply") + " --report " + path("strict.json"));
+  EXPECT_EQ(strict.code, 7) << strict.output;
+  EXPECT_NE(strict.output.find("quality gate feature_share failed"), std::string::npos)
+      << strict.output;
+  EXPECT_FALSE(fs::exists(path("strict.ply")));
+  const json j = read(path("strict.json"));
+  EXPECT_TRUE(j["rejected"].get<bool>());
+  EXPECT_TRUE(j["outputs"].empty());
+  bool failed = false;
+  for (const auto& g : j["diagnostics"]["gates"])
+    failed = failed || (g["name"] == "feature_share" && !g["passed"].get<bool>());
+  EXPECT_TRUE(failed);
+  // With the default thresholds the demo passes --strict.
+  const auto ok = run_blend("-q transfer" + inputs() + " --strict --out " + path("ok.ply"));
+  EXPECT_EQ(ok.code, 0) << ok.output;
+}

@@ -9,6 +9,7 @@
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/validate.h"
 #include "libblend/synth/synth.h"
 #include "tests/test_support.h"
 
@@ -149,19 +150,140 @@ TEST(Fit, RegionGrowsUntilThePatchFitsAndRingsAreReported) {
   const auto rg = fit_thin_plate(patch, base, {}, g);
   EXPECT_GT(rg.region_growths, 0);
   EXPECT_TRUE(rg.map.complete());
-  // Too few growths allowed: a clear error with the count. Two adjacent
-  // references (patch centre (8,8) and (9,8) onto base vertices (0,0) and
-  // (0.05,0)) keep the region connected, so the mapping is what fails.
+  // Too few growths allowed: CannotFit, saying why growth stopped. Two
+  // adjacent references (patch centre (8,8) and (9,8) onto base vertices
+  // (0,0) and (0.05,0)) keep the region connected, so the mapping is what
+  // falls short.
   o.max_growths = 0;
   const std::vector<Reference> refs = {{8 * 17 + 8, 40 * 81 + 40, -1, {}},
                                        {8 * 17 + 9, 40 * 81 + 41, -1, {}}};
   try {
     fit_thin_plate(patch, base, refs, o);
-    FAIL() << "expected InvalidInput";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("outside the base region"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("map:"), std::string::npos) << e.what();
+    FAIL() << "expected CannotFit";
+  } catch (const CannotFit& e) {
+    EXPECT_NE(std::string(e.what()).find("does not fit"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("max_growths"), std::string::npos) << e.what();
   }
+}
+
+TEST(Fit, GrowthFollowsTheOverhangNotAFixedCount) {
+  // Radii of 20% of the thin-plate's extent from the references: growing by
+  // the overhang reaches a fitting region in one or two steps, where the
+  // least factor alone (1.2 per growth) would need at least eight.
+  const Mesh base = synth::plane({.size_x = 4, .size_y = 4, .nx = 81, .ny = 81});
+  const Mesh patch = flat_patch(16, 1.0, 0.0, 0.0, 0.01);
+  FitOptions o;
+  o.footprint_region = false;
+  o.geodesic_margin = -0.8;
+  o.max_growths = 30;
+  // The patch's centre and its neighbour onto the base's centre and its.
+  const std::vector<Reference> refs = {{8 * 17 + 8, 40 * 81 + 40, -1, {}},
+                                       {8 * 17 + 9, 40 * 81 + 41, -1, {}}};
+  const auto r = fit_thin_plate(patch, base, refs, o);
+  EXPECT_TRUE(r.map.complete());
+  EXPECT_GE(r.region_growths, 1);
+  EXPECT_LE(r.region_growths, 2);
+}
+
+TEST(Fit, PatchLargerThanAnOpenBaseCannotFitAndTheSizeThatFitsDoes) {
+  // Base: the square [-0.5, 0.5]²; patch: a 2 × 2 square over it.
+  const Mesh base = synth::plane({.size_x = 1, .size_y = 1, .nx = 41, .ny = 41});
+  const Mesh big = flat_patch(20, 2.0, 0.0, 0.0, 0.01);
+  double fits = 0.0;
+  try {
+    fit_thin_plate(big, base);
+    FAIL() << "expected CannotFit";
+  } catch (const CannotFit& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("does not fit"), std::string::npos) << what;
+    EXPECT_NE(what.find("would fit"), std::string::npos) << what;
+    fits = e.largest_size();
+  }
+  // The estimate is below the patch's size and at most the largest square
+  // that fits (side 1, diagonal √2); a patch of that size does fit.
+  const double diag = bounding_box_diagonal(big);
+  EXPECT_GT(fits, 0.25 * diag);
+  EXPECT_LT(fits, std::sqrt(2.0) + 1e-9);
+  const double side = 0.98 * fits / std::sqrt(2.0);
+  const auto r = fit_thin_plate(flat_patch(20, side, 0.0, 0.0, 0.01), base);
+  EXPECT_TRUE(r.map.complete());
+  // With project_outside the big patch's few outside vertices may snap onto
+  // the rim instead; a 2 × 2 patch has far more than 1% outside.
+  FitOptions snap;
+  snap.project_outside = 0.01;
+  EXPECT_THROW(fit_thin_plate(big, base, {}, snap), CannotFit);
+  const Mesh slightly = flat_patch(40, 1.02, 0.0, 0.0, 0.01);
+  snap.project_outside = 0.2;
+  const auto s = fit_thin_plate(slightly, base, {}, snap);
+  EXPECT_GT(s.projected_outside, 0);
+  EXPECT_TRUE(s.map.complete());
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("snapped onto its rim"), std::string::npos);
+  // Snapped vertices lie on the base, inside its square.
+  EXPECT_LT(points(s.fitted).cwiseAbs().leftCols(2).maxCoeff(), 0.5 + 1e-9);
+  EXPECT_LT(points(s.fitted).col(2).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+namespace {
+
+// Torus of major radius R and tube radius r, nu × nv vertices, outward normals.
+Mesh torus(double R, double r, int nu, int nv) {
+  MatX3 V(nu * nv, 3);
+  MatX3i F(2 * nu * nv, 3);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
+      V.row(i * nv + j) << (R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u),
+          r * std::sin(v);
+      const int a = i * nv + j, b = ((i + 1) % nu) * nv + j, c = ((i + 1) % nu) * nv + (j + 1) % nv,
+                d = i * nv + (j + 1) % nv;
+      F.row(2 * a) << a, b, c;
+      F.row(2 * a + 1) << a, c, d;
+    }
+  return make_mesh(V, F);
+}
+
+}  // namespace
+
+TEST(Fit, OnABaseWithAHandleTheRegionStaysADisk) {
+  const Mesh base = torus(1.0, 0.35, 96, 32);
+  // A small patch on the outer equator fits in a disk.
+  Mesh small = flat_patch(16, 0.5, 0.0, 0.0, 0.0);
+  test::place(small, Eigen::Vector3d(1.35, 0, 0), Eigen::Vector3d(1, 0, 0),
+              Eigen::Vector3d(0, 1, 0), 0.01);
+  const auto r = fit_thin_plate(small, base);
+  EXPECT_TRUE(r.map.complete());
+  const auto v = validate(r.region.mesh);
+  EXPECT_EQ(v.boundary_loops, 1);
+  EXPECT_EQ(v.euler_characteristic, 1);
+  // One wider than the tube's circumference (2π · 0.35 ≈ 2.2) wraps around
+  // it: no disk holds it, and the error says so instead of "not a disk".
+  Mesh wide = flat_patch(40, 3.0, 0.0, 0.0, 0.0);
+  test::place(wide, Eigen::Vector3d(1.35, 0, 0), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, 1),
+              0.01);
+  try {
+    fit_thin_plate(wide, base);
+    FAIL() << "expected CannotFit";
+  } catch (const CannotFit& e) {
+    EXPECT_NE(std::string(e.what()).find("does not fit"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Fit, CoarseBaseFitsWithoutCoincidentReferences) {
+  // A fine patch (900 vertices) over a 42-vertex sphere of radius 1: the
+  // paper's closest vertex pairs all land on the vertex under the patch and
+  // leave the rotation undetermined; surface references do not.
+  const Mesh base = test::icosphere(1);
+  Mesh patch = flat_patch(30, 0.3, 0.0, 0.0, 0.0);
+  const Eigen::Vector3d top = points(base).row(0).transpose();  // a base vertex
+  test::place(patch, top, top.normalized(), Eigen::Vector3d(1, 0, 0), 0.01);
+  FitOptions paper;
+  paper.auto_references.strategy = ReferenceStrategy::closest;
+  EXPECT_THROW(fit_thin_plate(patch, base, {}, paper), SolverError);
+  const auto r = fit_thin_plate(patch, base);
+  EXPECT_TRUE(r.map.complete());
+  EXPECT_GT(r.reference_spread.rms, 0.1 * 0.3);
+  EXPECT_GT(r.reference_spread.aspect, 0.5);
 }
 
 TEST(Fit, ErrorsNameTheirStage) {

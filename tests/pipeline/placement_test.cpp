@@ -4,16 +4,26 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cmath>
 #include <set>
 #include <fstream>
 
 #include "io/references.h"
 #include "libblend/core/errors.h"
+#include "libblend/pipeline/align.h"
 #include "tests/test_support.h"
 
 using namespace blend;
 
 namespace {
+// Spread (rms, aspect) of the references' patch vertices in the xy plane.
+solvers::ReferenceSpread xy_spread(const std::vector<Reference>& refs, const Mesh& patch) {
+  solvers::MatX2 a(static_cast<Eigen::Index>(refs.size()), 2);
+  for (size_t i = 0; i < refs.size(); ++i)
+    a.row(static_cast<Eigen::Index>(i)) = points(patch).row(refs[i].patch_vertex).leftCols(2);
+  return solvers::reference_spread(a);
+}
+
 Mesh shifted_grid(int n, double dz) {
   Mesh m = test::grid(n, n);
   points(m).col(2).array() += dz;
@@ -21,7 +31,7 @@ Mesh shifted_grid(int n, double dz) {
 }
 }  // namespace
 
-TEST(Placement, AutoReferencesAreTheClosestPairsWithDistinctPatchVertices) {
+TEST(Placement, ClosestStrategyGivesTheClosestPairsWithDistinctPatchVertices) {
   // Base: flat grid; patch: a smaller grid tilted so its x = 0 edge is closest.
   const Mesh base = test::grid(20, 20, 2.0, 2.0);
   Mesh patch = test::grid(10, 10, 1.0, 1.0);
@@ -29,7 +39,8 @@ TEST(Placement, AutoReferencesAreTheClosestPairsWithDistinctPatchVertices) {
   P.col(0).array() += 0.5;
   P.col(1).array() += 0.5;
   P.col(2) = (0.01 + 0.2 * (P.col(0).array() - 0.5)).matrix();
-  const auto refs = auto_references(patch, base, {.k = 11});
+  const auto refs =
+      auto_references(patch, base, {.k = 11, .strategy = ReferenceStrategy::closest});
   ASSERT_EQ(refs.size(), 11u);
   std::set<int> used;
   for (const auto& r : refs) {
@@ -41,6 +52,71 @@ TEST(Placement, AutoReferencesAreTheClosestPairsWithDistinctPatchVertices) {
     EXPECT_NEAR((bp - P.row(r.patch_vertex).transpose()).norm(), 0.01, 1e-12);
   }
   EXPECT_NO_THROW(check_references(refs, patch, base));
+}
+
+TEST(Placement, SpreadReferencesLieOnTheSurfaceAndSpanTheFootprint) {
+  // The same tilted patch: heights 0.01 + 0.2 (x − 0.5) over the plane z = 0.
+  const Mesh base = test::grid(20, 20, 2.0, 2.0);
+  Mesh patch = test::grid(10, 10, 1.0, 1.0);
+  auto P = points(patch);
+  P.col(0).array() += 0.5;
+  P.col(1).array() += 0.5;
+  P.col(2) = (0.01 + 0.2 * (P.col(0).array() - 0.5)).matrix();
+  const auto refs = auto_references(patch, base, {.k = 11, .band = 0.05});
+  ASSERT_EQ(refs.size(), 11u);
+  std::set<int> used;
+  const double band = 0.05 * std::sqrt(2.0);
+  double x_max = 0.0, y_min = 1e9, y_max = -1e9;
+  for (const auto& r : refs) {
+    EXPECT_TRUE(used.insert(r.patch_vertex).second);
+    ASSERT_GE(r.base_face, 0);  // a surface point
+    const Eigen::Vector3d p = P.row(r.patch_vertex).transpose();
+    const Eigen::Vector3d q = reference_point(base, r);
+    // Straight below its patch vertex, within the band of the closest (0.01).
+    EXPECT_NEAR((q - Eigen::Vector3d(p.x(), p.y(), 0.0)).norm(), 0.0, 1e-12);
+    EXPECT_LE(p.z(), 0.01 + band + 1e-12);
+    x_max = std::max(x_max, p.x());
+    y_min = std::min(y_min, p.y());
+    y_max = std::max(y_max, p.y());
+  }
+  EXPECT_NO_THROW(check_references(refs, patch, base));
+  // Farthest-point sampling reaches the corners of the band: the whole
+  // y range and the far x edge of the band (x − 0.5 ≤ band / 0.2).
+  EXPECT_NEAR(y_min, 0.5, 1e-12);
+  EXPECT_NEAR(y_max, 1.5, 1e-12);
+  EXPECT_GT(x_max, 0.5 + 0.8 * band / 0.2);
+  // A wider lever than the closest pairs (all on one line).
+  const auto line = auto_references(patch, base, {.k = 11, .strategy = ReferenceStrategy::closest});
+  EXPECT_GT(xy_spread(refs, patch).aspect, 0.3);
+  EXPECT_LT(xy_spread(line, patch).aspect, 1e-6);
+}
+
+TEST(Placement, CoarseBaseGetsDistinctSurfaceReferences) {
+  // A fine patch over one face of a 42-vertex sphere: every closest base
+  // vertex is the same one, the surface points are not.
+  const Mesh base = test::icosphere(1);
+  Mesh patch = test::grid(30, 30, 0.3, 0.3);
+  points(patch).col(0).array() -= 0.15;
+  points(patch).col(1).array() -= 0.15;
+  const Eigen::Vector3d top = points(base).row(0).transpose();  // a base vertex
+  test::place(patch, top, top.normalized(), Eigen::Vector3d(1, 0, 0), 0.01);
+  const auto line = auto_references(patch, base, {.strategy = ReferenceStrategy::closest});
+  std::set<int> vertices;
+  for (const auto& r : line) vertices.insert(r.base_vertex);
+  const auto refs = auto_references(patch, base);
+  // Near a vertex of a convex polytope a whole cone of points projects onto
+  // the vertex itself, so a few references may share it; most do not, and
+  // their base points spread over the footprint.
+  std::set<std::pair<double, double>> spots;
+  solvers::MatX2 targets(static_cast<Eigen::Index>(refs.size()), 2);
+  for (size_t i = 0; i < refs.size(); ++i) {
+    const Eigen::Vector3d q = reference_point(base, refs[i]);
+    spots.insert({std::round(q.x() * 1e9), std::round(q.y() * 1e9)});
+    targets.row(static_cast<Eigen::Index>(i)) = q.head<2>().transpose();
+  }
+  EXPECT_EQ(vertices.size(), 1u);
+  EXPECT_GE(spots.size(), refs.size() / 2);
+  EXPECT_GT(solvers::reference_spread(targets).rms, 0.02);
 }
 
 TEST(Placement, FarAwayPatchIsRefused) {

@@ -13,13 +13,13 @@ using namespace blend;
 
 namespace {
 
-struct Case {
+struct StagedCase {
   Mesh base;
   synth::Patch patch;
 };
 
-Case bumps_on_cylinder() {
-  Case c;
+StagedCase bumps_on_cylinder() {
+  StagedCase c;
   c.base = synth::cylinder({.radius = 1.0, .height = 3.0, .n_around = 96, .n_along = 48});
   synth::BumpOptions o;
   o.patch.resolution = 21;
@@ -40,7 +40,7 @@ bool same_points(const Mesh& a, const Mesh& b) {
 }  // namespace
 
 TEST(StagedTransfer, ReconstructOnAPreparationEqualsTheWholeTransferBitForBit) {
-  const Case c = bumps_on_cylinder();
+  const StagedCase c = bumps_on_cylinder();
   const PreparedTransfer p = prepare_transfer(c.patch.mesh, c.base);
   EXPECT_GT(p.seconds.prepare, 0.0);
   EXPECT_EQ(p.patch, &c.patch.mesh);
@@ -60,7 +60,7 @@ TEST(StagedTransfer, ReconstructOnAPreparationEqualsTheWholeTransferBitForBit) {
 }
 
 TEST(StagedTransfer, ReconstructChecksItsOptions) {
-  const Case c = bumps_on_cylinder();
+  const StagedCase c = bumps_on_cylinder();
   const PreparedTransfer p = prepare_transfer(c.patch.mesh, c.base);
   ReconstructOptions bad;
   bad.arap.max_iterations = -3;
@@ -81,7 +81,7 @@ TEST(StagedTransfer, ABackendRegisteredFromOutsideRunsEveryStage) {
   examples::register_counting_solver("test-counting-cholmod", "cholmod");
   examples::reset_counting_solver_calls("test-counting-cholmod");
   EXPECT_TRUE(solvers::linear_solver_info("test-counting-cholmod").direct);
-  const Case c = bumps_on_cylinder();
+  const StagedCase c = bumps_on_cylinder();
   TransferOptions counted, plain;
   counted.solver = "test-counting-cholmod";
   plain.solver = "cholmod";
@@ -99,7 +99,7 @@ TEST(StagedTransfer, ABackendRegisteredFromOutsideRunsEveryStage) {
 }
 
 TEST(StagedTransfer, MultigridBackendsRunTheWholePipeline) {
-  const Case c = bumps_on_cylinder();
+  const StagedCase c = bumps_on_cylinder();
   TransferOptions direct;
   direct.solver = "cholmod";
   const TransferResult ref = transfer(c.patch.mesh, c.base, {}, direct);
