@@ -40,18 +40,36 @@ Mesh cut_disk(const Mesh& source, int center, double radius) {
 }
 
 int relief_center(const Mesh& source, double radius, int candidates, unsigned seed) {
-  int best = -1;
-  double best_away = 2.0;
+  struct Candidate {
+    int vertex;
+    size_t size;
+    double away;
+  };
+  std::vector<Candidate> found;
   for (int v : sample_vertices(source, candidates, seed)) {
     try {
-      const double away = facing_away_share(cut_disk(source, v, radius));
-      if (away < best_away) {
-        best_away = away;
-        best = v;
-      }
+      const Mesh disk = cut_disk(source, v, radius);
+      found.push_back({v, disk.n_vertices(), facing_away_share(disk)});
     } catch (const TopologyError&) {
     }
   }
+  // The largest height field (a ball cut short by a boundary or lying on a
+  // small piece of the source, an eye or a tooth, is smaller); without
+  // one, the ball closest to being one.
+  constexpr double kHeightField = 0.01;
+  int best = -1;
+  const Candidate* pick = nullptr;
+  for (const auto& c : found) {
+    const bool field = c.away <= kHeightField;
+    if (!pick) {
+      pick = &c;
+      continue;
+    }
+    const bool pick_field = pick->away <= kHeightField;
+    if (field && (!pick_field || c.size > pick->size)) pick = &c;
+    if (!field && !pick_field && c.away < pick->away) pick = &c;
+  }
+  if (pick) best = pick->vertex;
   if (best < 0)
     throw TopologyError("relief centre: no candidate's ball of radius " + std::to_string(radius) +
                         " is a disk");

@@ -26,9 +26,10 @@ Mesh cut_disk(const Mesh& source, int center, double radius);
 
 /// A centre for cut_disk whose disk is a piece of relief rather than a limb:
 /// among `candidates` vertices drawn by area (sample_vertices, `seed`), the
-/// one whose disk of `radius` has the least area facing away from its mean
-/// normal (facing_away_share, libblend/pipeline/gates.h), i.e. the closest
-/// to a height field. Candidates whose ball is no disk are skipped; throws
+/// one whose disk of `radius` is the largest height field (at most 1% of its
+/// area facing away from its mean normal, facing_away_share in
+/// libblend/pipeline/gates.h); without one, the disk closest to being one.
+/// Candidates whose ball is no disk are skipped; throws
 /// TopologyError when none is one.
 int relief_center(const Mesh& source, double radius, int candidates = 32, unsigned seed = 1);
 

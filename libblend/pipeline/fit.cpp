@@ -201,9 +201,9 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     for (size_t i = 0; i < ro.seed_radius.size(); ++i) ro.seed_radius[i] = start.seed_radius[i] * scale;
     ro.rings = std::max(1, static_cast<int>(std::ceil(start.rings * scale)));
   };
-  const double reach = ro.method == RegionMethod::Rings
-                           ? std::max(1, start.rings) * mean_edge_length(base)
-                           : std::max(start.radius, 1e-12);
+  const double base_edge = mean_edge_length(base);
+  const double reach = ro.method == RegionMethod::Rings ? std::max(1, start.rings) * base_edge
+                                                        : std::max(start.radius, 1e-12);
   double scale = 1.0;
   double ceiling = std::numeric_limits<double>::infinity();  // smallest scale known not a disk
   std::string ceiling_reason;
@@ -335,7 +335,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     if (r.map.complete()) break;
     last = r;
     if (r.region.mesh.n_faces() == previous_faces) {
-      stop_growing("the region holds all of the base it can reach (an open base ends there)");
+      stop_growing("the region holds all of the base it can reach");
       break;
     }
     previous_faces = r.region.mesh.n_faces();
@@ -344,9 +344,11 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
                    ") were made");
       break;
     }
-    // Grow by what is missing: the overhang, as a UV (≈ surface) distance.
+    // Grow by what is missing: the overhang, as a UV (≈ surface) distance,
+    // and at least one base edge, so that every growth adds faces.
     const double overhang = uv_overhang(r.aligned_uv, r.map.outside, r.region_uv.uv);
-    double next = std::max(scale * options.grow_factor, scale + 1.25 * overhang / reach);
+    double next = std::max(scale * options.grow_factor,
+                           scale + (1.25 * overhang + base_edge) / reach);
     if (next >= ceiling) next = 0.5 * (scale + ceiling);
     if (next - scale < 0.02 * scale) {
       stop_growing(ceiling_reason.empty() ? "the region cannot grow further" : ceiling_reason);

@@ -7,18 +7,22 @@
 //
 // Automatic growth: when aligned thin-plate vertices fall outside the region's
 // UV map, the region grows by what is missing — its radii (or rings) by
-// 1.25 × the overhang, the largest UV distance of an outside vertex from the
-// region, and at least by grow_factor — and is flattened, aligned and mapped
-// again, until the patch fits, the region stops being a disk (it wraps around
-// a handle or a thin part, reaches a second boundary, or covers the closed
-// base) or max_growths growths were made. A starting region that is no disk
+// 1.25 × the overhang (the largest UV distance of an outside vertex from the
+// region) plus one mean base edge, and at least by grow_factor — and is
+// flattened, aligned and mapped again, until the patch fits, the region stops
+// being a disk (it wraps around a handle or a thin part, reaches a second
+// boundary, or covers the closed base), stops growing (it holds all the base
+// it can reach) or max_growths growths were made. Footprint seeds left out of
+// the region's piece (the far side of a thin part) are dropped; automatic
+// references there are dropped too (with a warning) while at least half and
+// at least 3 remain. A starting region that is no disk
 // is shrunk (radii × 0.75, at most 6 times) to the largest ball that is one.
 // FitResult::region_growths / region_shrinks say what it took. When the
 // patch still does not fit: with project_outside, up to that share of the
 // thin-plate's vertices snap onto the region's rim (a warning with their
 // count); otherwise CannotFit, which says why and estimates the largest
-// patch that would fit there (the region's inner radius around the
-// references over the aligned footprint's outer radius, × the patch size).
+// patch that would fit there (the region's inner radius around the aligned
+// footprint's centroid over the footprint's outer radius, × the patch size).
 //
 // Orientation: when the patch's normals face away from the base's at the
 // references (mean cosine < 0), the thin-plate's faces are reversed before

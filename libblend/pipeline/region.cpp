@@ -140,12 +140,28 @@ Region extract_region(const Mesh& base, const std::vector<int>& seeds,
     for (auto f : base.faces()) in[f.idx()] = label[f.idx()] == keep;
   }
 
+  // Only the base's connected piece holding the selection can hold its
+  // holes: other pieces (an eye, a tooth of a sculpt) are not enclosed by it.
+  std::vector<char> piece(base.n_faces(), 1);
+  {
+    int pieces = 0;
+    const auto all = face_components(base, piece, pieces);
+    int mine = -1;
+    for (auto f : base.faces())
+      if (in[f.idx()]) {
+        mine = all[f.idx()];
+        break;
+      }
+    for (auto f : base.faces()) piece[f.idx()] = all[f.idx()] == mine;
+  }
+
   Region region;
   for (int round = 0;; ++round) {
-    // Fill enclosed holes: complement components that do not reach the base
-    // boundary, except the outer one.
+    // Fill enclosed holes: complement components (within the selection's
+    // piece of the base) that do not reach the base boundary, except the
+    // outer one.
     std::vector<char> out(base.n_faces());
-    for (size_t f = 0; f < out.size(); ++f) out[f] = !in[f];
+    for (size_t f = 0; f < out.size(); ++f) out[f] = !in[f] && piece[f];
     int nc = 0;
     const auto cl = face_components(base, out, nc);
     if (nc == 0) {
