@@ -2,7 +2,10 @@
 
 #include <iostream>
 
+#include "io/mesh_io.h"
 #include "io/sha256.h"
+#include "libblend/repair/json.h"
+#include "libblend/repair/repair.h"
 #include "solvers/common/timer.h"
 #include "solvers/linear/linear_solver.h"
 
@@ -19,6 +22,30 @@ Globals& globals() {
 
 void log(const std::string& message) {
   if (!globals().quiet) std::cerr << message << "\n";
+}
+
+void enforce_gates(const std::vector<GateResult>& gates, bool strict, const std::string& what) {
+  if (!strict) return;
+  int failed = 0;
+  for (const auto& g : gates)
+    if (!g.passed) {
+      ++failed;
+      log("error: " + what + ": quality gate " + g.name + " failed: " + g.message);
+    }
+  if (failed > 0)
+    throw QualityRejected(what + ": " + std::to_string(failed) +
+                          " quality gates failed (--strict); no mesh written");
+}
+
+Mesh read_input(const std::string& path, const std::string& role, bool repair,
+                nlohmann::json* report) {
+  Mesh mesh = io::read_mesh(path);
+  if (!repair) return mesh;
+  RepairResult r = blend::repair(mesh);
+  if (r.report.changes.empty()) log("repair " + role + ": nothing to change");
+  for (const auto& line : r.report.changes) log("repair " + role + ": " + line);
+  if (report) (*report)[role] = r.report;
+  return std::move(r.mesh);
 }
 
 void StageTimer::time(const std::string& stage, const std::function<void()>& fn) {

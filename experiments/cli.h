@@ -7,9 +7,12 @@
 #include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "libblend/core/mesh.h"
+#include "libblend/pipeline/gates.h"
 
 namespace blend::cli {
 
@@ -24,6 +27,16 @@ enum ExitCode : int {
   kSolver = 6,        ///< blend::SolverError
   kQuality = 7,       ///< --strict: a quality gate failed (libblend/pipeline/gates.h)
 };
+
+/// --strict: a quality gate failed; main() exits with kQuality.
+class QualityRejected : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// With `strict`, logs every failed gate and throws QualityRejected when
+/// one failed (before the caller writes a mesh).
+void enforce_gates(const std::vector<GateResult>& gates, bool strict, const std::string& what);
 
 /// Global flags shared by every subcommand.
 struct Globals {
@@ -55,6 +68,13 @@ void add_repair(CLI::App& app, Run& run);     // experiments/cmd_repair.cpp
 /// Accepts any registered linear solver backend name (checked when the
 /// command line is parsed, so plug-ins registered in main() count).
 CLI::Validator linear_solver_check();
+
+/// Reads an input mesh. With `repair`, repairs it first (blend::repair with
+/// its defaults, libblend/repair/repair.h), logs every change as
+/// "repair ROLE: ..." and, when `report` is given, stores the repair report
+/// under report[ROLE].
+Mesh read_input(const std::string& path, const std::string& role, bool repair,
+                nlohmann::json* report = nullptr);
 
 /// Wall-clock seconds of named stages, in order.
 class StageTimer {

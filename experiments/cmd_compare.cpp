@@ -61,8 +61,8 @@ void add_compare(CLI::App& app, Run& run) {
           throw InvalidInput("--methods: " + e.reason());
         }
       }
-      const Mesh patch = io::read_mesh(o->patch);
-      const Mesh base = io::read_mesh(o->base);
+      const Mesh patch = read_input(o->patch, "patch", o->flags.repair());
+      const Mesh base = read_input(o->base, "base", o->flags.repair());
       std::vector<Reference> refs;
       if (!o->refs.empty()) refs = io::read_references(o->refs);
       auto j = manifest_header("compare");
@@ -74,6 +74,7 @@ void add_compare(CLI::App& app, Run& run) {
       log("blend compare: segment and fit once");
       const PreparedTransfer prepared = prepare_transfer(patch, base, refs, t);
       for (const auto& w : prepared.warnings) log("warning: " + w);
+      enforce_gates(prepared.gates, o->flags.strict(), "compare");
       j["prepare_seconds"] = prepared.seconds.prepare;
       nlohmann::json rows = nlohmann::json::array();
       std::ostringstream table;

@@ -155,6 +155,8 @@ void add_demo(CLI::App& app, Run& run) {
         log("  transfer " + name + " (" + std::to_string(p.n_vertices()) + " vertices, method " +
             topt.reconstruct.method + ")");
         const TransferResult tr = transfer(p, blade, {}, topt);
+        for (const auto& w : tr.warnings) log("    warning: " + w);
+        enforce_gates(tr.gates, o->flags.strict(), "demo " + name);
         const nlohmann::json report = transfer_report(tr);
         for (const char* st : {"segment", "thin_plate", "fit", "reconstruct"}) {
           timings_extra.push_back({{"stage", name + "/" + st}, {"seconds", report["seconds"][st]}});

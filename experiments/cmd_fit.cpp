@@ -36,8 +36,8 @@ void add_fit(CLI::App& app, Run& run) {
   cmd->callback([&run, o] {
     run = [o] {
       const FitOptions fo = resolve(o->flags.options()).fit;
-      const Mesh plate = io::read_mesh(o->patch);
-      const Mesh base = io::read_mesh(o->base);
+      const Mesh plate = read_input(o->patch, "patch", o->flags.repair());
+      const Mesh base = read_input(o->base, "base", o->flags.repair());
       std::vector<Reference> refs;
       if (!o->refs.empty()) refs = io::read_references(o->refs);
       log("fit: " + std::to_string(plate.n_vertices()) + " thin-plate vertices onto " +

@@ -21,7 +21,7 @@ namespace {
 
 struct SweepCliOptions {
   std::vector<std::string> bases, sources;
-  double cut_radius = 0.05;
+  double cut_radius = 0.08;
   std::string center = "relief";
   int positions = SweepOptions{}.positions;
   double size = SweepOptions{}.patch_size;
@@ -48,8 +48,9 @@ void add_sweep(CLI::App& app, Run& run) {
                   "geodesic radius of the cut disk, fraction of the source's diagonal")
       ->capture_default_str();
   cmd->add_option("--center", o->center,
-                  "centre of the cut disk: relief (the most height-field-like of 32 candidates), "
-                  "interior (farthest from the boundary) or a vertex index")
+                  "centre of the cut disk: relief (the largest height-field disk of 32 "
+                  "candidates), interior (farthest from the boundary), a vertex index, or whole "
+                  "(the source is the patch)")
       ->capture_default_str();
   cmd->add_option("--positions", o->positions, "positions per base")->capture_default_str();
   cmd->add_option("--size", o->size, "patch diagonal as a fraction of the base's diagonal")
@@ -73,12 +74,15 @@ void add_sweep(CLI::App& app, Run& run) {
       so.seed = o->seed;
       if (!(o->cut_radius > 0)) throw InvalidInput("--cut-radius must be positive");
       std::vector<NamedMesh> bases, patches;
-      for (const auto& b : o->bases) bases.push_back({stem(b), io::read_mesh(b)});
+      for (const auto& b : o->bases)
+        bases.push_back({stem(b), read_input(b, stem(b), o->flags.repair())});
       for (const auto& s : o->sources) {
-        const Mesh source = io::read_mesh(s);
+        const Mesh source = read_input(s, stem(s), o->flags.repair());
         const double radius = o->cut_radius * bounding_box_diagonal(source);
         int center = 0;
-        if (o->center == "relief") {
+        if (o->center == "whole") {
+          // The source is the patch already (a disk cut elsewhere).
+        } else if (o->center == "relief") {
           center = relief_center(source, radius, 32, o->seed);
         } else if (o->center == "interior") {
           center = interior_vertex(source);
@@ -88,13 +92,13 @@ void add_sweep(CLI::App& app, Run& run) {
             center = std::stoi(o->center, &used);
             if (used != o->center.size()) throw std::invalid_argument(o->center);
           } catch (const std::logic_error&) {
-            throw InvalidInput("--center expects relief, interior or a vertex index, got '" +
+            throw InvalidInput("--center expects relief, interior, whole or a vertex index, got '" +
                                o->center + "'");
           }
           if (center < 0 || center >= static_cast<int>(source.n_vertices()))
             throw InvalidInput("--center " + o->center + " is not a vertex of " + s);
         }
-        const Mesh disk = cut_disk(source, center, radius);
+        const Mesh disk = o->center == "whole" ? source : cut_disk(source, center, radius);
         log("sweep: " + stem(s) + ": a disk of " + std::to_string(disk.n_vertices()) +
             " vertices around vertex " + std::to_string(center));
         if (!o->disks_out.empty()) {
@@ -124,8 +128,8 @@ void add_sweep(CLI::App& app, Run& run) {
                     c.ok ? ("ok" + gates).c_str() : (c.error_type + ": " + c.message).c_str());
         auto& pb = per_base[c.base];
         pb.second += 1;
-        pb.first += c.ok;
-        if (c.ok) {
+        pb.first += o->flags.strict() ? c.clean() : c.ok;
+        if (o->flags.strict() ? c.clean() : c.ok) {
           stage[0] += c.seconds.segment;
           stage[1] += c.seconds.thin_plate;
           stage[2] += c.seconds.fit;
@@ -135,9 +139,11 @@ void add_sweep(CLI::App& app, Run& run) {
       }
       for (const auto& [name, n] : per_base)
         std::printf("%-18s %d/%d\n", name.c_str(), n.first, n.second);
-      const int ok = r.succeeded();
+      // --strict: a case whose quality gates failed counts as failed.
+      const int ok = o->flags.strict() ? r.clean() : r.succeeded();
       std::printf("success: %d/%zu (%.1f%%); every quality gate passed: %d/%zu\n", ok,
-                  r.cases.size(), 100.0 * r.success_rate(), r.clean(), r.cases.size());
+                  r.cases.size(), r.cases.empty() ? 0.0 : 100.0 * ok / r.cases.size(), r.clean(),
+                  r.cases.size());
       if (ok > 0)
         std::printf("mean seconds: segment %.3f, thin-plate %.3f, fit %.3f, reconstruct %.3f, "
                     "total %.3f\n",

@@ -146,9 +146,10 @@ void add_transfer(CLI::App& app, Run& run) {
       StageTimer timer;
       Mesh patch, base;
       std::vector<Reference> refs;
+      nlohmann::json repairs = nlohmann::json::object();
       timer.time("read", [&] {
-        patch = io::read_mesh(o->patch);
-        base = io::read_mesh(o->base);
+        patch = read_input(o->patch, "patch", o->flags.repair(), &repairs);
+        base = read_input(o->base, "base", o->flags.repair(), &repairs);
         if (!o->refs.empty()) refs = io::read_references(o->refs);
       });
       t.progress = [](const std::string& line) { log("  " + line); };
@@ -161,7 +162,7 @@ void add_transfer(CLI::App& app, Run& run) {
       const bool rejected = o->flags.strict() && r.gates_failed();
       if (rejected)
         for (const auto& g : r.gates)
-          if (!g.passed) log("error: quality gate " + g.name + " failed: " + g.message);
+          if (!g.passed) log("error: transfer: quality gate " + g.name + " failed: " + g.message);
       // Merge before writing anything, so that a failed merge writes nothing.
       MergeResult merged;
       if (merging && !rejected) {
@@ -196,6 +197,7 @@ void add_transfer(CLI::App& app, Run& run) {
         }
         j["outputs"] = outs;
         j["rejected"] = rejected;
+        if (o->flags.repair()) j["repairs"] = repairs;
         j.update(transfer_report(r));
         j["timings"] = timer.to_json();
         if (merging && !rejected) j["merge"] = merged;
@@ -211,7 +213,9 @@ void add_transfer(CLI::App& app, Run& run) {
         }
         io::write_json(o->report, j);
       }
-      return rejected ? kQuality : kOk;
+      if (rejected)
+        throw QualityRejected("transfer: quality gates failed (--strict); no mesh written");
+      return kOk;
     };
   });
 }

@@ -51,6 +51,9 @@ int main(int argc, char** argv) {
   }
   try {
     return run ? run() : kUsage;
+  } catch (const QualityRejected& e) {
+    std::cerr << "blend: " << e.what() << "\n";
+    return kQuality;
   } catch (const blend::InvalidOption& e) {
     const std::string flag = flag_for_option(e.option());
     std::cerr << "blend: invalid input: "

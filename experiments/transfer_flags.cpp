@@ -107,6 +107,9 @@ void TransferFlags::add_to(CLI::App* cmd, Scope scope) {
     flag_table()["solver"] = "--solver";
   }
   bind<int>(cmd, "--threads", "num_threads", "threads (0: hardware, at most 8)");
+  cmd->add_flag("--repair", *repair_,
+                "repair the input meshes first (blend repair's defaults; docs/repair.md), "
+                "logging every change");
   add_fit_flags(cmd);
   if (scope == Scope::fit) return;
   cmd->add_flag("--strict", *strict_,

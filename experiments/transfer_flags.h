@@ -36,6 +36,8 @@ class TransferFlags {
 
   /// --strict: a failed quality gate is an error (exit code 7), not a warning.
   bool strict() const { return *strict_; }
+  /// --repair: repair the input meshes after reading them (read_input).
+  bool repair() const { return *repair_; }
 
  private:
   struct Flag {
@@ -53,6 +55,7 @@ class TransferFlags {
   std::vector<Flag> flags_;
   std::shared_ptr<std::string> options_file_ = std::make_shared<std::string>();
   std::shared_ptr<bool> strict_ = std::make_shared<bool>(false);
+  std::shared_ptr<bool> repair_ = std::make_shared<bool>(false);
   std::shared_ptr<std::vector<std::string>> params_ = std::make_shared<std::vector<std::string>>();
 };
 

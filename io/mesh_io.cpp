@@ -111,12 +111,20 @@ class FaceAdder {
       }
       ++info_.polygons;
     }
-    // Fan triangulation (v0, vi, vi+1), as OpenMesh's TriMesh::add_face.
+    // Fan triangulation (v0, vi, vi+1), as OpenMesh's TriMesh::add_face,
+    // from v1 instead for a quad whose diagonal v0–v2 is already an edge of
+    // the mesh (the fan would put a third face on it and lose the quad).
+    std::size_t first = 0;
+    if (n == 4) {
+      const VH v0(static_cast<int>(idx[0])), v2(static_cast<int>(idx[2]));
+      if (mesh_.find_halfedge(v0, v2).is_valid() || mesh_.find_halfedge(v2, v0).is_valid())
+        first = 1;
+    }
     bool all = true;
     std::string reason;
     for (std::size_t i = 1; i + 1 < n; ++i) {
-      const VH a(static_cast<int>(idx[0])), b(static_cast<int>(idx[i])),
-          c(static_cast<int>(idx[i + 1]));
+      const VH a(static_cast<int>(idx[first])), b(static_cast<int>(idx[(first + i) % n])),
+          c(static_cast<int>(idx[(first + i + 1) % n]));
       if (!add_triangle(a, b, c, reason)) all = false;
     }
     if (!all) return skip(f, line, reason);

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "libblend/core/errors.h"
+#include "libblend/core/surface_tree.h"
 #include "libblend/pipeline/segment.h"
 #include "libblend/core/validate.h"
 
@@ -211,26 +212,33 @@ Point3 point_of(const Mesh& m, VH v) {
 
 }  // namespace
 
+// The closest-point queries are SurfaceTree's (libblend/core/surface_tree.h);
+// its errors are named after the mesh here.
 struct SurfaceLocator::Impl {
-  std::vector<Triangle> triangles;
-  Tree tree;
-  explicit Impl(std::vector<Triangle> t) : triangles(std::move(t)) {
-    tree.insert(triangles.begin(), triangles.end());
-    tree.accelerate_distance_queries();
+  SurfaceTree tree;
+  template <typename... Box>
+  static SurfaceTree make(const Mesh& mesh, const std::string& name, const Box&... box) {
+    if (mesh.n_faces() == 0)
+      throw InvalidInput("surface distance: the " + name + " mesh has no faces");
+    try {
+      return SurfaceTree(mesh, box...);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput("surface distance: the " + name + " mesh: " + e.what());
+    }
   }
 };
 
 SurfaceLocator::SurfaceLocator(const Mesh& mesh, const std::string& name)
-    : impl_(std::make_unique<Impl>(triangles_of(mesh, name))) {}
+    : impl_(std::make_unique<Impl>(Impl{Impl::make(mesh, name)})) {}
 SurfaceLocator::SurfaceLocator(const Mesh& mesh, const Eigen::Vector3d& lo,
                                const Eigen::Vector3d& hi, const std::string& name)
-    : impl_(std::make_unique<Impl>(triangles_of(mesh, name, &lo, &hi))) {}
+    : impl_(std::make_unique<Impl>(Impl{Impl::make(mesh, name, lo, hi)})) {}
 SurfaceLocator::~SurfaceLocator() = default;
 SurfaceLocator::SurfaceLocator(SurfaceLocator&&) noexcept = default;
 SurfaceLocator& SurfaceLocator::operator=(SurfaceLocator&&) noexcept = default;
 
 double SurfaceLocator::squared_distance(const Eigen::Vector3d& x) const {
-  return impl_->tree.squared_distance(Point3(x.x(), x.y(), x.z()));
+  return impl_->tree.squared_distance(x);
 }
 double SurfaceLocator::distance(const Eigen::Vector3d& x) const {
   return std::sqrt(squared_distance(x));

@@ -66,8 +66,8 @@ SurfaceDistance surface_distance(const Mesh& a, const Mesh& b);
 SurfaceDistance region_distance(const Mesh& mesh, const Mesh& patch);
 
 /// Point-to-surface distance queries against a mesh's non-degenerate
-/// triangles (a CGAL AABB tree, built once). With a box, only the triangles
-/// with a corner inside [lo, hi] are kept. Throws InvalidInput when the
+/// triangles (SurfaceTree: a CGAL AABB tree, built once). With a box, only
+/// the triangles whose bounding box meets [lo, hi] are kept. Throws InvalidInput when the
 /// mesh has non-finite points or no triangle is kept; `name` is the mesh's
 /// name in that message.
 class SurfaceLocator {

@@ -82,3 +82,32 @@ TEST(Sweep, RealMeshesAtTwentyPercentOfTheDiagonal) {
   EXPECT_GE(r.success_rate(), 0.95);
   RecordProperty("success_rate", std::to_string(r.success_rate()));
 }
+
+// A patch that is no height field — most of a closed organic mesh, open at
+// one spot, like a whole head open at the neck — is named as such: by the
+// height_field gate when the transfer runs through, or in the error of the
+// stage that fails.
+TEST(Sweep, APatchThatWrapsAroundIsNamedAsNoHeightField) {
+  const auto cheb = test::data_file("cheburashka.obj"), homer = test::data_file("homer.obj");
+  if (!cheb || !homer) GTEST_SKIP() << "shared data not found";
+  const Mesh source = io::read_mesh(*cheb);
+  const Mesh head = cut_disk(source, 0, 0.5 * bounding_box_diagonal(source));
+  EXPECT_GT(facing_away_share(head), 0.2);
+  const Mesh base = io::read_mesh(*homer);
+  const int v = sample_vertices(base, 1, 3)[0];
+  const Mesh placed = place_patch(head, points(base).row(v).transpose(),
+                                  vertex_normals(base).row(v).transpose(),
+                                  0.2 * bounding_box_diagonal(base), 0.02, 0.0);
+  try {
+    const TransferResult r = transfer(placed, base);
+    bool failed = false;
+    for (const auto& g : r.gates)
+      if (g.name == "height_field") failed = !g.passed;
+    EXPECT_TRUE(failed);
+    bool warned = false;
+    for (const auto& w : r.warnings) warned = warned || w.find("no height field") != std::string::npos;
+    EXPECT_TRUE(warned);
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no height field"), std::string::npos) << e.what();
+  }
+}

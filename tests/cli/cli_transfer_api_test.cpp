@@ -190,3 +190,30 @@ TEST_F(CliTransferApi, StrictTurnsAFailedGateIntoExitSevenAndWritesNoMesh) {
   const auto ok = run_blend("-q transfer" + inputs() + " --strict --out " + path("ok.ply"));
   EXPECT_EQ(ok.code, 0) << ok.output;
 }
+
+TEST_F(CliTransferApi, RepairFlagFixesAMessyInputBeforeTheTransfer) {
+  // The demo patch with an isolated vertex, as published scans often have.
+  blend::Mesh messy = blend::io::read_mesh(path("demo/patch.ply"));
+  messy.add_vertex(blend::Mesh::Point(5.0, 5.0, 5.0));
+  blend::io::write_mesh(messy, path("messy.obj"));
+  const std::string args =
+      "transfer --patch " + path("messy.obj") + " --base " + path("demo/base.ply");
+  const auto refused = run_blend(args + " --out " + path("messy-out.ply"));
+  EXPECT_EQ(refused.code, 3) << refused.output;
+  EXPECT_NE(refused.output.find("isolated"), std::string::npos) << refused.output;
+  const auto fixed = run_blend(args + " --repair --out " + path("fixed-out.ply") + " --report " +
+                               path("fixed.json"));
+  ASSERT_EQ(fixed.code, 0) << fixed.output;
+  EXPECT_NE(fixed.output.find("repair patch:"), std::string::npos) << fixed.output;
+  const json j = read(path("fixed.json"));
+  EXPECT_EQ(j["repairs"]["patch"]["isolated_vertices_removed"], 1) << j["repairs"].dump();
+  // The repaired patch is the demo patch: the same result as from it.
+  const auto clean = run_blend("-q transfer" + inputs() + " --out " + path("clean-out.ply"));
+  ASSERT_EQ(clean.code, 0) << clean.output;
+  EXPECT_EQ(blend::io::read_mesh(path("fixed-out.ply")).n_vertices(),
+            blend::io::read_mesh(path("clean-out.ply")).n_vertices());
+  // The same flag on blend fit.
+  const auto fit = run_blend("fit --patch " + path("messy.obj") + " --base " +
+                             path("demo/base.ply") + " --repair --out " + path("fit.ply"));
+  EXPECT_EQ(fit.code, 0) << fit.output;
+}

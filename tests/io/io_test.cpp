@@ -708,6 +708,21 @@ TEST(MeshIoFaces, QuadObjIsReportedOrRejected) {
   EXPECT_THROW(read_mesh(dir / "q.obj", strict), IoError);
 }
 
+TEST(MeshIoFaces, AQuadWhoseFanDiagonalIsTakenIsSplitAlongTheOther) {
+  TempDir dir;
+  // Triangles (0,2,4) and (2,0,5) share the edge 0–2; the quad (0,1,2,3)
+  // split along 0–2 would put a third face on it, so it is split along 1–3.
+  spit(dir / "d.obj",
+       "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 1 1 1\nv 0 0 1\n"
+       "f 1 3 5\nf 3 1 6\nf 1 2 3 4\n");
+  ReadInfo info;
+  const Mesh m = read_mesh(dir / "d.obj", {}, &info);
+  EXPECT_EQ(info.skipped_faces, 0u);
+  EXPECT_EQ(m.n_faces(), 4u);
+  EXPECT_EQ(face_list(m)[2], (std::array<int, 3>{1, 2, 3}));
+  EXPECT_EQ(face_list(m)[3], (std::array<int, 3>{1, 3, 0}));
+}
+
 TEST(MeshIoFaces, PentagonOffIsTriangulated) {
   TempDir dir;
   spit(dir / "p.off",

@@ -24,6 +24,17 @@ solvers::ReferenceSpread xy_spread(const std::vector<Reference>& refs, const Mes
   return solvers::reference_spread(a);
 }
 
+// A 1 × 1 grid over [0.5, 1.5]², tilted so that its x = 0.5 edge is the
+// closest to z = 0: heights 0.01 + 0.2 (x − 0.5).
+Mesh tilted_patch() {
+  Mesh patch = test::grid(10, 10, 1.0, 1.0);
+  auto P = points(patch);
+  P.col(0).array() += 0.5;
+  P.col(1).array() += 0.5;
+  P.col(2) = (0.01 + 0.2 * (P.col(0).array() - 0.5)).matrix();
+  return patch;
+}
+
 Mesh shifted_grid(int n, double dz) {
   Mesh m = test::grid(n, n);
   points(m).col(2).array() += dz;
@@ -34,11 +45,8 @@ Mesh shifted_grid(int n, double dz) {
 TEST(Placement, ClosestStrategyGivesTheClosestPairsWithDistinctPatchVertices) {
   // Base: flat grid; patch: a smaller grid tilted so its x = 0 edge is closest.
   const Mesh base = test::grid(20, 20, 2.0, 2.0);
-  Mesh patch = test::grid(10, 10, 1.0, 1.0);
-  auto P = points(patch);
-  P.col(0).array() += 0.5;
-  P.col(1).array() += 0.5;
-  P.col(2) = (0.01 + 0.2 * (P.col(0).array() - 0.5)).matrix();
+  const Mesh patch = tilted_patch();
+  const auto P = points(patch);
   const auto refs =
       auto_references(patch, base, {.k = 11, .strategy = ReferenceStrategy::closest});
   ASSERT_EQ(refs.size(), 11u);
@@ -57,11 +65,8 @@ TEST(Placement, ClosestStrategyGivesTheClosestPairsWithDistinctPatchVertices) {
 TEST(Placement, SpreadReferencesLieOnTheSurfaceAndSpanTheFootprint) {
   // The same tilted patch: heights 0.01 + 0.2 (x − 0.5) over the plane z = 0.
   const Mesh base = test::grid(20, 20, 2.0, 2.0);
-  Mesh patch = test::grid(10, 10, 1.0, 1.0);
-  auto P = points(patch);
-  P.col(0).array() += 0.5;
-  P.col(1).array() += 0.5;
-  P.col(2) = (0.01 + 0.2 * (P.col(0).array() - 0.5)).matrix();
+  const Mesh patch = tilted_patch();
+  const auto P = points(patch);
   const auto refs = auto_references(patch, base, {.k = 11, .band = 0.05});
   ASSERT_EQ(refs.size(), 11u);
   std::set<int> used;

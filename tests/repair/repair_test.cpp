@@ -508,17 +508,17 @@ TEST(RepairData, Ogre) {
 TEST(RepairData, BeastAsReadAndAsInTheFile) {
   const auto file = test::data_file("beast.obj");
   if (!file) GTEST_SKIP() << "beast.obj not found (../shared/data or $BLEND_DATA)";
-  // The reader fan-triangulates the quads (v0, vi, vi+1); two pairs of quads
-  // share their v0–v2 diagonal, so two of those triangles land on an edge
-  // that already has two faces and are skipped: two holes. What is left is
-  // a valid mesh with those two boundary loops, which repair() keeps open.
+  // Two pairs of quads share their v0–v2 diagonal; the reader splits those
+  // along v1–v3 instead (io/mesh_io.h), so no face is lost and the surface
+  // is closed. repair() finds nothing to change.
   io::ReadInfo info;
   const Mesh read = io::read_mesh(*file, {}, &info);
-  ASSERT_EQ(info.skipped_faces, 2u);
-  ASSERT_EQ(validate(read).boundary_loops, 2);
+  ASSERT_EQ(info.skipped_faces, 0u);
+  ASSERT_EQ(validate(read).boundary_loops, 0);
+  EXPECT_EQ(read.n_faces(), 64618u);
   const auto r_read = repair(read);
   expect_valid(r_read);
-  EXPECT_EQ(validate(r_read.mesh).boundary_loops, 2);
+  EXPECT_EQ(validate(r_read.mesh).boundary_loops, 0);
   EXPECT_EQ(r_read.report.faces_after, static_cast<int>(read.n_faces()));
   // The file's own faces as a soup: PMP::triangulate_faces picks diagonals
   // by geometry, and the surface is closed, genus 0, with every face.
