@@ -225,6 +225,8 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     } catch (const TopologyError& e) {
       is_disk = false;
       const std::string what = e.what();
+      // Radii smaller than the base's edges select no face: grow, that is
+      // no limit of the base (extract_region's message for this case).
       if (what.find("no base face") != std::string::npos) {
         r.seconds.region += t0.seconds();
         if (attempt >= options.max_growths) throw;

@@ -3,21 +3,16 @@
 #include <Eigen/SVD>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "libblend/core/geometry.h"
+#include "libblend/pipeline/option_check.h"
 #include "libblend/pipeline/transfer.h"
 
 namespace blend {
 
 namespace {
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v;
-  return s.str();
-}
+using detail::fmt;
 
 // Nearest-rank quantile of the finite values (0 when none).
 double finite_quantile(std::vector<double> v, double q) {
