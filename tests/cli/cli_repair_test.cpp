@@ -63,6 +63,18 @@ TEST_F(CliRepair, OgreRepairedPassesInfoStrict) {
   EXPECT_EQ(test::run_blend("info --strict " + path("split.ply")).code, 0);
 }
 
+TEST_F(CliRepair, BeastRepairedPassesInfoStrict) {
+  const auto beast = test::data_file("beast.obj");
+  if (!beast) GTEST_SKIP() << "beast.obj not found (../shared/data or $BLEND_DATA)";
+  const auto r = test::run_blend("repair " + *beast + " --out " + path("beast.obj") +
+                                 " --report " + path("beast.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(test::run_blend("info --strict " + path("beast.obj")).code, 0);
+  const auto j = read_json(path("beast.json"));
+  EXPECT_EQ(j["repair"]["valid"], true);
+  EXPECT_EQ(j["repair"]["faces_after"], 64618);
+}
+
 TEST_F(CliRepair, SmallMeshCountsAndKeepFlags) {
   write_messy_obj(path("messy.obj"));
   ASSERT_EQ(test::run_blend("info --strict " + path("messy.obj")).code, 3);
