@@ -28,6 +28,7 @@ struct SegmentCliOptions {
   bool no_fill = false;
   bool free_boundary = false;
   bool no_refine = false;
+  std::string split;
   std::string combine = "max", rotation = "face-min";
 };
 
@@ -61,6 +62,13 @@ void add_segment_options(CLI::App* cmd, SegmentCliOptions& o) {
                 "allow patch-boundary vertices to be features");
   cmd->add_flag("--free-boundary", o.free_boundary,
                 "let the boundary move in the smoothing step");
+  cmd->add_option("--split", o.split,
+                  "split: height (default: one height refinement), whole (features grown into "
+                  "their tails until the fill stays flat), paper (the score alone)")
+      ->check(CLI::IsMember({"whole", "height", "paper"}));
+  cmd->add_option("--capture-fraction", o.seg.capture_fraction,
+                  "split whole: keep vertices higher than this fraction of their region's peak")
+      ->capture_default_str();
   cmd->add_flag("--no-refine", o.no_refine,
                 "skip the height refinement (step 6): features are the thresholded score only");
   cmd->add_option("--refine-fraction", o.seg.refine_fraction,
@@ -89,7 +97,14 @@ SegmentOptions finish(const SegmentCliOptions& o) {
   s.fill_holes = !o.no_fill;
   s.force_boundary_smooth = !o.keep_boundary;
   s.fix_boundary = !o.free_boundary;
-  if (o.no_refine) s.refine = false;
+  if (o.no_refine) s.split = SplitMethod::paper;
+  if (!o.split.empty()) {
+    if (o.no_refine && o.split != "paper")
+      throw InvalidInput("--no-refine is --split paper; it contradicts --split " + o.split);
+    s.split = o.split == "paper" ? SplitMethod::paper
+              : o.split == "height" ? SplitMethod::height
+                                    : SplitMethod::whole;
+  }
   s.combine = o.combine == "mean" ? ScoreCombination::Mean : ScoreCombination::Max;
   s.rotation = o.rotation == "vertex" ? RotationMeasure::VertexNormals : RotationMeasure::FaceMin;
   return s;

@@ -117,6 +117,10 @@ void TransferFlags::add_to(CLI::App* cmd, Scope scope) {
                 "written");
   bind<double>(cmd, "--threshold", "segment.threshold", "segmentation threshold tau in [0, 1)");
   bind<int>(cmd, "--dilate", "segment.dilate", "rings of feature dilation");
+  bind<std::string>(cmd, "--split", "segment.split",
+                    "split: height (one height refinement), whole (features grown into their "
+                    "tails until the fill stays flat), paper (the score alone)")
+      ->check(CLI::IsMember({"whole", "height", "paper"}));
   bind<int>(cmd, "--max-iterations", "reconstruct.arap.max_iterations", "ARAP iterations at most");
   bind<double>(cmd, "--tolerance", "reconstruct.arap.tolerance",
                "ARAP relative energy change to stop");

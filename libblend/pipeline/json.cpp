@@ -145,6 +145,8 @@ void to_json(json& j, const AlignResult& a) {
 
 }  // namespace solvers
 
+BLEND_DEFINE_ENUM(SplitMethod, {SplitMethod::paper, "paper"}, {SplitMethod::height, "height"},
+                  {SplitMethod::whole, "whole"})
 BLEND_DEFINE_ENUM(ScoreCombination, {ScoreCombination::Max, "max"}, {ScoreCombination::Mean, "mean"})
 BLEND_DEFINE_ENUM(RotationMeasure, {RotationMeasure::FaceMin, "face-min"},
                   {RotationMeasure::VertexNormals, "vertex-normals"})
@@ -163,8 +165,8 @@ BLEND_DEFINE_ENUM(ArapInitialGuess, {ArapInitialGuess::Biharmonic, "biharmonic"}
                   {ArapInitialGuess::Fitted, "fitted"}, {ArapInitialGuess::Rest, "rest"})
 
 BLEND_DEFINE_OPTIONS(SegmentOptions, lambda, threshold, combine, rotation, percentile,
-                     min_scale_fraction, min_component_size, erode, dilate, refine, refine_fraction,
-                     refine_rings, refine_growth, wall_angle_deg, fill_holes, force_boundary_smooth,
+                     min_scale_fraction, min_component_size, erode, dilate, split, refine_fraction,
+                     capture_fraction, capture_rings, refine_rings, refine_growth, wall_angle_deg, fill_holes, force_boundary_smooth,
                      fix_boundary, require_disk, solver, smoothing_max_iterations, refine_solver)
 BLEND_DEFINE_OPTIONS(ThinPlateOptions, method, mass, solver, tolerance, multigrid_direct_size,
                      refinement_threshold, max_refinement_steps, max_residual)
@@ -208,6 +210,8 @@ void to_json(json& j, const SegmentDiagnostics& d) {
        {"refine_rings_max", d.refine_rings_max},
        {"refine_added", d.refine_added},
        {"refine_removed", d.refine_removed},
+       {"capture_passes", d.capture_passes},
+       {"capture_added", d.capture_added},
        {"refine_wall_feet", d.refine_wall_feet},
        {"refine_solve_residual", d.refine_solve_residual},
        {"mesh_components", d.mesh_components},

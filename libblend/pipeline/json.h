@@ -47,6 +47,7 @@ struct ReconstructResult;
 struct TransferOptions;
 struct TransferTimings;
 struct TransferResult;
+enum class SplitMethod;
 enum class ScoreCombination;
 enum class RotationMeasure;
 enum class ThinPlateMethod;
@@ -63,6 +64,7 @@ enum class ArapInitialGuess;
   void from_json(const nlohmann::json& j, Type& value)
 #define BLEND_JSON_RESULT(Type) void to_json(nlohmann::json& j, const Type& value)
 
+BLEND_JSON_OPTIONS(SplitMethod);
 BLEND_JSON_OPTIONS(ScoreCombination);
 BLEND_JSON_OPTIONS(RotationMeasure);
 BLEND_JSON_OPTIONS(ThinPlateMethod);

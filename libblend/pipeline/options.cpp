@@ -58,6 +58,8 @@ void check(const Check& c, const SegmentOptions& o) {
   c.at_least("erode", o.erode, 0);
   c.at_least("dilate", o.dilate, 0);
   c.range("refine_fraction", o.refine_fraction, 0.0, 1.0, true, true);
+  c.range("capture_fraction", o.capture_fraction, 0.0, 1.0, true, true);
+  c.at_least("capture_rings", o.capture_rings, 0);
   c.at_least("refine_rings", o.refine_rings, 1);
   c.range("refine_growth", o.refine_growth, 0.0, 10.0, false, false);
   c.range("wall_angle_deg", o.wall_angle_deg, 0.0, 90.0, true, false);

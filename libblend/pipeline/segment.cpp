@@ -49,6 +49,10 @@ void check_options(const SegmentOptions& o) {
   if (o.dilate < 0) bad_option("dilate = " + std::to_string(o.dilate) + " (must be >= 0)");
   if (!(o.refine_fraction > 0.0 && o.refine_fraction < 1.0))
     bad_option("refine_fraction = " + fmt(o.refine_fraction) + " (must be in (0, 1))");
+  if (!(o.capture_fraction > 0.0 && o.capture_fraction < 1.0))
+    bad_option("capture_fraction = " + fmt(o.capture_fraction) + " (must be in (0, 1))");
+  if (o.capture_rings < 0)
+    bad_option("capture_rings = " + std::to_string(o.capture_rings) + " (must be >= 0)");
   if (o.refine_rings < 1)
     bad_option("refine_rings = " + std::to_string(o.refine_rings) + " (must be >= 1)");
   if (!(o.refine_growth >= 0.0 && o.refine_growth <= 10.0))
@@ -88,6 +92,7 @@ std::vector<int> indices_of(const std::vector<std::uint8_t>& m, std::uint8_t val
 /// the region has no fixed vertex to anchor the plate.
 bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
                       const std::vector<std::uint8_t>& on_boundary, const SegmentOptions& o,
+                      double fraction, const std::vector<int>* limit,
                       std::vector<std::uint8_t>& mask, std::vector<double>& height,
                       SegmentDiagnostics& diag, std::vector<std::string>& warnings) {
   const int n = static_cast<int>(mask.size());
@@ -143,8 +148,26 @@ bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
   std::vector<std::uint8_t> out(static_cast<std::size_t>(n), 0);
   for (int v : free) {
     if (reach[static_cast<std::size_t>(v)] < 0) continue;
+    if (limit && (*limit)[static_cast<std::size_t>(v)] < 0) continue;
     const double pk = peak[static_cast<std::size_t>(rc.label[static_cast<std::size_t>(v)])];
-    out[static_cast<std::size_t>(v)] = pk > 0.0 && height[static_cast<std::size_t>(v)] > o.refine_fraction * pk;
+    out[static_cast<std::size_t>(v)] = pk > 0.0 && height[static_cast<std::size_t>(v)] > fraction * pk;
+  }
+  // A repeated pass (limit given) grows only down a decaying tail: a vertex
+  // new to the set needs a neighbour in the set standing higher off the
+  // plate. Where the height stops falling — the plate's own mismatch on a
+  // curved support, or noise — the growth stops.
+  if (limit) {
+    std::vector<std::uint8_t> grown = out;
+    for (int v : free) {
+      const auto sv = static_cast<std::size_t>(v);
+      if (!out[sv] || mask[sv]) continue;
+      bool falls = false;
+      for (auto w : patch.vv_range(VH(v)))
+        falls = falls || (mask[static_cast<std::size_t>(w.idx())] &&
+                          height[static_cast<std::size_t>(w.idx())] > height[sv]);
+      if (!falls) grown[sv] = 0;
+    }
+    out = std::move(grown);
   }
   // The foot of a wall: a face steeper than wall_angle_deg against the plate
   // that reaches a feature vertex brings its other region vertices in (the
@@ -405,13 +428,33 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
   }
   // 6. Height refinement against the thin-plate of the grown region.
   res.height.assign(static_cast<std::size_t>(n), 0.0);
-  if (options.refine) {
+  if (options.split != SplitMethod::paper) {
     const Timer t_refine;
     // The plate holds the boundary, so the refinement leaves it smooth.
     int boundary_features = 0;
     for (int v : boundary) boundary_features += mask[static_cast<std::size_t>(v)];
-    diag.refined = refine_by_height(patch, P, on_boundary, options, mask, res.height, diag,
-                                    res.warnings);
+    const bool whole = options.split == SplitMethod::whole;
+    const double fraction = whole ? options.capture_fraction : options.refine_fraction;
+    diag.refined = refine_by_height(patch, P, on_boundary, options, fraction, nullptr, mask,
+                                    res.height, diag, res.warnings);
+    if (diag.refined && whole && options.capture_rings > 0) {
+      // Each pass may add refine_rings rings; within capture_rings of the
+      // first pass's set.
+      const int first = count_set(mask);
+      const auto limit = ring_distance(patch, indices_of(mask, 1), options.capture_rings);
+      const int passes = (options.capture_rings + options.refine_rings - 1) / options.refine_rings;
+      for (int pass = 0; pass < passes; ++pass) {
+        const auto before = mask;
+        std::vector<double> h(static_cast<std::size_t>(n), 0.0);
+        if (!refine_by_height(patch, P, on_boundary, options, fraction, &limit, mask, h, diag,
+                              res.warnings))
+          break;
+        ++diag.capture_passes;
+        res.height = std::move(h);
+        if (mask == before) break;
+      }
+      diag.capture_added = count_set(mask) - first;
+    }
     if (diag.refined) diag.removed_boundary += boundary_features;
     if (diag.refined && options.min_component_size > 1) {
       const Components cc = connected_components(patch, mask);

@@ -66,6 +66,20 @@
 
 namespace blend {
 
+/// How the patch is split into features and the smooth part (step 6).
+enum class SplitMethod {
+  /// The paper's: the thresholded score alone (no height refinement).
+  paper,
+  /// One height refinement at refine_fraction of each region's peak.
+  height,
+  /// The height refinement repeated at capture_fraction, each pass growing
+  /// the features into the tails that still stand off the fill, until no
+  /// vertex is added (at most capture_rings rings beyond the first pass):
+  /// the whole of a long-tailed feature goes into the detail, and the
+  /// thin-plate does not rise under it (docs/segmentation.md).
+  whole,
+};
+
 /// How F̂_d and F̂_r combine into R.
 enum class ScoreCombination {
   Max,   ///< R = max(F̂_d, F̂_r)
@@ -98,13 +112,22 @@ struct SegmentOptions {
   /// Rings of dilation after erosion (≥ 0). Raise it to give the thin-plate
   /// more room around each feature.
   int dilate = 0;
-  /// Height refinement (step 6): replace the feature set by the vertices
-  /// that stand off the thin-plate of the grown feature region by more than
-  /// refine_fraction of that region's peak.
-  bool refine = true;
-  /// Fraction (in (0, 1)) of a region's peak height above which a vertex is
-  /// a feature.
+  /// Step 6: the split (SplitMethod). height and whole replace the feature
+  /// set by the vertices that stand off the thin-plate of the grown feature
+  /// region by more than a fraction of that region's peak.
+  SplitMethod split = SplitMethod::height;
+  /// height: the fraction (in (0, 1)) of a region's peak height above which
+  /// a vertex is a feature.
   double refine_fraction = 0.02;
+  /// whole: the fraction (in (0, 1)) of the peak, for every pass. The
+  /// thin-plate rises under a feature by a few times the tail height left
+  /// at its border (the fill continues the tail's slope): with 0.0015 it
+  /// stays within 1% of the height of Gaussian bumps (docs/segmentation.md).
+  double capture_fraction = 0.0015;
+  /// whole: the most rings (≥ 0) the repeated passes add beyond the first
+  /// one, so that noise on a scanned patch cannot spread the features over
+  /// all of it.
+  int capture_rings = 12;
   /// Minimum rings (≥ 1) by which each feature component is grown into the
   /// plate's free region.
   int refine_rings = 3;
@@ -161,7 +184,9 @@ struct SegmentDiagnostics {
   int added_dilation = 0;    ///< vertices added by dilation
   int added_fill = 0;        ///< vertices added by filling enclosed islands
   int removed_boundary = 0;  ///< boundary vertices forced smooth
-  bool refined = false;      ///< the height refinement ran (refine and a plate could be built)
+  bool refined = false;      ///< the height refinement ran (split height or whole, and a plate could be built)
+  int capture_passes = 0;    ///< whole: refinement passes after the first
+  int capture_added = 0;     ///< whole: vertices those passes added (net)
   int refine_region = 0;     ///< free vertices of the refinement's thin-plate
   int refine_rings_max = 0;  ///< largest growth (rings) of a component
   int refine_added = 0;      ///< vertices the refinement added

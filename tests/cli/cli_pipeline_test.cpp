@@ -69,9 +69,9 @@ TEST_F(CliPipeline, SegmentRefinementCanBeSwitchedOffAndIsChecked) {
                              " --out " + path("seg-off.ply") + " --report " + path("seg-off.json"));
   ASSERT_EQ(off.code, 0) << off.output;
   const auto jon = read(path("seg-on.json")), joff = read(path("seg-off.json"));
-  EXPECT_TRUE(jon["options"]["refine"].get<bool>());
+  EXPECT_EQ(jon["options"]["split"], "height");
   EXPECT_TRUE(jon["segmentation"]["refined"].get<bool>());
-  EXPECT_FALSE(joff["options"]["refine"].get<bool>());
+  EXPECT_EQ(joff["options"]["split"], "paper");
   EXPECT_FALSE(joff["segmentation"]["refined"].get<bool>());
   EXPECT_EQ(joff["segmentation"]["refine_added"].get<int>(), 0);
   EXPECT_EQ(joff["segmentation"]["refine_removed"].get<int>(), 0);

@@ -151,7 +151,7 @@ TEST(SegmentRefinement, HeightIsTheDetailHeightOnAFlatSupport) {
 TEST(SegmentRefinement, OffKeepsTheScoreSetAndTheOldScratchAccuracy) {
   const auto p = make_patch(synth::FeatureKind::scratch, 129);
   SegmentOptions o;
-  o.refine = false;
+  o.split = SplitMethod::paper;
   const auto off = segment(p.mesh, o);
   const auto on = segment(p.mesh);
   EXPECT_FALSE(off.diagnostics.refined);
@@ -282,7 +282,7 @@ TEST(Segment, CleanupKnobs) {
   for (int v : base.feature) EXPECT_TRUE(grown.is_feature[static_cast<std::size_t>(v)]);
   // Erosion acts on the score set (the refinement then redraws the edge).
   o = {};
-  o.refine = false;
+  o.split = SplitMethod::paper;
   const auto narrow = segment(p.mesh, o);
   o.erode = 0;
   const auto wide = segment(p.mesh, o);

@@ -94,13 +94,40 @@ TEST(ThinPlate, FlatBumpAfterSegmentationIsNearlyPlanar) {
   EXPECT_LE(previous, 0.02 * o.amplitude);
 }
 
+// The whole split against the analytic support: five bumps whose height
+// equals their width parameter, tails reaching well into the flat part.
+TEST(ThinPlate, WholeSplitKeepsThePlateOnTheSupport) {
+  for (int resolution : {65, 129}) {
+    synth::BumpOptions o;
+    o.patch.resolution = resolution;
+    o.count = 5;
+    o.amplitude = 0.05;
+    o.sigma = 0.05;
+    const auto p = synth::bump_patch(o);
+    double rise[2] = {0, 0};
+    int k = 0;
+    for (auto split : {SplitMethod::height, SplitMethod::whole}) {
+      SegmentOptions so;
+      so.split = split;
+      const auto r = thin_plate(p.mesh, segment(p.mesh, so));
+      rise[k++] = r.positions.col(2).cwiseAbs().maxCoeff() / o.amplitude;
+    }
+    std::printf("[ thin-plate ] 5 bumps, %d²: plate rise / height: height split %.4f, whole %.4f\n",
+                resolution, rise[0], rise[1]);
+    EXPECT_GT(rise[0], 0.05);   // the tails left in the smooth set lift the plate
+    EXPECT_LT(rise[1], 0.01);   // captured: within 1% of the bump height
+  }
+}
+
 TEST(ThinPlate, CylinderBumpStaysOnTheCylinder) {
   synth::BumpOptions o;
   o.patch.support = synth::SupportKind::cylinder;
   o.patch.support_radius = 2.0;
   const auto p = synth::bump_patch(o);
   const double R = o.patch.support_radius;
-  const auto seg = segment(p.mesh);
+  SegmentOptions whole;
+  whole.split = SplitMethod::whole;
+  for (const auto& seg : {segment(p.mesh), segment(p.mesh, whole)})
   for (auto method : {ThinPlateMethod::Biharmonic, ThinPlateMethod::Split}) {
     ThinPlateOptions to;
     to.method = method;
@@ -120,7 +147,9 @@ TEST(ThinPlate, CylinderBumpStaysOnTheCylinder) {
 
 TEST(ThinPlate, SmoothVerticesDoNotMove) {
   const auto p = synth::cage_patch({});
-  const auto seg = segment(p.mesh);
+  SegmentOptions whole;
+  whole.split = SplitMethod::whole;
+  for (const auto& seg : {segment(p.mesh), segment(p.mesh, whole)})
   for (auto method : {ThinPlateMethod::Biharmonic, ThinPlateMethod::Split}) {
     ThinPlateOptions to;
     to.method = method;

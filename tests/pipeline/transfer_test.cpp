@@ -3,6 +3,8 @@
 #include "libblend/pipeline/transfer.h"
 
 #include <gtest/gtest.h>
+
+#include <tuple>
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -76,6 +78,51 @@ synth::Patch flat_bumps(int resolution, double amplitude = 0.06, double sigma = 
   }
 }
 
+
+// Largest tilt (degrees) and relative height error of the transferred bumps
+// of a patch placed on the cylinder x² + y² = R² (z along the axis): each
+// bump's apex is the centre's barycentric point on P′, its foot the same on
+// 𝒫′; at rest apex − foot is along the support normal.
+std::pair<double, double> bump_errors(const synth::Patch& p, const TransferResult& r, double R) {
+  const MatX3 Pp = points(r.blended);
+  const MatX3 Fp = points(r.fit.fitted);
+  const MatX3i F = faces(p.mesh);
+  double tmax = 0.0, hmax = 0.0;
+  for (const auto& f : p.features) {
+    // The rest face holding the bump centre, and its barycentric weights:
+    // apex = those weights on P′, base point = the same on 𝒫′ (the point of
+    // the fitted thin-plate under the centre). At rest apex − base is
+    // exactly along the support normal.
+    int face = -1;
+    Eigen::Vector3d w;
+    for (Eigen::Index t = 0; t < F.rows() && face < 0; ++t) {
+      const Eigen::Vector2d a = p.uv.row(F(t, 0)), b = p.uv.row(F(t, 1)), c = p.uv.row(F(t, 2));
+      const Eigen::Vector2d e0 = b - a, e1 = c - a, q = f.center - a;
+      const double den = e0.x() * e1.y() - e1.x() * e0.y();
+      const double l1 = (q.x() * e1.y() - e1.x() * q.y()) / den;
+      const double l2 = (e0.x() * q.y() - q.x() * e0.y()) / den;
+      if (l1 >= 0 && l2 >= 0 && l1 + l2 <= 1) face = static_cast<int>(t), w = {1 - l1 - l2, l1, l2};
+    }
+    if (face < 0) {
+      ADD_FAILURE() << "no face holds a bump centre";
+      continue;
+    }
+    Eigen::RowVector3d apex = Eigen::RowVector3d::Zero(), foot = Eigen::RowVector3d::Zero();
+    double h0 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      apex += w[k] * Pp.row(F(face, k));
+      foot += w[k] * Fp.row(F(face, k));
+      h0 += w[k] * p.height[static_cast<size_t>(F(face, k))];
+    }
+    const Eigen::Vector3d normal = Eigen::Vector3d(foot.x(), foot.y(), 0).normalized();
+    const Eigen::Vector3d axis = (apex - foot).transpose();
+    const double tilt = std::acos(std::clamp(axis.normalized().dot(normal), -1.0, 1.0)) * 180 / M_PI;
+    const double h = std::hypot(apex.x(), apex.y()) - R;
+    tmax = std::max(tmax, tilt);
+    hmax = std::max(hmax, std::abs(h - h0) / h0);
+  }
+  return {tmax, hmax};
+}
 
 struct BumpAxis {
   double tilt_deg = 0.0;       ///< angle(apex − base centroid, base normal)
@@ -153,40 +200,7 @@ TEST(Transfer, BumpAxesFollowTheCylinderNormalWithArap) {
     const TransferResult r = transfer(p.mesh, base, {}, o);
     ASSERT_EQ(r.segmentation.components.size(), 3u) << m;
     EXPECT_EQ(r.reconstruction.flipped_smooth_faces, 0) << m;
-    const MatX3 Pp = points(r.blended);
-    const MatX3 Fp = points(r.fit.fitted);
-    const MatX3i F = faces(p.mesh);
-    double tmax = 0.0, hmax = 0.0;
-    for (const auto& f : p.features) {
-      // The rest face holding the bump centre, and its barycentric weights:
-      // apex = those weights on P′, base point = the same on 𝒫′ (the point of
-      // the fitted thin-plate under the centre). At rest apex − base is
-      // exactly along the support normal.
-      int face = -1;
-      Eigen::Vector3d w;
-      for (Eigen::Index t = 0; t < F.rows() && face < 0; ++t) {
-        const Eigen::Vector2d a = p.uv.row(F(t, 0)), b = p.uv.row(F(t, 1)), c = p.uv.row(F(t, 2));
-        const Eigen::Vector2d e0 = b - a, e1 = c - a, q = f.center - a;
-        const double den = e0.x() * e1.y() - e1.x() * e0.y();
-        const double l1 = (q.x() * e1.y() - e1.x() * q.y()) / den;
-        const double l2 = (e0.x() * q.y() - q.x() * e0.y()) / den;
-        if (l1 >= 0 && l2 >= 0 && l1 + l2 <= 1) face = static_cast<int>(t), w = {1 - l1 - l2, l1, l2};
-      }
-      ASSERT_GE(face, 0);
-      Eigen::RowVector3d apex = Eigen::RowVector3d::Zero(), foot = Eigen::RowVector3d::Zero();
-      double h0 = 0.0;
-      for (int k = 0; k < 3; ++k) {
-        apex += w[k] * Pp.row(F(face, k));
-        foot += w[k] * Fp.row(F(face, k));
-        h0 += w[k] * p.height[static_cast<size_t>(F(face, k))];
-      }
-      const Eigen::Vector3d normal = Eigen::Vector3d(foot.x(), foot.y(), 0).normalized();
-      const Eigen::Vector3d axis = (apex - foot).transpose();
-      const double tilt = std::acos(std::clamp(axis.normalized().dot(normal), -1.0, 1.0)) * 180 / M_PI;
-      const double h = std::hypot(apex.x(), apex.y()) - R;
-      tmax = std::max(tmax, tilt);
-      hmax = std::max(hmax, std::abs(h - h0) / h0);
-    }
+    const auto [tmax, hmax] = bump_errors(p, r, R);
     max_tilt[m] = tmax;
     max_height_err[m] = hmax;
     RecordProperty("max_tilt_deg_" + m, std::to_string(tmax));
@@ -201,6 +215,37 @@ TEST(Transfer, BumpAxesFollowTheCylinderNormalWithArap) {
   EXPECT_LT(max_tilt["lattice"], 5.0);
   EXPECT_LT(max_tilt["lattice"], 0.5 * max_tilt["biharmonic"]);
   for (const auto& [m, e] : max_height_err) EXPECT_LT(e, 0.25) << m;
+}
+
+// Long-tailed bumps (height = width parameter, Gaussian tails into the flat
+// part) onto a plane: with the whole split the tallest bump keeps its
+// analytic height within 2%; the height split leaves its tail in the
+// thin-plate, which the reconstruction then holds flat, and loses more.
+TEST(Transfer, LongTailedBumpsKeepTheirHeightWithTheWholeSplit) {
+  const Mesh base = synth::plane({.size_x = 3, .size_y = 3, .nx = 121, .ny = 121});
+  for (int resolution : {49, 65}) {
+    synth::BumpOptions o;
+    o.patch.resolution = resolution;
+    o.patch.size = 1.0;
+    o.count = 5;
+    o.amplitude = 0.05;
+    o.sigma = 0.05;
+    const synth::Patch p = synth::bump_patch(o);
+    const double peak = *std::max_element(p.height.begin(), p.height.end());
+    double err[2] = {0, 0};
+    int k = 0;
+    for (auto split : {SplitMethod::height, SplitMethod::whole}) {
+      TransferOptions t;
+      t.segment.split = split;
+      const TransferResult r = transfer(p.mesh, base, {}, t);
+      err[k++] = std::abs(points(r.blended).col(2).maxCoeff() - peak) / peak;
+    }
+    std::printf("long-tailed bumps %d² onto a plane: tallest bump's height error: height split "
+                "%.2f%%, whole %.2f%%\n", resolution, 100 * err[0], 100 * err[1]);
+    RecordProperty("height_error_whole_" + std::to_string(resolution), std::to_string(err[1]));
+    EXPECT_LT(err[1], 0.02);
+    EXPECT_GT(err[0], 2 * err[1]);
+  }
 }
 
 TEST(Transfer, ErrorsNameTheirStage) {
