@@ -11,6 +11,7 @@
 #include "libblend/core/geometry.h"
 #include "libblend/core/validate.h"
 #include "libblend/pipeline/gates.h"
+#include "libblend/repair/repair.h"
 #include "tests/test_support.h"
 
 using namespace blend;
@@ -56,25 +57,30 @@ TEST(Sweep, ReliefCentreCutsAHeightFieldDisk) {
   EXPECT_LT(facing_away_share(disk), 0.01);
 }
 
-// The sweep on real meshes: a relief disk cut out of the scanned-style
-// beast, at 20% of each base's diagonal, over closed organic bases and a
-// coarse 502-vertex one. Every transfer succeeds or fails with CannotFit.
+// The sweep on real meshes: relief disks cut out of the scanned-style beast
+// and of the ogre sculpt (repaired first, as it comes with defects), at 20%
+// of each base's diagonal, over closed organic bases and a coarse
+// 502-vertex one. Every transfer succeeds or fails with CannotFit.
 TEST(Sweep, RealMeshesAtTwentyPercentOfTheDiagonal) {
-  const auto beast = test::data_file("beast.obj");
+  const auto beast = test::data_file("beast.obj"), ogre = test::data_file("ogre.obj");
   const auto cheb = test::data_file("cheburashka.obj"), homer = test::data_file("homer.obj"),
              knight = test::data_file("decimated-knight.off");
-  if (!beast || !cheb || !homer || !knight) GTEST_SKIP() << "shared data not found";
-  const Mesh source = io::read_mesh(*beast);
-  const double radius = 0.08 * bounding_box_diagonal(source);
-  const Mesh disk = cut_disk(source, relief_center(source, radius, 32, 1), radius);
+  if (!beast || !ogre || !cheb || !homer || !knight) GTEST_SKIP() << "shared data not found";
+  auto relief_disk = [](const Mesh& source) {
+    const double radius = 0.08 * bounding_box_diagonal(source);
+    return cut_disk(source, relief_center(source, radius, 32, 1), radius);
+  };
+  const std::vector<NamedMesh> patches = {
+      {"beast", relief_disk(io::read_mesh(*beast))},
+      {"ogre", relief_disk(repair(io::read_mesh(*ogre)).mesh)}};
   const std::vector<NamedMesh> bases = {{"cheburashka", io::read_mesh(*cheb)},
                                         {"homer", io::read_mesh(*homer)},
                                         {"decimated-knight", io::read_mesh(*knight)}};
   SweepOptions o;
   o.positions = 8;
   o.patch_size = 0.2;
-  const SweepResult r = run_sweep(bases, {{"beast", disk}}, o);
-  ASSERT_EQ(r.cases.size(), 24u);
+  const SweepResult r = run_sweep(bases, patches, o);
+  ASSERT_EQ(r.cases.size(), 48u);
   for (const auto& c : r.cases)
     if (!c.ok) {
       EXPECT_EQ(c.error_type, "CannotFit") << c.base << " " << c.position << ": " << c.message;
