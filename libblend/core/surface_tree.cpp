@@ -26,15 +26,13 @@ using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
 }  // namespace
 
 struct SurfaceTree::Impl {
-  const Mesh* mesh = nullptr;
-  MatX3i F;
-  MatX3 X;
-  std::vector<Triangle> triangles;
-  std::vector<int> face;  // triangle → mesh face
+  std::vector<Triangle> triangles;  // corners in the face's vertex order
+  std::vector<int> face;            // triangle → mesh face
   Tree tree;
 
-  Impl(const Mesh& m, const Eigen::Vector3d* lo, const Eigen::Vector3d* hi)
-      : F(faces(m)), X(points(m)) {
+  Impl(const Mesh& m, const Eigen::Vector3d* lo, const Eigen::Vector3d* hi) {
+    const MatX3i F = faces(m);
+    const auto X = points(m);
     if (!X.allFinite()) throw InvalidInput("surface tree: non-finite vertex coordinates");
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
       Point3 p[3];
@@ -68,20 +66,16 @@ SurfaceTree& SurfaceTree::operator=(SurfaceTree&&) noexcept = default;
 SurfaceTree::Hit SurfaceTree::closest(const Eigen::Vector3d& q) const {
   const auto [p, it] = impl_->tree.closest_point_and_primitive(Point3(q.x(), q.y(), q.z()));
   const auto t = static_cast<size_t>(it - impl_->triangles.cbegin());
-  Hit h;
-  h.face = impl_->face[t];
-  const auto& F = impl_->F;
-  const auto& X = impl_->X;
-  // The weights from the exact closest point of that triangle (same point,
+  const Triangle& tri = impl_->triangles[t];
+  auto corner = [&](int k) {
+    const Point3& c = tri.vertex(k);
+    return Eigen::Vector3d(c.x(), c.y(), c.z());
+  };
+  // The weights from the closest point of that triangle (the same point,
   // in the face's own vertex order).
-  const auto tp = closest_point_on_triangle(q, X.row(F(h.face, 0)).transpose(),
-                                            X.row(F(h.face, 1)).transpose(),
-                                            X.row(F(h.face, 2)).transpose());
-  h.bary = tp.bary;
-  h.point = tp.point;
-  h.squared_distance = (tp.point - q).squaredNorm();
+  const auto tp = closest_point_on_triangle(q, corner(0), corner(1), corner(2));
   (void)p;
-  return h;
+  return {impl_->face[t], tp.bary, tp.point, (tp.point - q).squaredNorm()};
 }
 
 double SurfaceTree::squared_distance(const Eigen::Vector3d& q) const {

@@ -207,9 +207,10 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   double scale = 1.0;
   double ceiling = std::numeric_limits<double>::infinity();  // smallest scale known not a disk
   std::string ceiling_reason;
-  bool have_fit = false;  // r.region / region_uv / alignment / map hold a mapped disk
+  // r.region, region_uv, alignment and map always describe the last region
+  // that was mapped: a new region replaces them only once it is mapped.
+  bool have_fit = false;
   size_t previous_faces = 0;  // faces of the last mapped region
-  FitResult last;         // the last mapped disk
   auto stop_growing = [&](const std::string& why) {
     ceiling = scale;
     ceiling_reason = why;
@@ -220,8 +221,9 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     t0.restart();
     set_scale(scale);
     bool is_disk = true;
+    Region region;
     try {
-      r.region = in_stage("region", [&] { return extract_region(base, region_seeds, ro); });
+      region = in_stage("region", [&] { return extract_region(base, region_seeds, ro); });
     } catch (const TopologyError& e) {
       is_disk = false;
       const std::string what = e.what();
@@ -247,15 +249,13 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
       scale *= 0.75;
       continue;
     }
-    r.region_radius = ro.radius;
-    r.region_rings = ro.rings;
     // Seeds left out of the kept piece. Footprint seeds of a part the ball
     // wrapped around (the far side of a thin part) are simply dropped; a
     // reference left out is dropped too when the references were automatic
     // and enough remain, else the region grows to join it.
     {
       std::vector<char> in_region(base.n_vertices(), 0);
-      for (int v : r.region.base_vertex) in_region[static_cast<size_t>(v)] = 1;
+      for (int v : region.base_vertex) in_region[static_cast<size_t>(v)] = 1;
       std::vector<Reference> kept;
       for (const auto& ref : refs) {
         bool inside = true;
@@ -269,8 +269,8 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
                              "others within the region were dropped");
         refs = std::move(kept);
         r.references = refs;
-        r.reference_spread = solvers::reference_spread(reference_uv(refs, r.patch_uv.uv));
         src = reference_uv(refs, r.patch_uv.uv);
+        r.reference_spread = solvers::reference_spread(src);
       } else if (dropped > 0) {
         if (attempt >= options.max_growths || scale * options.grow_factor >= ceiling)
           throw CannotFit("region: " + std::to_string(dropped) +
@@ -283,6 +283,10 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
         continue;
       }
     }
+
+    r.region = std::move(region);
+    r.region_radius = ro.radius;
+    r.region_rings = ro.rings;
 
     // 5b. Flatten the region.
     t0.restart();
@@ -335,7 +339,6 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     r.seconds.map += t0.seconds();
     have_fit = true;
     if (r.map.complete()) break;
-    last = r;
     if (r.region.mesh.n_faces() == previous_faces) {
       stop_growing("the region holds all of the base it can reach");
       break;
@@ -360,15 +363,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
     scale = next;
   }
   if (!r.map.complete()) {
-    // The largest disk did not hold the patch: the last mapped one.
-    if (!last.map.complete() && last.region.mesh.n_vertices() > 0) {
-      const int growths = r.region_growths, shrinks = r.region_shrinks;
-      const auto sec = r.seconds;
-      r = std::move(last);
-      r.region_growths = growths;
-      r.region_shrinks = shrinks;
-      r.seconds = sec;
-    }
+    // The largest disk (the last one mapped) does not hold the patch.
     const int n_out = static_cast<int>(r.map.outside.size());
     const double n = static_cast<double>(plate.n_vertices());
     if (n_out <= static_cast<int>(std::floor(options.project_outside * n))) {

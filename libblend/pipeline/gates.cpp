@@ -27,8 +27,10 @@ struct Flattening {
 };
 
 // Per-triangle area distortion max(r, 1/r) and angle distortion σ1/σ2 of a
-// UV map, 95% quantiles over the triangles that are not flipped.
-Flattening flattening(const Mesh& mesh, const MatX2& uv) {
+// UV map, 95% quantiles over the triangles that are not flipped. `reversed`:
+// the map was made of the mesh with reversed faces (its UV areas are
+// positive against those).
+Flattening flattening(const Mesh& mesh, const MatX2& uv, bool reversed) {
   const MatX3i F = faces(mesh);
   const auto X = points(mesh);
   std::vector<double> area, angle;
@@ -38,7 +40,7 @@ Flattening flattening(const Mesh& mesh, const MatX2& uv) {
     const double a3 = 0.5 * e1.cross(e2).norm();
     const Eigen::Vector2d u1 = (uv.row(F(f, 1)) - uv.row(F(f, 0))).transpose(),
                           u2 = (uv.row(F(f, 2)) - uv.row(F(f, 0))).transpose();
-    const double auv = 0.5 * (u1.x() * u2.y() - u1.y() * u2.x());
+    const double auv = (reversed ? -0.5 : 0.5) * (u1.x() * u2.y() - u1.y() * u2.x());
     if (!(a3 > 0) || !(auv > 0)) continue;
     const double r = auv / a3;
     area.push_back(std::max(r, 1.0 / r));
@@ -72,7 +74,18 @@ double facing_away_share(const Mesh& mesh) {
   return away / total;
 }
 
-std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& p,
+GateResult height_field_gate(const Mesh& patch, const QualityGateOptions& o) {
+  const double away = facing_away_share(patch);
+  const bool passed = away <= o.max_facing_away;
+  return {"height_field", "patch", away, o.max_facing_away, passed,
+          fmt(100.0 * away) + "% of the patch's area faces away from its mean normal" +
+              (passed ? ""
+                      : ": the patch is no height field over its mean plane (it folds over or "
+                        "wraps around), so it cannot be flattened onto the base without "
+                        "distortion")};
+}
+
+std::vector<GateResult> stage_gates(const Mesh& patch, const PreparedTransfer& p,
                                     const QualityGateOptions& o) {
   std::vector<GateResult> g;
   if (!o.enabled) return g;
@@ -80,14 +93,6 @@ std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& p
                  double threshold, bool passed, const std::string& message) {
     g.push_back({name, stage, value, threshold, passed, message});
   };
-
-  const double away = facing_away_share(patch);
-  add("height_field", "patch", away, o.max_facing_away, away <= o.max_facing_away,
-      fmt(100.0 * away) + "% of the patch's area faces away from its mean normal" +
-          (away <= o.max_facing_away
-               ? ""
-               : ": the patch is no height field over its mean plane (it folds over or wraps "
-                 "around), so it cannot be flattened onto the base without distortion"));
 
   const double n = static_cast<double>(patch.n_vertices());
   const double share = n > 0 ? static_cast<double>(p.segmentation.feature.size()) / n : 0.0;
@@ -118,15 +123,16 @@ std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& p
   }
 
   const FitResult& fit = p.fit;
-  const Mesh plate = fit.patch_flipped ? reversed_faces(p.thin_plate.mesh) : p.thin_plate.mesh;
   const struct {
     const char* what;
     const Mesh* mesh;
     const ParameterizeResult* uv;
-  } flats[] = {{"patch", &plate, &fit.patch_uv}, {"base region", &fit.region.mesh, &fit.region_uv}};
+    bool reversed;
+  } flats[] = {{"patch", &p.thin_plate.mesh, &fit.patch_uv, fit.patch_flipped},
+               {"base region", &fit.region.mesh, &fit.region_uv, false}};
   for (const auto& f : flats) {
     const std::string who = std::string("the ") + f.what + "'s flattening";
-    const Flattening d = flattening(*f.mesh, f.uv->uv);
+    const Flattening d = flattening(*f.mesh, f.uv->uv, f.reversed);
     add("flatten_area", "fit", d.area_q95, o.max_area_distortion,
         d.area_q95 <= o.max_area_distortion,
         who + ": 95% of its triangles change area by at most a factor " + fmt(d.area_q95));
@@ -144,17 +150,17 @@ std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& p
 
   // Edge stretch of the fitted thin-plate against the thin-plate.
   {
-    const MatX3i F = faces(p.thin_plate.mesh);
-    const auto A = points(p.thin_plate.mesh);
+    const Mesh& plate = p.thin_plate.mesh;
+    const auto A = points(plate);
     const auto B = points(fit.fitted);
     std::vector<double> ratio;
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) {
-        const int a = F(f, k), b = F(f, (k + 1) % 3);
-        if (a > b) continue;  // interior edges once (boundary ones may be skipped)
-        const double l0 = (A.row(a) - A.row(b)).norm(), l1 = (B.row(a) - B.row(b)).norm();
-        if (l0 > 0 && l1 > 0) ratio.push_back(std::max(l1 / l0, l0 / l1));
-      }
+    ratio.reserve(plate.n_edges());
+    for (auto e : plate.edges()) {
+      const HH h = plate.halfedge_handle(e, 0);
+      const int a = plate.from_vertex_handle(h).idx(), b = plate.to_vertex_handle(h).idx();
+      const double l0 = (A.row(a) - A.row(b)).norm(), l1 = (B.row(a) - B.row(b)).norm();
+      if (l0 > 0 && l1 > 0) ratio.push_back(std::max(l1 / l0, l0 / l1));
+    }
     const double q = finite_quantile(ratio, 0.95);
     add("mapped_stretch", "fit", q, o.max_mapped_stretch, q <= o.max_mapped_stretch,
         "95% of the fitted thin-plate's edges change length by at most a factor " + fmt(q));

@@ -64,8 +64,13 @@ struct GateResult {
 /// surface).
 double facing_away_share(const Mesh& mesh);
 
-/// Every gate on a preparation (stages 1–7). Empty when disabled.
-std::vector<GateResult> check_gates(const Mesh& patch, const PreparedTransfer& prepared,
+/// The patch's gate (height_field), known before any stage runs.
+GateResult height_field_gate(const Mesh& patch, const QualityGateOptions& options);
+
+/// The gates of stages 2–7 (every gate but height_field) on a preparation.
+/// prepare_transfer() puts height_field_gate() and these, in this order,
+/// into PreparedTransfer::gates (nothing when options.enabled is false).
+std::vector<GateResult> stage_gates(const Mesh& patch, const PreparedTransfer& prepared,
                                     const QualityGateOptions& options);
 
 }  // namespace blend

@@ -63,7 +63,10 @@ std::vector<Reference> spread_surface_points(const Mesh& patch, const Mesh& base
   try {
     tree = std::make_unique<SurfaceTree>(base, lo, hi);
   } catch (const InvalidInput&) {
-    refuse_far(std::numeric_limits<double>::infinity(), size, options);
+    throw InvalidInput("the patch is more than " + std::to_string(options.max_distance) +
+                       " × its size (" + std::to_string(size) +
+                       ") away from the base: no base face lies that near; place it near the "
+                       "base or give references explicitly");
   }
   const auto n = static_cast<size_t>(P.rows());
   std::vector<SurfaceTree::Hit> hit(n);

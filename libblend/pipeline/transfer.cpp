@@ -1,6 +1,7 @@
 #include "libblend/pipeline/transfer.h"
 
 #include <chrono>
+#include <utility>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/validate.h"
@@ -10,24 +11,31 @@ namespace blend {
 
 namespace {
 
+// Runs fn; a library error it throws is thrown again with its message
+// passed through `edit`, keeping its type (CannotFit with its size).
+template <typename Fn, typename Edit>
+auto rewording(Fn&& fn, Edit&& edit) -> decltype(fn()) {
+  try {
+    return fn();
+  } catch (const CannotFit& e) {
+    throw CannotFit(edit(e.what()), e.largest_size());
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(edit(e.what()));
+  } catch (const TopologyError& e) {
+    throw TopologyError(edit(e.what()));
+  } catch (const SolverError& e) {
+    throw SolverError(edit(e.what()));
+  }
+}
 
 // Re-throws with the stage name in front (type kept), unless the message
 // already names a stage (the fit and reconstruct stages prefix their own).
 template <typename Fn>
 auto in_stage(const std::string& stage, Fn&& fn) -> decltype(fn()) {
-  auto prefixed = [&](const char* what) {
+  return rewording(std::forward<Fn>(fn), [&](const char* what) {
     const std::string w = what;
     return w.rfind(stage + ":", 0) == 0 ? w : stage + ": " + w;
-  };
-  try {
-    return fn();
-  } catch (const InvalidInput& e) {
-    throw InvalidInput(prefixed(e.what()));
-  } catch (const TopologyError& e) {
-    throw TopologyError(prefixed(e.what()));
-  } catch (const SolverError& e) {
-    throw SolverError(prefixed(e.what()));
-  }
+  });
 }
 
 // Stages 2–7 (segment, thin-plate, fit) into p (validated options, patch checked).
@@ -83,29 +91,19 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
   in_stage("patch", [&] { require_valid(validate(patch), "patch"); });
   p.seconds.validate = t0.seconds();
 
-  // A patch that is no height field is named in the warnings at once, and
-  // in any error of a later stage (it is the likely cause).
-  const double away = facing_away_share(patch);
-  std::string fold_note;
-  if (o.quality.enabled && away > o.quality.max_facing_away)
-    fold_note = "the patch is no height field over its mean plane (" +
-                std::to_string(100.0 * away) + "% of its area faces away from its mean normal)";
-  try {
-    prepare_stages(p, patch, base, std::move(references), say);
-  } catch (const CannotFit& e) {
-    if (fold_note.empty()) throw;
-    throw CannotFit(std::string(e.what()) + "; note: " + fold_note, e.largest_size());
-  } catch (const InvalidInput& e) {
-    if (fold_note.empty()) throw;
-    throw InvalidInput(std::string(e.what()) + "; note: " + fold_note);
-  } catch (const TopologyError& e) {
-    if (fold_note.empty()) throw;
-    throw TopologyError(std::string(e.what()) + "; note: " + fold_note);
-  } catch (const SolverError& e) {
-    if (fold_note.empty()) throw;
-    throw SolverError(std::string(e.what()) + "; note: " + fold_note);
+  // The patch's own gate first: a patch that is no height field is named
+  // in any error of a later stage too (it is the likely cause).
+  const GateResult height_field = height_field_gate(patch, o.quality);
+  const bool folded = o.quality.enabled && !height_field.passed;
+  rewording([&] { prepare_stages(p, patch, base, std::move(references), say); },
+            [&](const char* what) {
+              return folded ? std::string(what) + "; note: " + height_field.message
+                            : std::string(what);
+            });
+  if (o.quality.enabled) {
+    p.gates = {height_field};
+    for (auto& g : stage_gates(patch, p, o.quality)) p.gates.push_back(std::move(g));
   }
-  p.gates = check_gates(patch, p, o.quality);
   for (const auto& g : p.gates)
     if (!g.passed) p.warnings.push_back("quality: " + g.name + ": " + g.message);
   p.seconds.prepare = t_total.seconds();

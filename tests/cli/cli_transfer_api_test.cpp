@@ -217,3 +217,38 @@ TEST_F(CliTransferApi, RepairFlagFixesAMessyInputBeforeTheTransfer) {
                              path("demo/base.ply") + " --repair --out " + path("fit.ply"));
   EXPECT_EQ(fit.code, 0) << fit.output;
 }
+
+TEST_F(CliTransferApi, CompareAndDemoHonourStrict) {
+  std::ofstream(path("tight-cmp.json")) << R"({"quality": {"max_feature_share": 0.001}})";
+  const auto cmp = run_blend("compare" + inputs() + " --methods arap --options " +
+                             path("tight-cmp.json") + " --strict --json " + path("cmp-strict.json"));
+  EXPECT_EQ(cmp.code, 7) << cmp.output;
+  EXPECT_NE(cmp.output.find("quality gate feature_share failed"), std::string::npos) << cmp.output;
+  EXPECT_FALSE(fs::exists(path("cmp-strict.json")));
+  const auto demo = run_blend("demo --no-scratch --patch-resolution 25 --options " +
+                              path("tight-cmp.json") + " --strict --out " + path("demo-strict"));
+  EXPECT_EQ(demo.code, 7) << demo.output;
+  EXPECT_FALSE(fs::exists(path("demo-strict/blended-bump.ply")));
+}
+
+TEST_F(CliTransferApi, SweepReportsEveryCaseAndRefusesBadOptions) {
+  const std::string args = "sweep --base " + path("demo/base.ply") + " --source " +
+                           path("demo/patch.ply");
+  const auto r = run_blend(args + " --center whole --positions 3 --size 0.1 --report " +
+                           path("sweep.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json j = read(path("sweep.json"));
+  ASSERT_EQ(j["cases"].size(), 3u);
+  int ok = 0;
+  for (const auto& c : j["cases"]) {
+    ok += c["ok"].get<bool>() ? 1 : 0;
+    EXPECT_EQ(c["ok"].get<bool>(), c["error_type"].get<std::string>().empty()) << c.dump();
+  }
+  EXPECT_DOUBLE_EQ(j["success_rate"].get<double>(), ok / 3.0);
+  EXPECT_NE(r.output.find("success: " + std::to_string(ok) + "/3"), std::string::npos) << r.output;
+  for (const std::string bad : {"--center nowhere", "--cut-radius 0", "--center 99999999"}) {
+    const auto e = run_blend(args + " " + bad);
+    EXPECT_EQ(e.code, 3) << bad << ": " << e.output;
+    EXPECT_NE(e.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << e.output;
+  }
+}

@@ -133,6 +133,13 @@ TEST(Placement, FarAwayPatchIsRefused) {
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("away from the base"), std::string::npos);
   }
+  // The paper's strategy refuses it too (its own check, on vertex pairs).
+  try {
+    auto_references(patch, base, {.strategy = ReferenceStrategy::closest});
+    FAIL() << "expected InvalidInput";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("away from the base"), std::string::npos);
+  }
   EXPECT_NO_THROW(auto_references(patch, base, {.max_distance = 20.0}));
   EXPECT_THROW(auto_references(patch, base, {.k = 1}), InvalidInput);
 }
