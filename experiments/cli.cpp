@@ -1,8 +1,11 @@
 #include "experiments/cli.h"
 
+#include "libblend/pipeline/segment.h"
+
 #include <iostream>
 
 #include "io/mesh_io.h"
+#include "libblend/core/errors.h"
 #include "io/sha256.h"
 #include "libblend/repair/json.h"
 #include "libblend/repair/repair.h"
@@ -60,6 +63,21 @@ double StageTimer::total() const {
   double t = 0.0;
   for (const auto& s : stages_) t += s["seconds"].get<double>();
   return t;
+}
+
+CLI::Option* add_split_option(CLI::App* cmd, std::string& split) {
+  return cmd
+      ->add_option("--split", split,
+                   "split: whole (default: features grown into their tails until the fill stays "
+                   "flat), height (one height refinement), paper (the score alone)")
+      ->check(CLI::IsMember({"whole", "height", "paper"}));
+}
+
+SplitMethod split_method(const std::string& split) {
+  if (split == "paper") return SplitMethod::paper;
+  if (split == "height") return SplitMethod::height;
+  if (split == "whole") return SplitMethod::whole;
+  throw InvalidInput("unknown split '" + split + "' (known: whole, height, paper)");
 }
 
 CLI::Validator linear_solver_check() {

@@ -14,6 +14,10 @@
 #include "libblend/core/mesh.h"
 #include "libblend/pipeline/gates.h"
 
+namespace blend {
+enum class SplitMethod;
+}  // namespace blend
+
 namespace blend::cli {
 
 /// Exit codes of the blend program (documented in docs/cli.md).
@@ -68,6 +72,11 @@ void add_repair(CLI::App& app, Run& run);     // experiments/cmd_repair.cpp
 /// Accepts any registered linear solver backend name (checked when the
 /// command line is parsed, so plug-ins registered in main() count).
 CLI::Validator linear_solver_check();
+
+/// The --split flag (paper, height, whole) into `split`; the empty string
+/// keeps the library's default. split_method() translates it.
+CLI::Option* add_split_option(CLI::App* cmd, std::string& split);
+SplitMethod split_method(const std::string& split);
 
 /// Reads an input mesh. With `repair`, repairs it first (blend::repair with
 /// its defaults, libblend/repair/repair.h), logs every change as

@@ -20,6 +20,7 @@
 #include "libblend/maps/displacement.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/pipeline/json.h"
 #include "libblend/pipeline/segment.h"
 #include "libblend/pipeline/thinplate.h"
 
@@ -29,13 +30,14 @@ namespace {
 
 struct ExportCliOptions {
   std::string patch, thinplate, out, report;
-  int resolution = 256;
+  int resolution = 0;
   int padding = 2;
   int anchor = -1;
   std::string mask = "feature";
   std::vector<double> reference{1.0, 0.0, 0.0};
   double threshold = SegmentOptions{}.threshold;
   int dilate = SegmentOptions{}.dilate;
+  std::string split;
 };
 
 struct ApplyCliOptions {
@@ -92,6 +94,7 @@ int run_export(const ExportCliOptions& o) {
     SegmentOptions so;
     so.threshold = o.threshold;
     so.dilate = o.dilate;
+    if (!o.split.empty()) so.split = split_method(o.split);
     SegmentResult seg;
     timer.time("segment", [&] { seg = segment(patch, so); });
     log_warnings(seg.warnings);
@@ -101,7 +104,8 @@ int run_export(const ExportCliOptions& o) {
     thin = tp.mesh;
     if (o.mask == "feature") mask = seg.is_feature;
     thin_source = "thin-plate computed (segment threshold " + std::to_string(o.threshold) +
-                  ", dilate " + std::to_string(o.dilate) + ", biharmonic fill)";
+                  ", dilate " + std::to_string(o.dilate) + ", split " +
+                  nlohmann::json(so.split).get<std::string>() + ", biharmonic fill)";
     seg_json = {{"feature_vertices", seg.feature.size()},
                 {"components", seg.components.size()},
                 {"thinplate_relative_residual", tp.diagnostics.relative_residual}};
@@ -138,9 +142,12 @@ int run_export(const ExportCliOptions& o) {
                                       : nlohmann::json{file_entry(o.patch), file_entry(o.thinplate)};
     j["options"] = {{"resolution", o.resolution}, {"padding", o.padding}, {"anchor", o.anchor},
                     {"mask", o.mask},             {"reference", o.reference},
-                    {"threshold", o.threshold},   {"dilate", o.dilate}};
+                    {"threshold", o.threshold},   {"dilate", o.dilate},
+                    {"split", o.split.empty() ? nlohmann::json(SegmentOptions{}.split)
+                                              : nlohmann::json(o.split)}};
     j["map"] = map_json(r.map);
     j["export"] = {{"anchor", r.anchor},
+                   {"resolution", r.resolution},
                    {"covered_texels", r.covered_texels},
                    {"masked_texels", r.masked_texels},
                    {"max_displacement", r.max_displacement},
@@ -235,7 +242,8 @@ void add_displacement(CLI::App& app, Run& run) {
                     "its thin-plate (same connectivity); default: segment + biharmonic fill");
     cmd->add_option("-o,--out", o->out, "output map (.exr)")->required();
     cmd->add_option("--resolution", o->resolution,
-                    "texels along the longer side of the UV footprint, in [2, 8192]")
+                    "texels along the longer side of the UV footprint, in [2, 8192]; 0: 8 "
+                    "texels per mean patch edge, in [256, 4096]")
         ->capture_default_str();
     cmd->add_option("--padding", o->padding, "extra texels on every side, in [0, 64]")
         ->capture_default_str();
@@ -254,6 +262,7 @@ void add_displacement(CLI::App& app, Run& run) {
         ->capture_default_str();
     cmd->add_option("--dilate", o->dilate, "segmentation dilation rings (no --thinplate)")
         ->capture_default_str();
+    add_split_option(cmd, o->split);
     cmd->add_option("--report", o->report, "write a JSON report");
     cmd->callback([&run, o] { run = [o] { return run_export(*o); }; });
   }

@@ -62,10 +62,7 @@ void add_segment_options(CLI::App* cmd, SegmentCliOptions& o) {
                 "allow patch-boundary vertices to be features");
   cmd->add_flag("--free-boundary", o.free_boundary,
                 "let the boundary move in the smoothing step");
-  cmd->add_option("--split", o.split,
-                  "split: height (default: one height refinement), whole (features grown into "
-                  "their tails until the fill stays flat), paper (the score alone)")
-      ->check(CLI::IsMember({"whole", "height", "paper"}));
+  add_split_option(cmd, o.split);
   cmd->add_option("--capture-fraction", o.seg.capture_fraction,
                   "split whole: keep vertices higher than this fraction of their region's peak")
       ->capture_default_str();
@@ -101,9 +98,7 @@ SegmentOptions finish(const SegmentCliOptions& o) {
   if (!o.split.empty()) {
     if (o.no_refine && o.split != "paper")
       throw InvalidInput("--no-refine is --split paper; it contradicts --split " + o.split);
-    s.split = o.split == "paper" ? SplitMethod::paper
-              : o.split == "height" ? SplitMethod::height
-                                    : SplitMethod::whole;
+    s.split = split_method(o.split);
   }
   s.combine = o.combine == "mean" ? ScoreCombination::Mean : ScoreCombination::Max;
   s.rotation = o.rotation == "vertex" ? RotationMeasure::VertexNormals : RotationMeasure::FaceMin;

@@ -128,6 +128,9 @@ void TransferFlags::add_to(CLI::App* cmd, Scope scope) {
             "ARAP Anderson acceleration history (0: plain local-global)");
   bind<std::string>(cmd, "--arap-init", "reconstruct.arap_initial_guess",
                     "ARAP initial guess: biharmonic, fitted, rest");
+  bind<double>(cmd, "--tail-anchor", "reconstruct.tail_anchor_fraction",
+               "ARAP holds feature vertices below this fraction of their peak at the detail "
+               "carried by the fitted thin-plate (0: the paper's ARAP)");
   bind<double>(cmd, "--lattice-ratio", "reconstruct.lattice.ratio",
                "lattice size as a fraction of the patch vertices");
   bind<std::string>(cmd, "--blend", "reconstruct.blend",

@@ -180,8 +180,8 @@ MakeMapResult make_displacement_map(const Mesh& patch, const Mesh& thin_plate,
   const Timer t0;
   const std::string what = "displacement map export";
   auto fail = [&](const std::string& m) { throw InvalidInput(what + ": " + m); };
-  if (o.resolution < 2 || o.resolution > 8192)
-    fail("resolution " + std::to_string(o.resolution) + " is outside [2, 8192]");
+  if (o.resolution != 0 && (o.resolution < 2 || o.resolution > 8192))
+    fail("resolution " + std::to_string(o.resolution) + " is outside [2, 8192] (0: automatic)");
   if (o.padding < 0 || o.padding > 64)
     fail("padding " + std::to_string(o.padding) + " is outside [0, 64]");
   if (!o.reference.allFinite()) fail("reference direction must be finite");
@@ -280,7 +280,20 @@ MakeMapResult make_displacement_map(const Mesh& patch, const Mesh& thin_plate,
     fail("could not measure uv_to_world (zero thin-plate area)");
   const Eigen::Vector2d lo = uv.colwise().minCoeff(), hi = uv.colwise().maxCoeff();
   const Eigen::Vector2d ext = hi - lo;
-  const double tau = ext.maxCoeff() / o.resolution;
+  int resolution = o.resolution;
+  if (resolution == 0) {
+    double edges = 0.0;
+    int count = 0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k, ++count)
+        edges += (uv.row(F(f, k)) - uv.row(F(f, (k + 1) % 3))).norm();
+    const double mean_edge = count > 0 ? edges / count : 0.0;
+    const double wanted = mean_edge > 0.0 ? std::ceil(kAutoTexelsPerEdge * ext.maxCoeff() / mean_edge)
+                                          : double(kAutoMinResolution);
+    resolution = int(std::clamp(wanted, double(kAutoMinResolution), double(kAutoMaxResolution)));
+  }
+  res.resolution = resolution;
+  const double tau = ext.maxCoeff() / resolution;
   auto cells = [&](double e) { return std::max(1, int(std::ceil(e / tau - 1e-9))); };
   const int core_w = cells(ext.x()), core_h = cells(ext.y());
   m.width = core_w + 2 * o.padding;

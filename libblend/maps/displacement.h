@@ -100,9 +100,18 @@ DisplacementSample sample_displacement_map(const DisplacementMap& map, const Eig
 // Export
 // ---------------------------------------------------------------------------
 
+inline constexpr int kAutoTexelsPerEdge = 8;
+inline constexpr int kAutoMinResolution = 256;
+inline constexpr int kAutoMaxResolution = 4096;
+
 struct MakeMapOptions {
-  /// Texels along the longer side of the UV bounding box, in [2, 8192].
-  int resolution = 256;
+  /// Texels along the longer side of the UV bounding box, in [2, 8192];
+  /// 0 (default): automatic, kAutoTexelsPerEdge texels per mean UV edge
+  /// length of the patch, at least kAutoMinResolution and at most
+  /// kAutoMaxResolution. Bilinear sampling cuts a sharp apex by about its
+  /// slope times half a texel, so a texel must be well below the patch's
+  /// edge length for the map to keep a feature's peak.
+  int resolution = 0;
   /// Extra texels on every side; they receive displacements copied from the
   /// nearest covered texels (so bilinear sampling at the footprint's edge
   /// sees no false zeros) but mask 0. In [0, 64].
@@ -124,6 +133,7 @@ struct MakeMapOptions {
 struct MakeMapResult {
   DisplacementMap map;
   int anchor = -1;             ///< the anchor vertex used
+  int resolution = 0;          ///< texels along the longer side (the automatic choice resolved)
   int covered_texels = 0;      ///< texels whose centre lies in a UV triangle
   int masked_texels = 0;       ///< texels with mask > 0
   double max_displacement = 0; ///< max ‖P_i − 𝒫_i‖ over the vertices

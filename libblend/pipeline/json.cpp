@@ -182,7 +182,8 @@ BLEND_DEFINE_OPTIONS(LatticeOptions, priority, ratio, min_vertices, keep_boundar
                      max_normal_deviation_deg, min_aspect_ratio, arap, snap_smooth, snap_solver,
                      locate_tolerance)
 BLEND_DEFINE_OPTIONS(ReconstructOptions, method, solver, num_threads, arap, arap_initial_guess,
-                     biharmonic, lattice, parameters, blend, blend_width)
+                     biharmonic, lattice, parameters, blend, blend_width,
+                     tail_anchor_fraction)
 BLEND_DEFINE_OPTIONS(QualityGateOptions, enabled, max_facing_away, max_feature_share,
                      max_feature_boundary, max_area_distortion, max_angle_distortion, max_flips,
                      max_mapped_stretch)

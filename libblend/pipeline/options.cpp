@@ -141,6 +141,7 @@ void check(const Check& c, const ReconstructOptions& o) {
     if (!std::isfinite(value)) c.fail("parameters." + name, "must be finite");
   }
   c.positive("blend_width", o.blend_width);
+  c.range("tail_anchor_fraction", o.tail_anchor_fraction, 0.0, 1.0, false, true);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/core/topology.h"
+#include "libblend/pipeline/detail_frames.h"
 #include "libblend/pipeline/region.h"
 #include "libblend/pipeline/segment.h"
 #include "solvers/common/registry.h"
@@ -39,10 +40,12 @@ class PreparedDeformers {
  public:
   bool matches(const Mesh& patch, const std::vector<int>& smooth, const ReconstructOptions& o) const {
     return patch_ == &patch && n_ == patch.n_vertices() && smooth_ == smooth &&
-           solver_ == o.solver && threads_ == o.num_threads;
+           solver_ == o.solver && threads_ == o.num_threads &&
+           tail_anchor_fraction_ == o.tail_anchor_fraction;
   }
   void remember(const Mesh& patch, const std::vector<int>& smooth, const ReconstructOptions& o) {
     patch_ = &patch;
+    tail_anchor_fraction_ = o.tail_anchor_fraction;
     n_ = patch.n_vertices();
     smooth_ = smooth;
     solver_ = o.solver;
@@ -53,6 +56,9 @@ class PreparedDeformers {
   bool has_biharmonic = false;
   solvers::ArapDeformer arap;
   bool has_arap = false;
+  /// Feature vertices ARAP holds at the transported detail (after the
+  /// smooth ones in the deformer's constrained set).
+  std::vector<int> anchors;
 
  private:
   const Mesh* patch_ = nullptr;
@@ -60,6 +66,7 @@ class PreparedDeformers {
   std::vector<int> smooth_;
   std::string solver_;
   int threads_ = 0;
+  double tail_anchor_fraction_ = 0.0;
 };
 
 class BiharmonicMethod final : public ReconstructionMethod {
@@ -99,7 +106,10 @@ class ArapMethod final : public ReconstructionMethod {
       prepared_.biharmonic.precompute(V0, F, s.smooth, biharmonic_options(o));
       prepared_.has_biharmonic = true;
     }
-    prepared_.arap.precompute(V0, F, s.smooth, arap_options(o));
+    prepared_.anchors = tail_anchors(s.patch, s.thin_plate, s.smooth, o.tail_anchor_fraction);
+    std::vector<int> constrained = s.smooth;
+    constrained.insert(constrained.end(), prepared_.anchors.begin(), prepared_.anchors.end());
+    prepared_.arap.precompute(V0, F, constrained, arap_options(o));
     prepared_.has_arap = true;
     prepared_.remember(s.patch, s.smooth, o);
   }
@@ -115,7 +125,14 @@ class ArapMethod final : public ReconstructionMethod {
       prepare({p.patch, p.thin_plate, p.smooth}, o);
     }
     const MatX3 targets = smooth_rows(p.fitted, p.smooth);
+    const auto ns = static_cast<Eigen::Index>(p.smooth.size());
+    MatX3 held(ns + static_cast<Eigen::Index>(prepared_.anchors.size()), 3);
+    held.topRows(ns) = targets;
+    if (!prepared_.anchors.empty())
+      held.bottomRows(static_cast<Eigen::Index>(prepared_.anchors.size())) =
+          transported_detail(p.patch, p.thin_plate, p.fitted, prepared_.anchors);
     MethodOutput out;
+    out.metrics["tail_anchors"] = static_cast<double>(prepared_.anchors.size());
     MatX3 guess;
     switch (o.arap_initial_guess) {
       case ArapInitialGuess::Biharmonic: {
@@ -130,7 +147,7 @@ class ArapMethod final : public ReconstructionMethod {
       case ArapInitialGuess::Fitted: guess = p.fitted; break;
       case ArapInitialGuess::Rest: guess = points(p.patch); break;
     }
-    const auto r = prepared_.arap.solve(targets, guess);
+    const auto r = prepared_.arap.solve(held, guess);
     out.positions = r.positions;
     out.iterations = r.iterations;
     out.converged = r.converged;

@@ -95,6 +95,12 @@ struct ReconstructOptions {
   /// patches (docs/deformation.md); anderson = 0 gives the plain method.
   solvers::ArapOptions arap{.tolerance = 1e-6, .max_iterations = 200, .anderson = 5};
   ArapInitialGuess arap_initial_guess = ArapInitialGuess::Biharmonic;
+  /// ARAP holds each feature's tail at the detail carried in the fitted
+  /// thin-plate's local frames: the feature vertices whose height above 𝒫 is
+  /// at most this fraction (in [0, 1)) of their component's peak
+  /// (libblend/pipeline/detail_frames.h). 0 gives the paper's ARAP (only the
+  /// smooth vertices held).
+  double tail_anchor_fraction = 0.8;
   solvers::BiharmonicOptions biharmonic{};
   LatticeOptions lattice{};
   /// Free-form numeric parameters for methods without a field here.

@@ -115,7 +115,7 @@ struct SegmentOptions {
   /// Step 6: the split (SplitMethod). height and whole replace the feature
   /// set by the vertices that stand off the thin-plate of the grown feature
   /// region by more than a fraction of that region's peak.
-  SplitMethod split = SplitMethod::height;
+  SplitMethod split = SplitMethod::whole;
   /// height: the fraction (in (0, 1)) of a region's peak height above which
   /// a vertex is a feature.
   double refine_fraction = 0.02;

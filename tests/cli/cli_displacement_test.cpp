@@ -157,3 +157,50 @@ TEST_F(CliDisplacement, BadInputGetsTheDocumentedExitCodes) {
                       " --at 0 --mode sideways --out " + path("o.ply"));
   EXPECT_EQ(r.code, 2) << r.output;
 }
+
+// Long-tailed bumps (height = width parameter) exported with the default
+// split and applied onto a plane whose vertices continue the patch's grid:
+// the tallest bump comes back within 2% of the patch's own peak. With the
+// height split the tails stay in the thin-plate, so the map lacks them.
+TEST_F(CliDisplacement, ExportThenApplyKeepsTheHeightOfLongTailedBumps) {
+  for (int res : {49, 65}) {
+    synth::BumpOptions o;
+    o.patch.resolution = res;
+    o.count = 4;
+    o.amplitude = 0.05;
+    o.sigma = 0.05;
+    synth::Patch p;
+    for (std::uint64_t seed = 1; seed < 1000; ++seed) {
+      o.patch.seed = seed;
+      p = synth::bump_patch(o);
+      bool inside = true;
+      for (const auto& f : p.features) inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 - 4 * o.sigma;
+      if (inside) break;
+    }
+    io::write_mesh(p.mesh, path("patch.ply"));
+    const double peak = *std::max_element(p.height.begin(), p.height.end());
+    const int n = 2 * (res - 1) + 1;  // twice the patch's side, the same spacing
+    const Mesh base = synth::plane({.size_x = 2, .size_y = 2, .nx = n, .ny = n});
+    io::write_mesh(base, path("base.ply"));
+    double err[2] = {0, 0};
+    int k = 0;
+    for (const std::string split : {"height", "whole"}) {
+      const std::string extra = split == "whole" ? "" : " --split " + split;
+      auto r = test::run_blend("-q export-map --patch " + path("patch.ply") + extra +
+                               " --anchor " + std::to_string((res / 2) * res + res / 2) +
+                               " --out " + path("m.exr") + " --report " + path("export.json"));
+      ASSERT_EQ(r.code, 0) << r.output;
+      r = test::run_blend("-q apply-map --base " + path("base.ply") + " --map " + path("m.exr") +
+                          " --at " + std::to_string((n / 2) * n + n / 2) + " --out " + path("out.ply"));
+      ASSERT_EQ(r.code, 0) << r.output;
+      err[k++] = std::abs(points(io::read_mesh(path("out.ply"))).col(2).maxCoeff() - peak) / peak;
+      std::ifstream in(path("export.json"));
+      EXPECT_EQ(nlohmann::json::parse(in)["options"]["split"], split);
+    }
+    if (getenv("KEEP")) { std::filesystem::copy_file(path("patch.ply"), "/tmp/dt/lt" + std::to_string(res) + ".ply", std::filesystem::copy_options::overwrite_existing); std::filesystem::copy_file(path("base.ply"), "/tmp/dt/ltb" + std::to_string(res) + ".ply", std::filesystem::copy_options::overwrite_existing); io::write_mesh(make_mesh(p.support, faces(p.mesh)), "/tmp/dt/lts" + std::to_string(res) + ".ply"); }
+    std::printf("export-map / apply-map, long-tailed bumps %d²: tallest bump's height error: "
+                "height split %.2f%%, default split %.2f%%\n", res, 100 * err[0], 100 * err[1]);
+    EXPECT_LT(err[1], 0.02);
+    EXPECT_GT(err[0], 2 * err[1]);
+  }
+}

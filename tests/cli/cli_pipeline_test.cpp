@@ -52,10 +52,13 @@ TEST_F(CliPipeline, SegmentWritesScoresAndLabelsAndAReport) {
     EXPECT_GE(x, 0.0);
     EXPECT_LE(x, 1.0);
   }
-  // One feature component per generated bump.
+  // The whole split follows each bump down its tail, where neighbouring
+  // bumps meet: at most one feature component per generated bump, at least one.
   const auto j = read(path("seg.json"));
   const auto truth = read(path("demo/patch-truth.json"));
-  EXPECT_EQ(j["segmentation"]["component_count"], truth["features"].size());
+  EXPECT_GE(j["segmentation"]["component_count"].get<int>(), 1);
+  EXPECT_LE(j["segmentation"]["component_count"].get<size_t>(), truth["features"].size());
+  EXPECT_GT(j["segmentation"]["capture_passes"].get<int>(), 0);
   EXPECT_EQ(j["segmentation"]["feature_vertices"].get<int>() +
                 j["segmentation"]["smooth_vertices"].get<int>(),
             33 * 33);
@@ -69,7 +72,7 @@ TEST_F(CliPipeline, SegmentRefinementCanBeSwitchedOffAndIsChecked) {
                              " --out " + path("seg-off.ply") + " --report " + path("seg-off.json"));
   ASSERT_EQ(off.code, 0) << off.output;
   const auto jon = read(path("seg-on.json")), joff = read(path("seg-off.json"));
-  EXPECT_EQ(jon["options"]["split"], "height");
+  EXPECT_EQ(jon["options"]["split"], "whole");
   EXPECT_TRUE(jon["segmentation"]["refined"].get<bool>());
   EXPECT_EQ(joff["options"]["split"], "paper");
   EXPECT_FALSE(joff["segmentation"]["refined"].get<bool>());

@@ -13,6 +13,11 @@
 #include "libblend/pipeline/transfer.h"
 #include "tests/test_support.h"
 
+// The program runs OpenBLAS on one thread (experiments/main.cpp); the C++
+// side of a bytes comparison does the same, since a multi-threaded BLAS in
+// CHOLMOD's supernodal steps may round differently.
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+
 namespace fs = std::filesystem;
 using blend::test::run_blend;
 using nlohmann::json;
@@ -147,6 +152,8 @@ TEST_F(CliTransferApi, FitFlagsReachTheTransferAndTheCeresStretchAlignmentRuns) 
   EXPECT_EQ(j["diagnostics"]["fit"]["references"]["count"], 16);
   // The same options from C++ give the same bytes: the program only
   // translates.
+  if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
+    openblas_set_num_threads(1);
   blend::TransferOptions o;
   o.fit.align_method = blend::AlignMethod::Ceres;
   o.fit.align.model = blend::solvers::AlignModel::stretch;

@@ -362,3 +362,20 @@ TEST(DisplacementMap, MapLargerThanAnOpenBaseWarnsAboutUncoveredTexels) {
   EXPECT_NE(r.warnings[0].find("masked texels fall outside the base region"), std::string::npos);
   EXPECT_EQ(r.diagnostics.displaced_vertices, 21 * 21);
 }
+
+// Automatic resolution: kAutoTexelsPerEdge texels per mean UV edge, clamped.
+// A grid patch of side 1 with r vertices along a side has edges 1/(r−1)
+// (axis) and √2/(r−1) (diagonals): mean (2 + √2)/(3(r−1)).
+TEST(DisplacementMap, AutomaticResolutionGivesTexelsFinerThanThePatchEdges) {
+  for (int r : {17, 129, 400}) {
+    const synth::Patch p = one_bump(r);
+    const MakeMapResult m = make_displacement_map(p.mesh, support_mesh(p), {}, {});
+    const double mean_edge = (2.0 + std::sqrt(2.0)) / (3.0 * (r - 1));
+    const int wanted = static_cast<int>(std::ceil(kAutoTexelsPerEdge / mean_edge));
+    const int expected = std::clamp(wanted, kAutoMinResolution, kAutoMaxResolution);
+    EXPECT_NEAR(m.resolution, expected, 1) << r;
+    EXPECT_EQ(m.map.width, m.resolution + 2 * MakeMapOptions{}.padding) << r;
+  }
+  const synth::Patch p = one_bump(33);
+  EXPECT_THROW(make_displacement_map(p.mesh, support_mesh(p), {}, {.resolution = -1}), InvalidInput);
+}

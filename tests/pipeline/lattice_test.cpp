@@ -223,11 +223,11 @@ TEST(Lattice, BadMeshArapVersusLattice) {
   EXPECT_EQ(scores["bad/lattice"].flipped, 0);
   EXPECT_LT(scores["bad/lattice"].rms, 0.01);
   EXPECT_TRUE(scores["bad/lattice"].converged);
-  // Measured: plain ARAP copes with this mesh too (spokes-and-rims energy,
-  // cotangents clamped at 1e4): no flip, converged, error within 10% of its
-  // good-mesh error. Asserted so that a regression (or a better bad mesh)
-  // shows up here.
+  // Measured: ARAP copes with this mesh too (spokes-and-rims energy,
+  // cotangents clamped at 1e4, the tails held at the transported detail): no
+  // flip, converged, and closer to the truth than the lattice. Asserted so
+  // that a regression (or a better bad mesh) shows up here.
   EXPECT_EQ(scores["bad/arap"].flipped, 0);
   EXPECT_TRUE(scores["bad/arap"].converged);
-  EXPECT_LT(scores["bad/arap"].rms, 1.5 * scores["good/arap"].rms);
+  EXPECT_LT(scores["bad/arap"].rms, 0.5 * scores["bad/lattice"].rms);
 }

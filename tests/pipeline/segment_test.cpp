@@ -24,32 +24,39 @@ double iou(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& 
   return uni == 0 ? 1.0 : static_cast<double>(inter) / uni;
 }
 
-synth::PatchOptions patch_options(int resolution) {
+// The whole feature at the default split: the ground-truth mask is taken at
+// the level down to which the default split follows a feature's tail.
+const double kWholeMask = SegmentOptions{}.capture_fraction;
+// The level of the paper's and the height split's masks.
+constexpr double kCoreMask = 0.02;
+
+synth::PatchOptions patch_options(int resolution, double mask_fraction = kWholeMask) {
   synth::PatchOptions p;
   p.resolution = resolution;
+  p.mask_fraction = mask_fraction;
   return p;
 }
 
-synth::Patch make_patch(synth::FeatureKind kind, int resolution) {
+synth::Patch make_patch(synth::FeatureKind kind, int resolution, double mask_fraction = kWholeMask) {
   switch (kind) {
     case synth::FeatureKind::bump: {
       synth::BumpOptions o;
-      o.patch = patch_options(resolution);
+      o.patch = patch_options(resolution, mask_fraction);
       return synth::bump_patch(o);
     }
     case synth::FeatureKind::scratch: {
       synth::ScratchOptions o;
-      o.patch = patch_options(resolution);
+      o.patch = patch_options(resolution, mask_fraction);
       return synth::scratch_patch(o);
     }
     case synth::FeatureKind::cage: {
       synth::CageOptions o;
-      o.patch = patch_options(resolution);
+      o.patch = patch_options(resolution, mask_fraction);
       return synth::cage_patch(o);
     }
     case synth::FeatureKind::noise: {
       synth::NoiseOptions o;
-      o.patch = patch_options(resolution);
+      o.patch = patch_options(resolution, mask_fraction);
       return synth::noise_patch(o);
     }
   }
@@ -123,7 +130,7 @@ TEST(SegmentRefinement, ScratchOnCurvedSupports) {
   // detail height there too. (Sphere support: 0.72, docs/segmentation.md.)
   for (auto support : {synth::SupportKind::cylinder}) {
     synth::ScratchOptions o;
-    o.patch.resolution = 65;
+    o.patch = patch_options(65);
     o.patch.support = support;
     const auto p = synth::scratch_patch(o);
     const auto r = segment(p.mesh);
@@ -149,11 +156,12 @@ TEST(SegmentRefinement, HeightIsTheDetailHeightOnAFlatSupport) {
 }
 
 TEST(SegmentRefinement, OffKeepsTheScoreSetAndTheOldScratchAccuracy) {
-  const auto p = make_patch(synth::FeatureKind::scratch, 129);
-  SegmentOptions o;
+  const auto p = make_patch(synth::FeatureKind::scratch, 129, kCoreMask);
+  SegmentOptions o, h;
   o.split = SplitMethod::paper;
+  h.split = SplitMethod::height;
   const auto off = segment(p.mesh, o);
-  const auto on = segment(p.mesh);
+  const auto on = segment(p.mesh, h);
   EXPECT_FALSE(off.diagnostics.refined);
   for (double h : off.height) EXPECT_EQ(h, 0.0);
   EXPECT_EQ(off.score, on.score);  // the score is unchanged, only the set

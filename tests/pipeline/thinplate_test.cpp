@@ -94,9 +94,10 @@ TEST(ThinPlate, FlatBumpAfterSegmentationIsNearlyPlanar) {
   EXPECT_LE(previous, 0.02 * o.amplitude);
 }
 
-// The whole split against the analytic support: five bumps whose height
-// equals their width parameter, tails reaching well into the flat part.
-TEST(ThinPlate, WholeSplitKeepsThePlateOnTheSupport) {
+// The default (whole) split against the analytic support: five bumps whose
+// height equals their width parameter, tails reaching well into the flat
+// part. The height split leaves the tails in the smooth set.
+TEST(ThinPlate, DefaultSplitKeepsThePlateOnTheSupport) {
   for (int resolution : {65, 129}) {
     synth::BumpOptions o;
     o.patch.resolution = resolution;
@@ -106,9 +107,9 @@ TEST(ThinPlate, WholeSplitKeepsThePlateOnTheSupport) {
     const auto p = synth::bump_patch(o);
     double rise[2] = {0, 0};
     int k = 0;
-    for (auto split : {SplitMethod::height, SplitMethod::whole}) {
-      SegmentOptions so;
-      so.split = split;
+    SegmentOptions height;
+    height.split = SplitMethod::height;
+    for (const SegmentOptions& so : {height, SegmentOptions{}}) {
       const auto r = thin_plate(p.mesh, segment(p.mesh, so));
       rise[k++] = r.positions.col(2).cwiseAbs().maxCoeff() / o.amplitude;
     }
@@ -125,9 +126,9 @@ TEST(ThinPlate, CylinderBumpStaysOnTheCylinder) {
   o.patch.support_radius = 2.0;
   const auto p = synth::bump_patch(o);
   const double R = o.patch.support_radius;
-  SegmentOptions whole;
-  whole.split = SplitMethod::whole;
-  for (const auto& seg : {segment(p.mesh), segment(p.mesh, whole)})
+  SegmentOptions height;
+  height.split = SplitMethod::height;
+  for (const auto& seg : {segment(p.mesh, height), segment(p.mesh)})
   for (auto method : {ThinPlateMethod::Biharmonic, ThinPlateMethod::Split}) {
     ThinPlateOptions to;
     to.method = method;
@@ -147,9 +148,9 @@ TEST(ThinPlate, CylinderBumpStaysOnTheCylinder) {
 
 TEST(ThinPlate, SmoothVerticesDoNotMove) {
   const auto p = synth::cage_patch({});
-  SegmentOptions whole;
-  whole.split = SplitMethod::whole;
-  for (const auto& seg : {segment(p.mesh), segment(p.mesh, whole)})
+  SegmentOptions height;
+  height.split = SplitMethod::height;
+  for (const auto& seg : {segment(p.mesh, height), segment(p.mesh)})
   for (auto method : {ThinPlateMethod::Biharmonic, ThinPlateMethod::Split}) {
     ThinPlateOptions to;
     to.method = method;

@@ -217,34 +217,83 @@ TEST(Transfer, BumpAxesFollowTheCylinderNormalWithArap) {
   for (const auto& [m, e] : max_height_err) EXPECT_LT(e, 0.25) << m;
 }
 
-// Long-tailed bumps (height = width parameter, Gaussian tails into the flat
-// part) onto a plane: with the whole split the tallest bump keeps its
-// analytic height within 2%; the height split leaves its tail in the
-// thin-plate, which the reconstruction then holds flat, and loses more.
-TEST(Transfer, LongTailedBumpsKeepTheirHeightWithTheWholeSplit) {
+namespace {
+
+// Long-tailed bumps: height = width parameter = 0.05, Gaussian tails far into
+// the flat part, every bump's tail inside the patch (its centre at least 4σ
+// from the boundary, where the tail is below 0.04% of the peak).
+synth::Patch long_tailed_bumps(int resolution) {
+  synth::BumpOptions o;
+  o.patch.resolution = resolution;
+  o.patch.size = 1.0;
+  o.count = 4;
+  o.amplitude = 0.05;
+  o.sigma = 0.05;
+  for (std::uint64_t seed = 1;; ++seed) {
+    o.patch.seed = seed;
+    synth::Patch p = synth::bump_patch(o);
+    bool inside = true;
+    for (const auto& f : p.features) inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 - 4 * o.sigma;
+    if (inside || seed == 1000) return p;
+  }
+}
+
+// The previous defaults: one height refinement at 2% of the peak, and ARAP
+// holding only the smooth vertices.
+TransferOptions core_split_options() {
+  TransferOptions t;
+  t.segment.split = SplitMethod::height;
+  t.reconstruct.tail_anchor_fraction = 0.0;
+  return t;
+}
+
+}  // namespace
+
+// Onto a plane: with the defaults the tallest bump keeps its analytic height
+// within 2%; the height split leaves the tail in the thin-plate, which the
+// reconstruction then holds flat, and loses more.
+TEST(Transfer, LongTailedBumpsKeepTheirHeightOnAPlane) {
   const Mesh base = synth::plane({.size_x = 3, .size_y = 3, .nx = 121, .ny = 121});
   for (int resolution : {49, 65}) {
-    synth::BumpOptions o;
-    o.patch.resolution = resolution;
-    o.patch.size = 1.0;
-    o.count = 5;
-    o.amplitude = 0.05;
-    o.sigma = 0.05;
-    const synth::Patch p = synth::bump_patch(o);
+    const synth::Patch p = long_tailed_bumps(resolution);
     const double peak = *std::max_element(p.height.begin(), p.height.end());
     double err[2] = {0, 0};
     int k = 0;
-    for (auto split : {SplitMethod::height, SplitMethod::whole}) {
-      TransferOptions t;
-      t.segment.split = split;
+    for (const TransferOptions& t : {core_split_options(), TransferOptions{}}) {
       const TransferResult r = transfer(p.mesh, base, {}, t);
       err[k++] = std::abs(points(r.blended).col(2).maxCoeff() - peak) / peak;
     }
     std::printf("long-tailed bumps %d² onto a plane: tallest bump's height error: height split "
-                "%.2f%%, whole %.2f%%\n", resolution, 100 * err[0], 100 * err[1]);
-    RecordProperty("height_error_whole_" + std::to_string(resolution), std::to_string(err[1]));
+                "%.2f%%, defaults %.2f%%\n", resolution, 100 * err[0], 100 * err[1]);
+    RecordProperty("height_error_" + std::to_string(resolution), std::to_string(err[1]));
     EXPECT_LT(err[1], 0.02);
     EXPECT_GT(err[0], 2 * err[1]);
+  }
+}
+
+// Onto a cylinder of radius 1.5 (the patch spans 38° of it): with the
+// defaults every bump keeps its height above the cylinder within 2% and stays
+// upright within 2° (ARAP). With the height split and ARAP holding only the
+// smooth vertices the bumps sink: the tail left in the thin-plate, and the
+// rigid footprint's sagitta.
+TEST(Transfer, LongTailedBumpsKeepTheirHeightAndStayUprightOnACylinder) {
+  const double R = 1.5;
+  const Mesh base = synth::cylinder({.radius = R, .height = 3.0, .n_around = 256, .n_along = 128});
+  for (int resolution : {49, 65}) {
+    synth::Patch p = long_tailed_bumps(resolution);
+    place(p.mesh, {R, 0.0, 1.5}, {1, 0, 0}, {0, 1, 0}, 0.01);
+    std::pair<double, double> e[2];
+    int k = 0;
+    for (const TransferOptions& t : {core_split_options(), TransferOptions{}})
+      e[k++] = bump_errors(p, transfer(p.mesh, base, {}, t), R);
+    std::printf("long-tailed bumps %d² onto a cylinder R=%.1f: height split, paper ARAP: tilt "
+                "%.2f deg, height error %.2f%%; defaults: tilt %.2f deg, height error %.2f%%\n",
+                resolution, R, e[0].first, 100 * e[0].second, e[1].first, 100 * e[1].second);
+    RecordProperty("height_error_" + std::to_string(resolution), std::to_string(e[1].second));
+    RecordProperty("tilt_deg_" + std::to_string(resolution), std::to_string(e[1].first));
+    EXPECT_LT(e[1].second, 0.02);
+    EXPECT_LT(e[1].first, 2.0);
+    EXPECT_GT(e[0].second, 0.04);
   }
 }
 
@@ -435,3 +484,4 @@ TEST(Transfer, CommandLineRunsThePluginAndWritesAReport) {
   EXPECT_NE(text.find("segment: "), std::string::npos) << text;
   EXPECT_FALSE(fs::exists(dir / "o2.ply"));
 }
+
