@@ -6,6 +6,7 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -89,8 +90,14 @@ void add_compare(CLI::App& app, Run& run) {
         const double seconds = r.seconds.reconstruct;
         const DistortionMetrics m = measure_distortion(patch, r.thin_plate.mesh, r.blended,
                                                        r.fit.fitted, r.segmentation, &base);
-        std::snprintf(line, sizeof line, "%-16s %9.3f %10.4f %10.4f %9.3f %10.5f %8d\n",
-                      method.c_str(), seconds, m.shape_rms, m.shape_max, m.tilt_change_max,
+        // No component with an axis: no tilt to show (docs/metrics.md).
+        char tilt[32];
+        if (std::isnan(m.tilt_change_max))
+          std::snprintf(tilt, sizeof tilt, "%9s", "-");
+        else
+          std::snprintf(tilt, sizeof tilt, "%9.3f", m.tilt_change_max);
+        std::snprintf(line, sizeof line, "%-16s %9.3f %10.4f %10.4f %s %10.5f %8d\n",
+                      method.c_str(), seconds, m.shape_rms, m.shape_max, tilt,
                       m.rigid_residual_max, r.reconstruction.flipped_faces);
         table << line;
         nlohmann::json row = {{"method", method},

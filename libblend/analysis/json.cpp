@@ -52,6 +52,7 @@ void to_json(json& j, const DistortionMetrics& m) {
                      {"tilt_before_deg", k.tilt_before},
                      {"tilt_after_deg", k.tilt_after},
                      {"tilt_change_deg", k.tilt_change},
+                     {"has_axis", k.has_axis},
                      {"rigid_residual", k.rigid_residual}});
   }
   j = {{"components", comps},
@@ -59,6 +60,7 @@ void to_json(json& j, const DistortionMetrics& m) {
        {"shape_max", m.shape_max},
        {"tilt_change_max_deg", m.tilt_change_max},
        {"tilt_change_mean_deg", m.tilt_change_mean},
+       {"tilt_components", m.tilt_components},
        {"rigid_residual_max", m.rigid_residual_max},
        {"rigid_residual_mean", m.rigid_residual_mean},
        {"stretch",

@@ -1,6 +1,7 @@
 #include "libblend/analysis/metrics.h"
 
 #include <algorithm>
+#include <limits>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
@@ -157,6 +158,8 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
     cd.tilt_before = angle_deg(axis0, F0.col(2));
     cd.tilt_after = angle_deg(axis1, F1.col(2));
     cd.tilt_change = angle_deg(F0.transpose() * axis0, F1.transpose() * axis1);
+    const double side = d0(ka, 2) < 0.0 ? -1.0 : 1.0;
+    cd.has_axis = angle_deg(axis0, side * F0.col(2)) <= kMaxAxisAngleDeg;
     cd.rigid_residual = cd.diameter > 0.0 ? kabsch_rms(a, b) / cd.diameter : 0.0;
     out.components.push_back(cd);
   }
@@ -164,10 +167,18 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
     out.shape_rms = count > 0 ? std::sqrt(sum_sq / static_cast<double>(count)) : 0.0;
     for (const auto& c : out.components) {
       out.shape_max = std::max(out.shape_max, c.shape_max);
-      out.tilt_change_max = std::max(out.tilt_change_max, c.tilt_change);
-      out.tilt_change_mean += c.tilt_change / static_cast<double>(out.components.size());
+      if (c.has_axis) {
+        out.tilt_change_max = std::max(out.tilt_change_max, c.tilt_change);
+        out.tilt_change_mean += c.tilt_change;
+        ++out.tilt_components;
+      }
       out.rigid_residual_max = std::max(out.rigid_residual_max, c.rigid_residual);
       out.rigid_residual_mean += c.rigid_residual / static_cast<double>(out.components.size());
+    }
+    if (out.tilt_components > 0) {
+      out.tilt_change_mean /= out.tilt_components;
+    } else {
+      out.tilt_change_max = out.tilt_change_mean = std::numeric_limits<double>::quiet_NaN();
     }
   }
 

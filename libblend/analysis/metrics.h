@@ -54,8 +54,19 @@ struct ComponentDistortion {
   double tilt_before = 0.0;      ///< angle(axis, normal) on P/𝒫, degrees
   double tilt_after = 0.0;       ///< angle(axis, normal) on P′/𝒫′, degrees
   double tilt_change = 0.0;      ///< angle between local-frame axes, degrees
+  /// The axis stands within kMaxAxisAngleDeg of the normal on the apex's
+  /// side (toward +n for a bump, −n for a pit). When it does not, the apex
+  /// lies off to the side of the foot (a relief spread over the whole
+  /// component, a long scratch): the axis is mostly tangent and its angle
+  /// change measures how the support bends between foot and apex, not a
+  /// lean. Such components are left out of the tilt aggregates.
+  bool has_axis = true;
   double rigid_residual = 0.0;   ///< Kabsch RMS(P → P′) / diameter
 };
+
+/// Largest angle, in degrees, between a component's axis and the normal on
+/// its apex's side for the component to count in the tilt aggregates.
+inline constexpr double kMaxAxisAngleDeg = 45.0;
 
 struct SupportStretch {
   Quantiles5 edge_ratio{};  ///< ‖e′‖ / ‖e‖ over the edges of 𝒫′ vs 𝒫
@@ -77,8 +88,11 @@ struct DistortionMetrics {
   // Aggregates over the components (0 when there are none).
   double shape_rms = 0.0;          ///< RMS over all feature vertices (each / its h)
   double shape_max = 0.0;
-  double tilt_change_max = 0.0;    ///< degrees
-  double tilt_change_mean = 0.0;   ///< degrees
+  /// Over the components with an axis (ComponentDistortion::has_axis), in
+  /// degrees; NaN (null in JSON) when no component has one.
+  double tilt_change_max = 0.0;
+  double tilt_change_mean = 0.0;
+  int tilt_components = 0;         ///< components with an axis
   double rigid_residual_max = 0.0;
   double rigid_residual_mean = 0.0;
   SupportStretch stretch;

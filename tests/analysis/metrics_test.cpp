@@ -220,7 +220,9 @@ TEST(Metrics, TransferOntoAPlaneMeasuresNoDistortion) {
     ASSERT_EQ(m.components.size(), r.segmentation.components.size()) << method;
     ASSERT_FALSE(m.components.empty()) << method;
     EXPECT_LT(m.shape_max, 1e-4) << method;
-    EXPECT_LT(m.tilt_change_max, 0.01) << method;
+    // The two bumps form one component, its apex on one bump and its foot
+    // between them: no upright axis, but its axis still turns rigidly.
+    for (const auto& k : m.components) EXPECT_LT(k.tilt_change, 0.01) << method;
     EXPECT_LT(m.rigid_residual_max, 1e-5) << method;
     EXPECT_NEAR(m.stretch.edge_ratio[0], 1.0, 1e-5) << method;
     EXPECT_NEAR(m.stretch.edge_ratio[4], 1.0, 1e-5) << method;
@@ -257,4 +259,42 @@ TEST(Metrics, ArapTiltsLessThanBiharmonicOnACylinder) {
   EXPECT_LT(m["arap"].tilt_change_max, m["biharmonic"].tilt_change_max);
   EXPECT_LT(m["arap"].shape_rms, m["biharmonic"].shape_rms);
   EXPECT_LT(m["arap"].base.max_relative, 0.01);
+}
+
+// A ring-shaped ridge: its apex lies on the ring, its foot (nearest the
+// centroid) on the ring's inner flank, so the axis is mostly tangent. Known
+// answer: no axis, and no tilt aggregate, while a bump has one. Bending the
+// ridge with the plate (a transfer that follows the support) would otherwise
+// read as a large tilt.
+TEST(Metrics, ComponentsWithoutAnUprightAxisAreLeftOutOfTheTilt) {
+  Case ring;
+  ring.plate = test::grid(40, 40);
+  ring.patch = ring.plate;
+  auto X = points(ring.patch);
+  ring.seg.is_feature.assign(static_cast<size_t>(X.rows()), 0);
+  FeatureComponent comp;
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    const double r = std::hypot(X(i, 0) - 0.5, X(i, 1) - 0.5);
+    const double z = 0.02 * std::exp(-(r - 0.25) * (r - 0.25) / (2 * 0.03 * 0.03));
+    if (z > 0.02 * 0.02) {
+      X(i, 2) = z;
+      comp.vertices.push_back(static_cast<int>(i));
+      ring.seg.feature.push_back(static_cast<int>(i));
+      ring.seg.is_feature[static_cast<size_t>(i)] = 1;
+    } else {
+      ring.seg.smooth.push_back(static_cast<int>(i));
+    }
+  }
+  ring.seg.components.push_back(comp);
+  const auto m = measure_distortion(ring.patch, ring.plate, ring.patch, ring.plate, ring.seg);
+  ASSERT_EQ(m.components.size(), 1u);
+  EXPECT_FALSE(m.components[0].has_axis);
+  EXPECT_EQ(m.tilt_components, 0);
+  EXPECT_TRUE(std::isnan(m.tilt_change_max));
+  EXPECT_LT(m.shape_rms, 1e-12);  // the shape error still applies
+  const Case c = bump_case();
+  const auto b = measure_distortion(c.patch, c.plate, c.patch, c.plate, c.seg);
+  EXPECT_TRUE(b.components[0].has_axis);
+  EXPECT_EQ(b.tilt_components, 1);
+  EXPECT_LT(b.tilt_change_max, 1e-9);
 }

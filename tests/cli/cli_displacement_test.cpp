@@ -197,7 +197,6 @@ TEST_F(CliDisplacement, ExportThenApplyKeepsTheHeightOfLongTailedBumps) {
       std::ifstream in(path("export.json"));
       EXPECT_EQ(nlohmann::json::parse(in)["options"]["split"], split);
     }
-    if (getenv("KEEP")) { std::filesystem::copy_file(path("patch.ply"), "/tmp/dt/lt" + std::to_string(res) + ".ply", std::filesystem::copy_options::overwrite_existing); std::filesystem::copy_file(path("base.ply"), "/tmp/dt/ltb" + std::to_string(res) + ".ply", std::filesystem::copy_options::overwrite_existing); io::write_mesh(make_mesh(p.support, faces(p.mesh)), "/tmp/dt/lts" + std::to_string(res) + ".ply"); }
     std::printf("export-map / apply-map, long-tailed bumps %d²: tallest bump's height error: "
                 "height split %.2f%%, default split %.2f%%\n", res, 100 * err[0], 100 * err[1]);
     EXPECT_LT(err[1], 0.02);
