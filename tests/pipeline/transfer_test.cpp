@@ -17,6 +17,7 @@
 
 #include "io/mesh_io.h"
 #include "libblend/core/errors.h"
+#include "libblend/analysis/metrics.h"
 #include "libblend/core/geometry.h"
 #include "libblend/pipeline/region.h"
 #include "libblend/synth/synth.h"
@@ -294,6 +295,50 @@ TEST(Transfer, LongTailedBumpsKeepTheirHeightAndStayUprightOnACylinder) {
     EXPECT_LT(e[1].second, 0.02);
     EXPECT_LT(e[1].first, 2.0);
     EXPECT_GT(e[0].second, 0.04);
+  }
+}
+
+// An all-feature patch with ground truth: fractal noise covering the whole
+// patch (three quarters of it feature), flat, onto cylinders. The truth is
+// every vertex's rest height, now above the cylinder. The paper's ARAP holds
+// only the boundary band, and its one rigid piece sinks below the surface:
+// it keeps the height worse than biharmonic, the order the real all-feature
+// patches show (docs/metrics.md). Holding the tails at the carried detail
+// reverses it. The local-frame shape error ranks the three the same way.
+TEST(Transfer, AllFeatureNoisePatchKeepsItsHeightOnACylinder) {
+  for (double R : {0.75, 1.5}) {
+    const Mesh base = synth::cylinder({.radius = R, .height = 3.0, .n_around = 256, .n_along = 128});
+    for (int res : {49, 65}) {
+      synth::NoiseOptions no;
+      no.patch.resolution = res;
+      no.amplitude = 0.03;
+      synth::Patch p = synth::noise_patch(no);
+      const MatX3 rest = points(p.mesh);
+      const double hmax = rest.col(2).cwiseAbs().maxCoeff();
+      place(p.mesh, {R, 0.0, 1.5}, {1, 0, 0}, {0, 1, 0}, 0.01);
+      double err[3], shape[3];
+      for (int k = 0; k < 3; ++k) {
+        TransferOptions t;
+        if (k == 1) t.reconstruct.tail_anchor_fraction = 0.0;
+        if (k == 2) t.reconstruct.method = "biharmonic";
+        const TransferResult r = transfer(p.mesh, base, {}, t);
+        const MatX3 X = points(r.blended);
+        double s = 0.0;
+        for (Eigen::Index i = 0; i < X.rows(); ++i) {
+          const double e = std::hypot(X(i, 0), X(i, 1)) - R - rest(i, 2);
+          s += e * e;
+        }
+        err[k] = std::sqrt(s / static_cast<double>(X.rows())) / hmax;
+        shape[k] = measure_distortion(p.mesh, r.thin_plate.mesh, r.blended, r.fit.fitted,
+                                      r.segmentation).shape_rms;
+      }
+      std::printf("noise %d² onto R=%.2f: height RMS error / peak: arap %.4f, paper arap %.4f, "
+                  "biharmonic %.4f; shape_rms %.4f, %.4f, %.4f\n",
+                  res, R, err[0], err[1], err[2], shape[0], shape[1], shape[2]);
+      EXPECT_GT(err[1], 1.3 * err[2]);  // the flip
+      EXPECT_LT(err[0], 0.7 * err[2]);  // reversed
+      EXPECT_LT(shape[0], shape[2]);
+    }
   }
 }
 
