@@ -45,6 +45,8 @@ struct ApplyCliOptions {
   int at = -1;
   double rotate = 0.0, scale = 1.0, height_scale = 1.0, mask_threshold = 0.0;
   std::string mode = "vector";
+  bool refine = false;
+  double refine_edge = 0.0;
   std::vector<double> reference{1.0, 0.0, 0.0};
 };
 
@@ -184,12 +186,18 @@ int run_apply(const ApplyCliOptions& o) {
   ao.mask_threshold = o.mask_threshold;
   ao.mode = o.mode == "height" ? DisplacementMode::Height : DisplacementMode::Vector;
   ao.reference = vec3(o.reference);
+  if (o.refine_edge > 0.0 && o.refine)
+    throw InvalidInput("apply-map: give --refine or --refine-edge, not both");
+  ao.refine_edge = o.refine ? refine_edge_for(map, o.scale) : o.refine_edge;
   ApplyMapResult r;
   timer.time("apply", [&] { r = apply_displacement_map(base, map, ao); });
   log_warnings(r.warnings);
   const auto& d = r.diagnostics;
   log(std::to_string(d.displaced_vertices) + " of " + std::to_string(d.region_vertices) +
-      " region vertices displaced, max displacement " + std::to_string(d.max_displacement));
+      " region vertices displaced, max displacement " + std::to_string(d.max_displacement) +
+      (d.vertices_added > 0 ? ", " + std::to_string(d.vertices_added) + " vertices added" : "") +
+      "; deviation from the map's surface: max " + std::to_string(d.deviation_max) + " (" +
+      std::to_string(100.0 * d.deviation_max_relative) + "% of its height)");
   timer.time("write", [&] { io::write_mesh(r.mesh, o.out); });
   if (!o.report.empty()) {
     auto j = manifest_header("apply-map");
@@ -200,9 +208,17 @@ int run_apply(const ApplyCliOptions& o) {
                     {"height_scale", o.height_scale},
                     {"mode", o.mode},
                     {"mask_threshold", o.mask_threshold},
-                    {"reference", o.reference}};
+                    {"reference", o.reference},
+                    {"refine_edge", ao.refine_edge}};
     j["map"] = map_json(map);
     j["apply"] = {{"region_vertices", d.region_vertices},
+                  {"vertices_added", d.vertices_added},
+                  {"faces_added", d.faces_added},
+                  {"deviation",
+                   {{"max", d.deviation_max},
+                    {"rms", d.deviation_rms},
+                    {"max_relative", d.deviation_max_relative},
+                    {"map_height", d.map_height}}},
                   {"region_faces", d.region_faces},
                   {"region_radius", d.region_radius},
                   {"displaced_vertices", d.displaced_vertices},
@@ -290,7 +306,13 @@ void add_displacement(CLI::App& app, Run& run) {
     cmd->add_option("--reference", o->reference,
                     "world direction of the map's +u axis at the vertex (3 numbers)")
         ->expected(3);
-    cmd->add_option("-o,--out", o->out, "output mesh (same connectivity as the base)")
+    cmd->add_flag("--refine", o->refine,
+                  "split the base's edges under the map down to 2 texels first, so that detail "
+                  "finer than the base's triangles is kept");
+    cmd->add_option("--refine-edge", o->refine_edge,
+                    "as --refine, down to this edge length (world units)");
+    cmd->add_option("-o,--out", o->out,
+                    "output mesh (the base's connectivity, plus the refined vertices and faces)")
         ->required();
     cmd->add_option("--report", o->report, "write a JSON report");
     cmd->callback([&run, o] { run = [o] { return run_apply(*o); }; });

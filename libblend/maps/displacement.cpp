@@ -8,6 +8,8 @@
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/refine.h"
+#include "libblend/core/surface_tree.h"
 #include "libblend/core/spatial.h"
 #include "libblend/pipeline/region.h"
 #include "solvers/common/timer.h"
@@ -421,6 +423,11 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
   if (!o.reference.allFinite()) fail("reference direction must be finite");
   if (!std::isfinite(o.region_margin) || o.region_margin < 1.0)
     fail("region margin must be finite and >= 1");
+  if (!std::isfinite(o.refine_edge) || o.refine_edge < 0.0)
+    fail("refine edge must be 0 (no refinement) or a positive length");
+  if (o.max_added_vertices < 0) fail("max_added_vertices must be >= 0");
+  if (!(o.refine_tolerance >= 0.0 && o.refine_tolerance < 1.0))
+    fail("refine tolerance must be in [0, 1)");
   const ConstPointsMap B = points(base);
   if (!all_finite(B)) fail("the base has non-finite coordinates");
 
@@ -509,35 +516,196 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
     uv.row(i) = (R * (uv.row(i).transpose() - a) / world + map.origin).transpose();
   const TangentFrames fr = tangent_frames(region.mesh, uv);
 
-  // Displace.
-  MatX3 out = B;
-  const double s = o.scale * o.height_scale;
+  // Per base vertex: UV and frame (region vertices only).
+  struct Frame {
+    Eigen::Vector3d tu, tv, n;
+  };
+  const Eigen::Vector2d nan2 = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+  std::vector<Eigen::Vector2d> vuv(static_cast<size_t>(nb), nan2);
+  std::vector<Frame> vframe(static_cast<size_t>(nb));
+  std::vector<char> in_region(static_cast<size_t>(nb), 0);
   for (Eigen::Index i = 0; i < nr; ++i) {
-    const DisplacementSample smp = sample_displacement_map(map, uv.row(i).transpose());
-    if (!smp.inside || !(smp.mask > o.mask_threshold)) continue;
+    const auto bv = static_cast<size_t>(region.base_vertex[static_cast<size_t>(i)]);
+    vuv[bv] = uv.row(i).transpose();
+    vframe[bv] = {fr.tu.row(i).transpose(), fr.tv.row(i).transpose(), fr.n.row(i).transpose()};
+    in_region[bv] = 1;
+  }
+  const double s = o.scale * o.height_scale;
+  auto displacement = [&](const DisplacementSample& smp, const Frame& f) {
     Eigen::Vector3d d;
     if (o.mode == DisplacementMode::Vector)
-      d = smp.d.x() * fr.tu.row(i) + smp.d.y() * fr.tv.row(i) + smp.d.z() * fr.n.row(i);
+      d = smp.d.x() * f.tu + smp.d.y() * f.tv + smp.d.z() * f.n;
     else
-      d = smp.height * fr.n.row(i).transpose();
-    d *= s;
-    const int bv = region.base_vertex[i];
-    out.row(bv) += d.transpose();
-    res.displaced.push_back(bv);
+      d = smp.height * f.n;
+    return Eigen::Vector3d(d * s);
+  };
+  // The displacement at a UV point in a frame; zero outside the mask.
+  auto displacement_at = [&](const Eigen::Vector2d& q, const Frame& f) {
+    const DisplacementSample smp = sample_displacement_map(map, q);
+    if (!smp.inside || !(smp.mask > o.mask_threshold)) return Eigen::Vector3d(Eigen::Vector3d::Zero());
+    return displacement(smp, f);
+  };
+  auto mean_frame = [](const Frame& a, const Frame& b) {
+    Frame f{a.tu + b.tu, a.tv + b.tv, (a.n + b.n).normalized()};
+    f.tu = (f.tu - f.tu.dot(f.n) * f.n).normalized();
+    f.tv = f.n.cross(f.tu);
+    return f;
+  };
+  Mesh work = base;
+  if (o.refine_edge > 0.0) {
+    // Masked texels as a summed-area table: "any masked texel under this UV
+    // box" in O(1).
+    const int W = map.width, H = map.height;
+    std::vector<int> sat(static_cast<size_t>(W + 1) * (H + 1), 0);
+    for (int row = 0; row < H; ++row)
+      for (int col = 0; col < W; ++col)
+        sat[size_t(row + 1) * (W + 1) + col + 1] =
+            (map.mask[size_t(row) * W + col] > o.mask_threshold ? 1 : 0) +
+            sat[size_t(row) * (W + 1) + col + 1] + sat[size_t(row + 1) * (W + 1) + col] -
+            sat[size_t(row) * (W + 1) + col];
+    auto masked_under = [&](const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
+      const int c0 = std::max(0, int(std::floor((lo.x() - map.uv_min.x()) / tau)));
+      const int c1 = std::min(W - 1, int(std::floor((hi.x() - map.uv_min.x()) / tau)));
+      const int r0 = std::max(0, int(std::floor((map.uv_max.y() - hi.y()) / tau)));
+      const int r1 = std::min(H - 1, int(std::floor((map.uv_max.y() - lo.y()) / tau)));
+      if (c0 > c1 || r0 > r1) return false;
+      return sat[size_t(r1 + 1) * (W + 1) + c1 + 1] - sat[size_t(r0) * (W + 1) + c1 + 1] -
+                 sat[size_t(r1 + 1) * (W + 1) + c0] + sat[size_t(r0) * (W + 1) + c0] >
+             0;
+    };
+    std::vector<char> region_face(work.n_faces(), 0);
+    for (int g : region.base_face) region_face[static_cast<size_t>(g)] = 1;
+    auto selected = [&](FH f) {
+      if (!region_face[static_cast<size_t>(f.idx())]) return false;
+      Eigen::Vector2d lo = Eigen::Vector2d::Constant(INFINITY), hi = -lo;
+      for (auto v : work.fv_range(f)) {
+        const Eigen::Vector2d& q = vuv[static_cast<size_t>(v.idx())];
+        lo = lo.cwiseMin(q);
+        hi = hi.cwiseMax(q);
+      }
+      return lo.allFinite() && hi.allFinite() && masked_under(lo, hi);
+    };
+    // Estimate: edges ≤ e leave triangles of about e²/4, so about 2·A/e²
+    // vertices over the masked area A (world units).
+    const double masked_area = diag.masked_texels * (tau * world) * (tau * world);
+    const double estimate = 2.0 * masked_area / (o.refine_edge * o.refine_edge);
+    auto too_many = [&](const std::string& how) {
+      fail("refine edge " + std::to_string(o.refine_edge) + " would add " + how +
+           " vertices, more than max_added_vertices " + std::to_string(o.max_added_vertices) +
+           "; use a longer refine edge (the map's texel is " + std::to_string(tau * world) + ")");
+    };
+    if (estimate > static_cast<double>(o.max_added_vertices))
+      too_many("about " + std::to_string(static_cast<long long>(estimate)));
+    // The map's largest displacement, for the adaptive test.
+    double height = 0.0;
+    for (std::size_t t = 0; t < map.texels(); ++t)
+      if (map.mask[t] > o.mask_threshold)
+        height = std::max(height, double(Eigen::Vector3f(map.dx[t], map.dy[t], map.dz[t]).norm()));
+    height *= std::abs(s);
+    const double tolerance = o.refine_tolerance * height;
+    // Adaptive: a face under the mask is refined when it is too long to
+    // judge by a few samples, or when the map's displacement at its edge
+    // midpoints or centroid leaves the linear interpolation of its corners'.
+    auto needs_detail = [&](FH f) {
+      if (tolerance <= 0.0) return true;
+      VH v[3];
+      int k = 0;
+      for (auto vh : work.fv_range(f)) v[k++] = vh;
+      Eigen::Vector3d d[3];
+      for (int i = 0; i < 3; ++i) {
+        const auto a = static_cast<size_t>(v[i].idx()), b = static_cast<size_t>(v[(i + 1) % 3].idx());
+        if ((work.point(v[i]) - work.point(v[(i + 1) % 3])).norm() > 8.0 * o.refine_edge) return true;
+        d[i] = displacement_at(vuv[a], vframe[a]);
+        (void)b;
+      }
+      for (int i = 0; i < 3; ++i) {
+        const auto a = static_cast<size_t>(v[i].idx()), b = static_cast<size_t>(v[(i + 1) % 3].idx());
+        const Eigen::Vector3d mid = displacement_at(0.5 * (vuv[a] + vuv[b]), mean_frame(vframe[a], vframe[b]));
+        if ((mid - 0.5 * (d[i] + d[(i + 1) % 3])).norm() > tolerance) return true;
+      }
+      const auto a = static_cast<size_t>(v[0].idx()), b = static_cast<size_t>(v[1].idx()),
+                 c = static_cast<size_t>(v[2].idx());
+      const Eigen::Vector3d centre = displacement_at(
+          (vuv[a] + vuv[b] + vuv[c]) / 3.0, mean_frame(mean_frame(vframe[a], vframe[b]), vframe[c]));
+      return (centre - (d[0] + d[1] + d[2]) / 3.0).norm() > tolerance;
+    };
+    auto refined = [&](FH f) { return selected(f) && needs_detail(f); };
+    const std::size_t faces_before = work.n_faces();
+    const BisectResult b = bisect_long_edges(
+        work, o.refine_edge, o.max_added_vertices, refined, [&](const EdgeSplit& split) {
+          const auto a = static_cast<size_t>(split.a.idx()), c = static_cast<size_t>(split.b.idx());
+          vuv.push_back(0.5 * (vuv[a] + vuv[c]));
+          vframe.push_back(mean_frame(vframe[a], vframe[c]));
+          in_region.push_back(in_region[a] && in_region[c]);
+          char side[2];
+          for (int k = 0; k < 2; ++k)
+            side[k] = split.faces[k].is_valid() ? region_face[static_cast<size_t>(split.faces[k].idx())] : 0;
+          region_face.resize(work.n_faces(), 0);
+          for (size_t k = 0; k < split.around.size(); ++k)
+            region_face[static_cast<size_t>(split.around[k].idx())] = side[split.side[k]];
+        });
+    if (b.limit_reached) too_many("at least " + std::to_string(b.vertices_added + 1));
+    diag.vertices_added = b.vertices_added;
+    diag.faces_added = static_cast<int>(work.n_faces() - faces_before);
+  }
+
+  // Displace.
+  const MatX3 W0 = points(work);
+  MatX3 out = W0;
+  for (Eigen::Index v = 0; v < W0.rows(); ++v) {
+    if (!in_region[static_cast<size_t>(v)]) continue;
+    const DisplacementSample smp = sample_displacement_map(map, vuv[static_cast<size_t>(v)]);
+    if (!smp.inside || !(smp.mask > o.mask_threshold)) continue;
+    const Eigen::Vector3d d = displacement(smp, vframe[static_cast<size_t>(v)]);
+    out.row(v) += d.transpose();
+    res.displaced.push_back(static_cast<int>(v));
     diag.max_displacement = std::max(diag.max_displacement, d.norm());
   }
-  std::sort(res.displaced.begin(), res.displaced.end());
   diag.displaced_vertices = int(res.displaced.size());
 
+  if (!out.allFinite())
+    throw InvalidInput(what + ": the displaced base has non-finite coordinates");
+  res.mesh = with_points(work, out);
+
   // Coverage: every masked texel centre should fall on a region triangle.
+  // Deviation: the map's own surface at those centres (on the base as
+  // given, frames interpolated) against the result's surface.
   const MatX3i RF = faces(region.mesh);
   const TriangleLocator2 loc(uv, RF);
+  const MatX3 RB = points(region.mesh);
+  const SurfaceTree result_tree(res.mesh);
+  double sum_sq = 0.0;
+  long samples = 0;
   for (int row = 0; row < map.height; ++row)
     for (int col = 0; col < map.width; ++col) {
       if (!(map.mask[std::size_t(row) * map.width + col] > o.mask_threshold)) continue;
       const Eigen::Vector2d q(map.uv_min.x() + (col + 0.5) * tau, map.uv_max.y() - (row + 0.5) * tau);
-      if (loc.locate(q, 1e-9 * tau).face < 0) ++diag.uncovered_texels;
+      const auto l = loc.locate(q, 1e-9 * tau);
+      if (l.face < 0) {
+        ++diag.uncovered_texels;
+        continue;
+      }
+      const DisplacementSample smp = sample_displacement_map(map, q);
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+      Frame f{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Index i = RF(l.face, k);
+        x += l.bary[k] * RB.row(i).transpose();
+        f.tu += l.bary[k] * fr.tu.row(i).transpose();
+        f.n += l.bary[k] * fr.n.row(i).transpose();
+      }
+      f.n.normalize();
+      f.tu = (f.tu - f.tu.dot(f.n) * f.n).normalized();
+      f.tv = f.n.cross(f.tu);
+      const Eigen::Vector3d d = displacement(smp, f);
+      diag.map_height = std::max(diag.map_height, d.norm());
+      const double dist = std::sqrt(result_tree.squared_distance(x + d));
+      diag.deviation_max = std::max(diag.deviation_max, dist);
+      sum_sq += dist * dist;
+      ++samples;
     }
+  if (samples > 0) diag.deviation_rms = std::sqrt(sum_sq / double(samples));
+  if (diag.map_height > 0.0) diag.deviation_max_relative = diag.deviation_max / diag.map_height;
   if (diag.uncovered_texels > 0) {
     std::ostringstream w;
     w << diag.uncovered_texels << " of " << diag.masked_texels
@@ -546,12 +714,19 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
          "distortion; that part of the feature is not applied";
     res.warnings.push_back(w.str());
   }
-  if (!out.allFinite())
-    throw InvalidInput(what + ": the displaced base has non-finite coordinates");
-  res.mesh = with_points(base, out);
   diag.seconds_sample = tr.seconds();
   diag.seconds_total = t0.seconds();
   return res;
+}
+
+}  // namespace blend
+
+namespace blend {
+
+double refine_edge_for(const DisplacementMap& map, double scale, double texels) {
+  if (!std::isfinite(scale) || !(scale > 0.0) || !std::isfinite(texels) || !(texels > 0.0))
+    throw InvalidInput("refine edge: scale and texels must be positive and finite");
+  return texels * map.texel_size() * map.uv_to_world * scale;
 }
 
 }  // namespace blend

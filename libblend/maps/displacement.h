@@ -194,12 +194,46 @@ struct ApplyMapOptions {
   double region_margin = 1.5;
   /// Parameterization of the base region.
   ParameterizeOptions parameterization{};
+  /// Refine the base under the map first: the edges of the region faces
+  /// that overlap a masked texel are split at their midpoints, longest
+  /// first, until none is longer than this (world units; refine_edge_for()
+  /// gives a few texels). 0: no refinement, ≥ 0. New vertices lie on the
+  /// base's triangles, their UV and frame interpolated linearly along the
+  /// split edge, so the detail is sampled where the map has it instead of
+  /// only at the base's own vertices.
+  double refine_edge = 0.0;
+  /// Adaptive refinement: an edge longer than refine_edge is split only
+  /// where the map's displacement at its midpoint differs from the mean of
+  /// its end points' by more than this fraction of the map's largest
+  /// displacement, or where it is longer than 8 × refine_edge (too long to
+  /// judge by one midpoint). 0 splits every long edge under the map; in
+  /// [0, 1).
+  double refine_tolerance = 0.002;
+  /// Most vertices refinement may add (≥ 0); the estimate is checked before
+  /// any work and the count while splitting.
+  int max_added_vertices = 4'000'000;
 };
+
+/// A refine edge of `texels` texels of `map` in world units, at `scale`.
+/// InvalidInput for a non-positive or non-finite texels or scale.
+double refine_edge_for(const DisplacementMap& map, double scale = 1.0, double texels = 2.0);
 
 struct ApplyMapDiagnostics {
   int region_vertices = 0;
   int region_faces = 0;
   int displaced_vertices = 0;
+  int vertices_added = 0;         ///< by refinement
+  int faces_added = 0;            ///< by refinement
+  /// Deviation of the result from the map's own surface: at every covered
+  /// masked texel centre q, the point the map describes (the base point
+  /// under q plus the sampled displacement in the interpolated frame) and
+  /// its distance to the result's surface. max is the one-sided Hausdorff
+  /// distance map → result over those samples; `relative` divides by the
+  /// largest displacement the map holds (its detail height).
+  double deviation_max = 0.0;
+  double deviation_rms = 0.0;
+  double deviation_max_relative = 0.0;
+  double map_height = 0.0;        ///< largest ‖displacement‖ over the masked texels, world units
   /// Masked texels (mask > mask_threshold) whose centre has no base-region
   /// triangle: the region did not cover the whole feature (base boundary,
   /// or a region too distorted to flatten).
@@ -217,8 +251,10 @@ struct ApplyMapDiagnostics {
 };
 
 struct ApplyMapResult {
-  Mesh mesh;                    ///< the displaced base (same connectivity)
-  std::vector<int> displaced;   ///< base vertices moved, ascending
+  /// The displaced base: its connectivity, plus the refined vertices and
+  /// faces after the base's own (base vertices keep their indices).
+  Mesh mesh;
+  std::vector<int> displaced;   ///< vertices moved, ascending
   std::vector<std::string> warnings;
   ApplyMapDiagnostics diagnostics;
 };

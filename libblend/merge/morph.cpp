@@ -4,13 +4,13 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
-#include <queue>
 #include <sstream>
 #include <utility>
 
 #include "libblend/analysis/quality.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/refine.h"
 #include "libblend/core/spatial.h"
 #include "solvers/common/timer.h"
 
@@ -154,81 +154,47 @@ class Morpher {
     if (estimate > static_cast<double>(o_.max_added_vertices))
       too_many("about " + std::to_string(static_cast<long long>(estimate)));
 
-    using Entry = std::pair<double, int>;
-    std::priority_queue<Entry> queue;
-    auto push_edges_of = [&](FH f) {
-      if (!touched(f)) return;
-      for (auto h : mesh_.fh_range(f)) {
-        const double len = mesh_.calc_edge_length(h);
-        if (len > e) queue.emplace(len, h.edge().idx());
-      }
-    };
-    for (auto f : mesh_.faces()) push_edges_of(f);
-
-    std::vector<int> pool;
-    std::vector<FH> around;
-    while (!queue.empty()) {
-      const auto [len0, ei] = queue.top();
-      queue.pop();
-      const EH eh(ei);
-      const double len = mesh_.calc_edge_length(eh);
-      if (len != len0 || len <= e) continue;  // stale entry
-      const HH h0 = mesh_.halfedge_handle(eh, 0), h1 = mesh_.halfedge_handle(eh, 1);
-      const FH f0 = mesh_.face_handle(h0), f1 = mesh_.face_handle(h1);
-      if (!touched(f0) && !touched(f1)) continue;
-      if (vertices_added_ >= o_.max_added_vertices)
-        too_many("at least " + std::to_string(vertices_added_ + 1));
-
-      const VH a = mesh_.from_vertex_handle(h0), b = mesh_.to_vertex_handle(h0);
-      const VH c = f0.is_valid() ? mesh_.to_vertex_handle(mesh_.next_halfedge_handle(h0)) : VH();
-      const char r0 = f0.is_valid() ? region_face_[static_cast<size_t>(f0.idx())] : 0;
-      const char r1 = f1.is_valid() ? region_face_[static_cast<size_t>(f1.idx())] : 0;
-      pool.clear();
-      for (FH f : {f0, f1})
-        if (f.is_valid()) {
-          auto& l = face_patch_[static_cast<size_t>(f.idx())];
-          pool.insert(pool.end(), l.begin(), l.end());
-          l.clear();
-        }
-
-      const Mesh::Point mid = 0.5 * (mesh_.point(a) + mesh_.point(b));
-      const VH m = mesh_.add_vertex(mid);
-      uv_.push_back(0.5 * (uv_[static_cast<size_t>(a.idx())] + uv_[static_cast<size_t>(b.idx())]));
-      has_uv_.push_back(1);
-      inside_.push_back(-1);
-      mesh_.split(eh, m);
-      ++vertices_added_;
-      region_face_.resize(mesh_.n_faces(), 0);
-      face_patch_.resize(mesh_.n_faces());
-
-      around.clear();
-      for (auto f : mesh_.vf_range(m)) {
-        // The faces holding c came out of f0, the others out of f1.
-        bool from_f0 = false;
-        if (c.is_valid())
-          for (auto v : mesh_.fv_range(f)) from_f0 = from_f0 || v == c;
-        region_face_[static_cast<size_t>(f.idx())] = from_f0 ? r0 : r1;
-        around.push_back(f);
-      }
-      // Hand the patch vertices of f0 and f1 to the sub-face holding them.
-      for (int p : pool) {
-        const Eigen::Vector2d q = t_.fit.aligned_uv.row(p).transpose();
-        FH best;
-        double best_w = -std::numeric_limits<double>::infinity();
-        for (FH f : around) {
-          Eigen::Vector2d u[3];
-          int k = 0;
-          for (auto v : mesh_.fv_range(f)) u[k++] = uv_[static_cast<size_t>(v.idx())];
-          const Eigen::Vector3d w = barycentric_2d(q, u[0], u[1], u[2]);
-          if (w.allFinite() && w.minCoeff() > best_w) {
-            best_w = w.minCoeff();
-            best = f;
+    const BisectResult b = bisect_long_edges(
+        mesh_, e, o_.max_added_vertices, [&](FH f) { return touched(f); },
+        [&](const EdgeSplit& split) {
+          const auto a = static_cast<size_t>(split.a.idx()), c = static_cast<size_t>(split.b.idx());
+          uv_.push_back(0.5 * (uv_[a] + uv_[c]));
+          has_uv_.push_back(1);
+          inside_.push_back(-1);
+          char region[2];
+          pool_.clear();
+          for (int k = 0; k < 2; ++k) {
+            const FH f = split.faces[k];
+            region[k] = f.is_valid() ? region_face_[static_cast<size_t>(f.idx())] : 0;
+            if (!f.is_valid()) continue;
+            auto& l = face_patch_[static_cast<size_t>(f.idx())];
+            pool_.insert(pool_.end(), l.begin(), l.end());
+            l.clear();
           }
-        }
-        if (best.is_valid()) face_patch_[static_cast<size_t>(best.idx())].push_back(p);
-      }
-      for (FH f : around) push_edges_of(f);
-    }
+          region_face_.resize(mesh_.n_faces(), 0);
+          face_patch_.resize(mesh_.n_faces());
+          for (size_t k = 0; k < split.around.size(); ++k)
+            region_face_[static_cast<size_t>(split.around[k].idx())] = region[split.side[k]];
+          // Hand the patch vertices of the two old faces to the sub-face holding them.
+          for (int p : pool_) {
+            const Eigen::Vector2d q = t_.fit.aligned_uv.row(p).transpose();
+            FH best;
+            double best_w = -std::numeric_limits<double>::infinity();
+            for (FH f : split.around) {
+              Eigen::Vector2d u[3];
+              int k = 0;
+              for (auto v : mesh_.fv_range(f)) u[k++] = uv_[static_cast<size_t>(v.idx())];
+              const Eigen::Vector3d w = barycentric_2d(q, u[0], u[1], u[2]);
+              if (w.allFinite() && w.minCoeff() > best_w) {
+                best_w = w.minCoeff();
+                best = f;
+              }
+            }
+            if (best.is_valid()) face_patch_[static_cast<size_t>(best.idx())].push_back(p);
+          }
+        });
+    vertices_added_ += b.vertices_added;
+    if (b.limit_reached) too_many("at least " + std::to_string(vertices_added_ + 1));
   }
 
   void morph(MorphResult& r) {
@@ -310,6 +276,7 @@ class Morpher {
   std::vector<signed char> inside_;
   std::vector<char> region_face_;
   std::vector<std::vector<int>> face_patch_;
+  std::vector<int> pool_;  // patch vertices of the faces being split
   int vertices_added_ = 0;
 };
 

@@ -156,6 +156,45 @@ TEST_F(CliDisplacement, BadInputGetsTheDocumentedExitCodes) {
   r = test::run_blend("apply-map --base " + path("base.ply") + " --map " + path("m.exr") +
                       " --at 0 --mode sideways --out " + path("o.ply"));
   EXPECT_EQ(r.code, 2) << r.output;
+  // Refinement: a negative edge, or both flags, is invalid (3); an edge
+  // that would add too many vertices too, before any work, naming the cap.
+  for (const std::string bad : {" --refine-edge -1", " --refine --refine-edge 0.1",
+                                " --refine-edge 1e-9"}) {
+    r = test::run_blend("apply-map --base " + path("base.ply") + " --map " + path("m.exr") +
+                        " --at 0" + bad + " --out " + path("o.ply"));
+    EXPECT_EQ(r.code, 3) << bad << ": " << r.output;
+    EXPECT_FALSE(fs::exists(path("o.ply"))) << bad;
+  }
+  EXPECT_NE(r.output.find("max_added_vertices"), std::string::npos) << r.output;
+}
+
+// apply-map --refine on a base coarser than the map: the report gives the
+// added vertices and the deviation from the map's own surface, which
+// refinement brings down; the result has the base's vertices first.
+TEST_F(CliDisplacement, RefineAddsVerticesUnderTheMapAndReportsTheDeviation) {
+  const synth::Patch p = bump();
+  io::write_mesh(p.mesh, path("patch.ply"));
+  const Mesh base = synth::plane({.size_x = 2, .size_y = 2, .nx = 11, .ny = 11});  // edges 0.2
+  io::write_mesh(base, path("base.ply"));
+  ASSERT_EQ(test::run_blend("-q export-map --patch " + path("patch.ply") + " --out " + path("m.exr")).code, 0);
+  double deviation[2];
+  for (int k = 0; k < 2; ++k) {
+    const auto r = test::run_blend("-q apply-map --base " + path("base.ply") + " --map " + path("m.exr") +
+                                   " --at 60" + (k ? " --refine" : "") + " --out " + path("o.ply") +
+                                   " --report " + path("a.json"));
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream in(path("a.json"));
+    const auto j = nlohmann::json::parse(in);
+    deviation[k] = j["apply"]["deviation"]["max_relative"].get<double>();
+    const Mesh out = io::read_mesh(path("o.ply"));
+    EXPECT_EQ(out.n_vertices(), base.n_vertices() + j["apply"]["vertices_added"].get<size_t>());
+    EXPECT_EQ(j["apply"]["vertices_added"].get<int>() > 0, k == 1);
+    EXPECT_NEAR(j["apply"]["deviation"]["map_height"].get<double>(), 0.05, 0.005);
+  }
+  std::printf("bump map on a 0.2-edge plane: deviation / height %.3f without, %.4f with --refine\n",
+              deviation[0], deviation[1]);
+  EXPECT_GT(deviation[0], 0.2);
+  EXPECT_LT(deviation[1], 0.01);
 }
 
 // Long-tailed bumps (height = width parameter) exported with the default

@@ -22,6 +22,11 @@
 #include <vector>
 
 #include "libblend/maps/displacement.h"
+#include "io/mesh_io.h"
+#include "libblend/analysis/sweep.h"
+#include "libblend/core/geometry.h"
+#include "libblend/pipeline/segment.h"
+#include "libblend/pipeline/thinplate.h"
 #include "libblend/core/errors.h"
 #include "libblend/pipeline/parameterize.h"
 #include "libblend/synth/synth.h"
@@ -378,4 +383,62 @@ TEST(DisplacementMap, AutomaticResolutionGivesTexelsFinerThanThePatchEdges) {
   }
   const synth::Patch p = one_bump(33);
   EXPECT_THROW(make_displacement_map(p.mesh, support_mesh(p), {}, {.resolution = -1}), InvalidInput);
+}
+
+// Real data: a relief disk cut from beast.obj (its mean edge about 1/30 of
+// its diagonal), its map applied onto decimated-knight.off scaled so that
+// the disk spans a fifth of the knight, whose edges are then about 6.6 times
+// longer than the disk's. Without refinement the knight's few vertices under
+// the map cannot carry the relief: the result misses the map's own surface
+// by a large part of its height. With refinement (the default tolerance,
+// 2-texel edges) it is within 5% of the height everywhere (one-sided
+// Hausdorff over the masked texels) and adds vertices only under the map.
+TEST(DisplacementMap, RefinementKeepsARealReliefOnACoarserRealBase) {
+  const auto beast_file = test::data_file("beast.obj");
+  const auto knight_file = test::data_file("decimated-knight.off");
+  if (!beast_file || !knight_file) GTEST_SKIP() << "beast.obj / decimated-knight.off not found";
+  const Mesh beast = io::read_mesh(*beast_file);
+  const double radius = 0.05 * bounding_box_diagonal(beast);
+  const Mesh disk = cut_disk(beast, relief_center(beast, radius), radius);
+  const SegmentResult seg = segment(disk);
+  const ThinPlateResult tp = thin_plate(disk, seg);
+  MakeMapOptions mo;
+  const MakeMapResult m = make_displacement_map(disk, tp.mesh, seg.is_feature, mo);
+  const Mesh knight = io::read_mesh(*knight_file);
+  const double scale = 0.2 * bounding_box_diagonal(knight) / bounding_box_diagonal(disk);
+  for (int at : {10, 100}) {
+    ApplyMapOptions ao;
+    ao.at_vertex = at;
+    ao.scale = scale;
+    const ApplyMapResult coarse = apply_displacement_map(knight, m.map, ao);
+    ao.refine_edge = refine_edge_for(m.map, scale);
+    const ApplyMapResult fine = apply_displacement_map(knight, m.map, ao);
+    const auto& c = coarse.diagnostics;
+    const auto& f = fine.diagnostics;
+    std::printf("beast relief on the knight at vertex %d: deviation / map height %.3f without "
+                "refinement (%d vertices displaced), %.3f with (%d vertices added)\n",
+                at, c.deviation_max_relative, c.displaced_vertices, f.deviation_max_relative,
+                f.vertices_added);
+    EXPECT_GT(c.deviation_max_relative, 0.25) << at;
+    EXPECT_LT(f.deviation_max_relative, 0.05) << at;
+    EXPECT_EQ(f.map_height, c.map_height);
+    EXPECT_EQ(c.vertices_added, 0);
+    EXPECT_GT(f.vertices_added, 1000);
+    EXPECT_EQ(fine.mesh.n_vertices(), knight.n_vertices() + static_cast<size_t>(f.vertices_added));
+    // The knight stays closed and keeps its genus: Euler characteristic 2.
+    EXPECT_EQ(static_cast<long>(fine.mesh.n_vertices()) - static_cast<long>(fine.mesh.n_edges()) +
+                  static_cast<long>(fine.mesh.n_faces()), 2);
+    // Base vertices keep their indices; those away from the map keep their place.
+    const ConstPointsMap K = points(knight), R = points(fine.mesh);
+    int kept = 0;
+    for (Eigen::Index i = 0; i < K.rows(); ++i) kept += K.row(i) == R.row(i);
+    EXPECT_GE(kept, static_cast<int>(knight.n_vertices()) - c.region_vertices);
+  }
+  ApplyMapOptions bad;
+  bad.at_vertex = 10;
+  bad.scale = scale;
+  bad.refine_edge = -1.0;
+  EXPECT_THROW(apply_displacement_map(knight, m.map, bad), InvalidInput);
+  bad.refine_edge = 1e-9;
+  EXPECT_THROW(apply_displacement_map(knight, m.map, bad), InvalidInput);  // too many vertices
 }
