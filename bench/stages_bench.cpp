@@ -244,12 +244,14 @@ void BM_Map(benchmark::State& state) {
   state.counters["outside"] = static_cast<double>(r.outside.size());
 }
 
-void BM_Reconstruct(benchmark::State& state, const std::string& method) {
+// tail: ReconstructOptions::tail_anchor_fraction (negative: the default).
+void BM_Reconstruct(benchmark::State& state, const std::string& method, double tail = -1.0) {
   const auto& in = bb::pipeline_input(res_of(state));
   const auto& tp = bb::pipeline_thin_plate(res_of(state));
   const MatX3 fitted = points(bb::pipeline_fitted(res_of(state)));
   ReconstructOptions o;
   o.method = method;
+  if (tail >= 0.0) o.tail_anchor_fraction = tail;
   bb::heap::StageMeter meter;
   ReconstructResult r;
   for (auto _ : state) {
@@ -268,6 +270,7 @@ void BM_Reconstruct(benchmark::State& state, const std::string& method) {
   state.counters["precompute_s"] = r.seconds_precompute;
   state.counters["solve_s"] = r.seconds_solve;
   state.counters["flipped_smooth"] = r.flipped_smooth_faces;
+  state.counters["tail_anchors"] = r.metrics.count("tail_anchors") ? r.metrics.at("tail_anchors") : 0.0;
   state.SetLabel(method);
 }
 
@@ -296,6 +299,8 @@ int main(int argc, char** argv) {
     add("BM_Map", BM_Map, res, 3);
     for (const auto& method : bb::reconstruction_methods())
       add("BM_Reconstruct/" + method, [method](benchmark::State& s) { BM_Reconstruct(s, method); }, res);
+    // The paper's ARAP (no tail anchors), beside the default in the same run.
+    add("BM_Reconstruct/arap-tail0", [](benchmark::State& s) { BM_Reconstruct(s, "arap", 0.0); }, res);
   }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

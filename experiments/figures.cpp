@@ -323,8 +323,13 @@ const Scene& Context::scene(PatchKind pk, BaseKind bk) {
   return ref;
 }
 
-TransferOptions Context::transfer_options(PatchKind, const std::string& method) const {
+TransferOptions Context::transfer_options(PatchKind, const std::string& method,
+                                          bool paper) const {
   TransferOptions t;
+  if (paper) {
+    t.segment.split = SplitMethod::paper;
+    t.reconstruct.tail_anchor_fraction = 0.0;
+  }
   t.solver = "cholmod";
   t.num_threads = options_.threads;
   t.reconstruct.method = method;
@@ -349,8 +354,9 @@ double arap_energy_per_area(const Mesh& rest, const Eigen::Ref<const MatX3>& def
   return r.energy.empty() || area <= 0 ? 0.0 : r.energy.front() / area;
 }
 
-const MethodRun& Context::run(PatchKind pk, BaseKind bk, const std::string& method) {
-  const std::string key = std::string(name_of(pk)) + "/" + name_of(bk) + "/" + method;
+const MethodRun& Context::run(PatchKind pk, BaseKind bk, const std::string& method, bool paper) {
+  const std::string key =
+      std::string(name_of(pk)) + "/" + name_of(bk) + "/" + method + (paper ? "/paper" : "");
   if (auto it = runs_.find(key); it != runs_.end()) return *it->second;
   const Scene& s = scene(pk, bk);
   log("    transfer " + key + " (" + std::to_string(s.patch.mesh.n_vertices()) + " patch, " +
@@ -358,7 +364,7 @@ const MethodRun& Context::run(PatchKind pk, BaseKind bk, const std::string& meth
   const Timer t0;
   auto r = std::make_unique<MethodRun>();
   r->method = method;
-  r->result = transfer(s.patch.mesh, s.base, {}, transfer_options(pk, method));
+  r->result = transfer(s.patch.mesh, s.base, {}, transfer_options(pk, method, paper));
   r->metrics = measure_distortion(s.patch.mesh, r->result.thin_plate.mesh, r->result.blended,
                                   r->result.fit.fitted, r->result.segmentation, &s.base);
   r->arap_energy = arap_energy_per_area(s.patch.mesh, points(r->result.blended),

@@ -166,8 +166,12 @@ class Context {
   bool has_base(BaseKind kind) const;
 
   const Scene& scene(PatchKind patch, BaseKind base);
-  const MethodRun& run(PatchKind patch, BaseKind base, const std::string& method);
-  TransferOptions transfer_options(PatchKind patch, const std::string& method) const;
+  /// paper: the paper's split and ARAP (SplitMethod::paper, no tail
+  /// anchors) instead of the defaults.
+  const MethodRun& run(PatchKind patch, BaseKind base, const std::string& method,
+                       bool paper = false);
+  TransferOptions transfer_options(PatchKind patch, const std::string& method,
+                                   bool paper = false) const;
   /// Seconds spent in run() calls that were not memoised, per key
   /// "patch/base/method" (consumed by the runner for timings).
   const std::map<std::string, double>& run_seconds() const { return run_seconds_; }

@@ -7,6 +7,7 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <sstream>
@@ -14,6 +15,7 @@
 #include "experiments/figures_support.h"
 #include "io/atomic_file.h"
 #include "libblend/core/errors.h"
+#include "libblend/core/surface_tree.h"
 
 namespace blend::cli::figures {
 
@@ -22,17 +24,21 @@ namespace {
 const std::vector<std::string> kMethods = {"arap", "biharmonic", "lattice"};
 
 const std::vector<std::string> kColumns = {
-    "base", "patch", "method", "status", "patch_vertices", "base_vertices", "feature_vertices",
+    "base", "patch", "method", "split", "status", "patch_vertices", "base_vertices", "feature_vertices",
     "feature_components", "tilt_change_max_deg", "tilt_change_mean_deg", "shape_rms", "shape_max",
     "rigid_residual_max", "rigid_residual_mean", "edge_ratio_p05", "edge_ratio_p95",
     "area_ratio_p05", "area_ratio_p95", "support_flipped_faces", "arap_energy_per_area",
-    "base_distance_rms_rel", "base_distance_max_rel", "flipped_faces", "iterations", "converged"};
+    "base_distance_rms_rel", "base_distance_max_rel", "flipped_faces", "iterations", "converged",
+    "height_error_max", "height_error_mean"};
 
 // Markdown columns: (header, CSV column).
 const std::vector<std::pair<std::string, std::string>> kMarkdown = {
     {"base", "base"},
     {"patch", "patch"},
     {"method", "method"},
+    {"split", "split"},
+    {"height err. max", "height_error_max"},
+    {"height err. mean", "height_error_mean"},
     {"tilt max (°)", "tilt_change_max_deg"},
     {"tilt mean (°)", "tilt_change_mean_deg"},
     {"shape RMS", "shape_rms"},
@@ -44,10 +50,38 @@ const std::vector<std::pair<std::string, std::string>> kMarkdown = {
     {"flipped", "flipped_faces"},
 };
 
+/// Per generated feature: its apex (the vertex of largest |height|) on P′,
+/// its distance to the base surface against that |height|, over the
+/// feature's |amplitude|. Max and mean over the features.
+std::pair<double, double> feature_height_errors(const synth::Patch& p, const Mesh& blended,
+                                                const SurfaceTree& base) {
+  std::vector<int> apex(p.features.size(), -1);
+  for (size_t i = 0; i < p.feature_id.size(); ++i) {
+    const int f = p.feature_id[i];
+    if (f < 0) continue;
+    int& a = apex[static_cast<size_t>(f)];
+    if (a < 0 || std::abs(p.height[i]) > std::abs(p.height[static_cast<size_t>(a)])) a = static_cast<int>(i);
+  }
+  const auto X = points(blended);
+  double worst = 0.0, sum = 0.0;
+  int n = 0;
+  for (size_t f = 0; f < apex.size(); ++f) {
+    const double amplitude = std::abs(p.features[f].amplitude);
+    if (apex[f] < 0 || amplitude == 0.0) continue;
+    const double h = std::sqrt(base.squared_distance(X.row(apex[f]).transpose()));
+    const double e = std::abs(h - std::abs(p.height[static_cast<size_t>(apex[f])])) / amplitude;
+    worst = std::max(worst, e);
+    sum += e;
+    ++n;
+  }
+  return {worst, n > 0 ? sum / n : 0.0};
+}
+
 }  // namespace
 
 void table_results(Context& ctx, FigureRecord& rec) {
   rec.options = {{"methods", kMethods},
+                 {"splits", {"whole (defaults)", "paper (the paper's split and ARAP)"}},
                  {"patches", {"bumps", "scratches", "cages", "noise"}},
                  {"bases", {"plane", "cylinder", "blade", "fandisk"}},
                  {"references", "automatic: 20 closest thin-plate/base vertex pairs"},
@@ -60,55 +94,67 @@ void table_results(Context& ctx, FigureRecord& rec) {
     for (PatchKind p : all_patches()) {
       const std::string key = std::string(name_of(p)) + "/" + name_of(b);
       if (!ctx.has_base(b)) {
-        for (const auto& m : kMethods) {
-          std::vector<std::string> row(kColumns.size(), "");
-          row[0] = name_of(b), row[1] = name_of(p), row[2] = m;
-          row[3] = "skipped: fandisk.obj not found";
-          csv.add(row);
-          seconds.emplace_back();
-        }
+        for (bool paper : {false, true})
+          for (const auto& m : kMethods) {
+            std::vector<std::string> row(kColumns.size(), "");
+            row[0] = name_of(b), row[1] = name_of(p), row[2] = m, row[3] = paper ? "paper" : "whole";
+            row[4] = "skipped: fandisk.obj not found";
+            csv.add(row);
+            seconds.emplace_back();
+          }
         continue;
       }
       const Scene& s = ctx.scene(p, b);
       scenes[key] = s.description;
       rec.seeds[key] = s.description["patch"]["seed"];
+      const SurfaceTree base_tree(s.base);
+      for (bool paper : {false, true})
       for (const auto& m : kMethods) {
         std::vector<std::string> row(kColumns.size(), "");
-        row[0] = name_of(b), row[1] = name_of(p), row[2] = m;
-        row[4] = cell(static_cast<int>(s.patch.mesh.n_vertices()));
-        row[5] = cell(static_cast<int>(s.base.n_vertices()));
+        std::map<std::string, size_t> at;
+        for (size_t i = 0; i < kColumns.size(); ++i) at[kColumns[i]] = i;
+        auto put = [&](const std::string& c, const std::string& v) { row[at.at(c)] = v; };
+        put("base", name_of(b));
+        put("patch", name_of(p));
+        put("method", m);
+        put("split", paper ? "paper" : "whole");
+        put("patch_vertices", cell(static_cast<int>(s.patch.mesh.n_vertices())));
+        put("base_vertices", cell(static_cast<int>(s.base.n_vertices())));
         std::string secs;
         try {
-          const MethodRun& r = ctx.run(p, b, m);
+          const MethodRun& r = ctx.run(p, b, m, paper);
           const auto& d = r.metrics;
           const auto& rr = r.result.reconstruction;
-          row[3] = "ok";
-          row[6] = cell(static_cast<int>(r.result.segmentation.feature.size()));
-          row[7] = cell(static_cast<int>(d.components.size()));
-          row[8] = cell(d.tilt_change_max);
-          row[9] = cell(d.tilt_change_mean);
-          row[10] = cell(d.shape_rms);
-          row[11] = cell(d.shape_max);
-          row[12] = cell(d.rigid_residual_max);
-          row[13] = cell(d.rigid_residual_mean);
-          row[14] = cell(d.stretch.edge_ratio[1]);
-          row[15] = cell(d.stretch.edge_ratio[3]);
-          row[16] = cell(d.stretch.area_ratio[1]);
-          row[17] = cell(d.stretch.area_ratio[3]);
-          row[18] = cell(d.stretch.flipped_faces);
-          row[19] = cell(r.arap_energy);
-          row[20] = cell(d.base.rms_relative);
-          row[21] = cell(d.base.max_relative);
-          row[22] = cell(rr.flipped_faces);
-          row[23] = cell(rr.iterations);
-          row[24] = cell(rr.converged);
+          put("status", "ok");
+          put("feature_vertices", cell(static_cast<int>(r.result.segmentation.feature.size())));
+          put("feature_components", cell(static_cast<int>(d.components.size())));
+          put("tilt_change_max_deg", cell(d.tilt_change_max));
+          put("tilt_change_mean_deg", cell(d.tilt_change_mean));
+          put("shape_rms", cell(d.shape_rms));
+          put("shape_max", cell(d.shape_max));
+          put("rigid_residual_max", cell(d.rigid_residual_max));
+          put("rigid_residual_mean", cell(d.rigid_residual_mean));
+          put("edge_ratio_p05", cell(d.stretch.edge_ratio[1]));
+          put("edge_ratio_p95", cell(d.stretch.edge_ratio[3]));
+          put("area_ratio_p05", cell(d.stretch.area_ratio[1]));
+          put("area_ratio_p95", cell(d.stretch.area_ratio[3]));
+          put("support_flipped_faces", cell(d.stretch.flipped_faces));
+          put("arap_energy_per_area", cell(r.arap_energy));
+          put("base_distance_rms_rel", cell(d.base.rms_relative));
+          put("base_distance_max_rel", cell(d.base.max_relative));
+          put("flipped_faces", cell(rr.flipped_faces));
+          put("iterations", cell(rr.iterations));
+          put("converged", cell(rr.converged));
+          const auto [hmax, hmean] = feature_height_errors(s.patch, r.result.blended, base_tree);
+          put("height_error_max", cell(hmax));
+          put("height_error_mean", cell(hmean));
           char buf[32];
           std::snprintf(buf, sizeof buf, "%.2f", r.seconds);
           secs = buf;
         } catch (const Error& e) {
-          row[3] = std::string("failed: ") + e.what();
+          put("status", std::string("failed: ") + e.what());
         } catch (const SolverError& e) {
-          row[3] = std::string("failed: ") + e.what();
+          put("status", std::string("failed: ") + e.what());
         }
         csv.add(row);
         seconds.push_back(secs);
@@ -141,12 +187,13 @@ void table_results(Context& ctx, FigureRecord& rec) {
       if (c == "edge_ratio") v = ok ? row[col["edge_ratio_p05"]] + "–" + row[col["edge_ratio_p95"]] : "";
       else v = row[col[c]];
       if (!ok && c == "tilt_change_max_deg") v = row[col["status"]];
+      if (v == "nan") v = "-";  // no component with an axis (docs/metrics.md)
       md << " " << v << " |";
     }
     md << " " << seconds[r] << " |\n";
   }
   // Summary: ARAP's max and mean tilt against biharmonic's, per base.
-  md << "\n## ARAP vs biharmonic tilt\n\n| base | patches where ARAP's max tilt < "
+  md << "\n## ARAP vs biharmonic tilt (default split; patches whose components have an axis)\n\n| base | patches where ARAP's max tilt < "
         "biharmonic's | ARAP's mean tilt < biharmonic's |\n|---|---|---|\n";
   for (BaseKind b : all_bases()) {
     int n = 0, max_lower = 0, mean_lower = 0;
@@ -155,14 +202,17 @@ void table_results(Context& ctx, FigureRecord& rec) {
       const std::vector<std::string>* ra = nullptr;
       const std::vector<std::string>* rb = nullptr;
       for (const auto& row : csv.rows())
-        if (row[0] == name_of(b) && row[1] == name_of(p) && row[3] == "ok") {
+        if (row[0] == name_of(b) && row[1] == name_of(p) && row[col["status"]] == "ok" &&
+            row[col["split"]] == "whole") {
           if (row[2] == "arap") ra = &row;
           if (row[2] == "biharmonic") rb = &row;
         }
       if (!ra || !rb) continue;
+      const size_t tmax = col["tilt_change_max_deg"], tmean = col["tilt_change_mean_deg"];
+      const double am = std::stod((*ra)[tmax]), bm = std::stod((*rb)[tmax]);
+      const double aa = std::stod((*ra)[tmean]), ba = std::stod((*rb)[tmean]);
+      if (std::isnan(am) || std::isnan(bm)) continue;  // no component with an axis
       ++n;
-      const double am = std::stod((*ra)[8]), bm = std::stod((*rb)[8]);
-      const double aa = std::stod((*ra)[9]), ba = std::stod((*rb)[9]);
       if (am < bm) ++max_lower, which_max += std::string(which_max.empty() ? "" : ", ") + name_of(p);
       if (aa < ba) ++mean_lower, which_mean += std::string(which_mean.empty() ? "" : ", ") + name_of(p);
     }

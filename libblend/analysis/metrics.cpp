@@ -151,8 +151,25 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
     }
     cd.apex = vs[static_cast<size_t>(ka)];
     cd.foot = vs[static_cast<size_t>(kf)];
-    const Eigen::Vector3d axis0 = (X.row(cd.apex) - T.row(cd.foot)).transpose();
-    const Eigen::Vector3d axis1 = (Y.row(cd.apex) - U.row(cd.foot)).transpose();
+    // The axis ends at the centroid of the apex's plateau (the vertices
+    // within 1% of its normal offset, same side): the peak of a bump, the
+    // middle of a cage's flat top rather than one of its corners.
+    Eigen::RowVector3d top0 = Eigen::RowVector3d::Zero(), top1 = Eigen::RowVector3d::Zero();
+    int plateau = 0;
+    const double peak = d0(ka, 2);
+    for (size_t k = 0; k < vs.size(); ++k) {
+      const double off = d0(static_cast<Eigen::Index>(k), 2);
+      if (off * peak > 0.0 && std::abs(off) >= 0.99 * std::abs(peak)) {
+        top0 += X.row(vs[k]);
+        top1 += Y.row(vs[k]);
+        ++plateau;
+      }
+    }
+    if (plateau == 0) top0 = X.row(cd.apex), top1 = Y.row(cd.apex), plateau = 1;
+    top0 /= plateau;
+    top1 /= plateau;
+    const Eigen::Vector3d axis0 = (top0 - T.row(cd.foot)).transpose();
+    const Eigen::Vector3d axis1 = (top1 - U.row(cd.foot)).transpose();
     const auto& F0 = frames0[static_cast<size_t>(cd.foot)];
     const auto& F1 = frames1[static_cast<size_t>(cd.foot)];
     cd.tilt_before = angle_deg(axis0, F0.col(2));

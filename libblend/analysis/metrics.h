@@ -16,7 +16,8 @@
 //     connectivity); error e_i = ‖d′_i − d_i‖ / h with h = max_i ‖d_i‖ (the
 //     feature's height); RMS and max over the component;
 //   * tilt: the axis a = P[apex] − 𝒫[foot] (apex: the vertex of largest
-//     normal offset d_i·n; foot: the component vertex whose thin-plate point
+//     normal offset d_i·n, the axis ending at the centroid of the vertices
+//     within 1% of that offset; foot: the component vertex whose thin-plate point
 //     is nearest to the centroid of the component's thin-plate points),
 //     its angle to the normal at the foot before and after, and the angle
 //     between the axis expressed in the foot's local frame before and after

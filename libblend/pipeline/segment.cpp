@@ -494,11 +494,20 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
 
   // Components and boundary contact.
   const Components fc = connected_components(patch, mask);
+  const bool has_height = res.height.size() == static_cast<std::size_t>(n);
   for (auto& members : fc.members()) {
     FeatureComponent comp;
+    // A tail below the height split's level (refine_fraction of the peak)
+    // that reaches the boundary is not a feature at the boundary.
+    double peak = 0.0;
+    if (has_height)
+      for (int v : members) peak = std::max(peak, res.height[static_cast<std::size_t>(v)]);
     for (int v : members) {
       comp.max_score = std::max(comp.max_score, res.score[static_cast<std::size_t>(v)]);
       if (comp.touches_boundary) continue;
+      if (has_height && peak > 0.0 &&
+          !(res.height[static_cast<std::size_t>(v)] > options.refine_fraction * peak))
+        continue;
       const VH vh(v);
       if (on_boundary[static_cast<std::size_t>(v)]) comp.touches_boundary = true;
       for (auto vv : patch.vv_range(vh))

@@ -167,7 +167,10 @@ struct SegmentOptions {
 /// One connected feature component (through mesh edges).
 struct FeatureComponent {
   std::vector<int> vertices;     ///< sorted vertex indices
-  bool touches_boundary = false; ///< a member is on or next to a boundary vertex
+  /// A member is on or next to a boundary vertex; with the height and
+  /// whole splits only members higher than refine_fraction of the
+  /// component's peak count (a tail below that reaching the boundary does not).
+  bool touches_boundary = false;
   double max_score = 0.0;        ///< max R over its vertices
 };
 

@@ -261,11 +261,12 @@ TEST(Metrics, ArapTiltsLessThanBiharmonicOnACylinder) {
   EXPECT_LT(m["arap"].base.max_relative, 0.01);
 }
 
-// A ring-shaped ridge: its apex lies on the ring, its foot (nearest the
-// centroid) on the ring's inner flank, so the axis is mostly tangent. Known
-// answer: no axis, and no tilt aggregate, while a bump has one. Bending the
-// ridge with the plate (a transfer that follows the support) would otherwise
-// read as a large tilt.
+// A wedge ridge: a straight ridge whose height rises along its length, so
+// its apex is at the high end, a third of the patch from the foot (nearest
+// the centroid) while only 0.02 high: the axis is within 4° of the tangent.
+// Known answer: no axis, and no tilt aggregate, while a bump has one. Bending
+// the ridge with the plate (a transfer that follows the support) would
+// otherwise read as a large tilt.
 TEST(Metrics, ComponentsWithoutAnUprightAxisAreLeftOutOfTheTilt) {
   Case ring;
   ring.plate = test::grid(40, 40);
@@ -274,8 +275,10 @@ TEST(Metrics, ComponentsWithoutAnUprightAxisAreLeftOutOfTheTilt) {
   ring.seg.is_feature.assign(static_cast<size_t>(X.rows()), 0);
   FeatureComponent comp;
   for (Eigen::Index i = 0; i < X.rows(); ++i) {
-    const double r = std::hypot(X(i, 0) - 0.5, X(i, 1) - 0.5);
-    const double z = 0.02 * std::exp(-(r - 0.25) * (r - 0.25) / (2 * 0.03 * 0.03));
+    const double along = X(i, 0), across = X(i, 1) - 0.5;
+    const double z = along >= 0.2 && along <= 0.8
+                         ? 0.02 * (along - 0.1) / 0.7 * std::exp(-across * across / (2 * 0.03 * 0.03))
+                         : 0.0;
     if (z > 0.02 * 0.02) {
       X(i, 2) = z;
       comp.vertices.push_back(static_cast<int>(i));
