@@ -149,4 +149,16 @@ void TempDirTest::SetUp() {
 
 void TempDirTest::TearDown() { std::filesystem::remove_all(dir_); }
 
+synth::Patch interior_bump_patch(synth::BumpOptions o, double margin_sigmas) {
+  const std::uint64_t first = o.patch.seed;
+  for (std::uint64_t seed = first;; ++seed) {
+    o.patch.seed = seed;
+    synth::Patch p = synth::bump_patch(o);
+    bool inside = true;
+    for (const auto& f : p.features)
+      inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 * o.patch.size - margin_sigmas * o.sigma;
+    if (inside || seed >= first + 1000) return p;
+  }
+}
+
 }  // namespace blend::test

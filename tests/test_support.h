@@ -9,6 +9,7 @@
 #include <string>
 
 #include "libblend/core/mesh.h"
+#include "libblend/synth/synth.h"
 
 namespace blend::test {
 
@@ -18,6 +19,11 @@ std::optional<std::string> data_dir();
 
 /// Path of a shared mesh, or std::nullopt (callers GTEST_SKIP with a message).
 std::optional<std::string> data_file(const std::string& name);
+
+/// synth::bump_patch(o) with the first seed (from o.patch.seed on, at most
+/// 1000 tries) whose every bump centre lies at least margin_sigmas · σ
+/// inside the square patch, so that each bump's tail stays in the patch.
+synth::Patch interior_bump_patch(synth::BumpOptions o, double margin_sigmas);
 
 /// Runs the built blend program with `args` (a shell-quoted string);
 /// returns its exit code and stdout+stderr.

@@ -208,14 +208,7 @@ TEST_F(CliDisplacement, ExportThenApplyKeepsTheHeightOfLongTailedBumps) {
     o.count = 4;
     o.amplitude = 0.05;
     o.sigma = 0.05;
-    synth::Patch p;
-    for (std::uint64_t seed = 1; seed < 1000; ++seed) {
-      o.patch.seed = seed;
-      p = synth::bump_patch(o);
-      bool inside = true;
-      for (const auto& f : p.features) inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 - 4 * o.sigma;
-      if (inside) break;
-    }
+    const synth::Patch p = test::interior_bump_patch(o, 4.0);
     io::write_mesh(p.mesh, path("patch.ply"));
     const double peak = *std::max_element(p.height.begin(), p.height.end());
     const int n = 2 * (res - 1) + 1;  // twice the patch's side, the same spacing

@@ -230,13 +230,7 @@ synth::Patch long_tailed_bumps(int resolution) {
   o.count = 4;
   o.amplitude = 0.05;
   o.sigma = 0.05;
-  for (std::uint64_t seed = 1;; ++seed) {
-    o.patch.seed = seed;
-    synth::Patch p = synth::bump_patch(o);
-    bool inside = true;
-    for (const auto& f : p.features) inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 - 4 * o.sigma;
-    if (inside || seed == 1000) return p;
-  }
+  return test::interior_bump_patch(o, 4.0);
 }
 
 // The previous defaults: one height refinement at 2% of the peak, and ARAP
