@@ -114,6 +114,7 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
     const auto& vs = comp.vertices;
     cd.vertices = static_cast<int>(vs.size());
     if (vs.empty()) {
+      cd.has_axis = false;
       out.components.push_back(cd);
       continue;
     }
@@ -176,7 +177,7 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
     cd.tilt_after = angle_deg(axis1, F1.col(2));
     cd.tilt_change = angle_deg(F0.transpose() * axis0, F1.transpose() * axis1);
     const double side = d0(ka, 2) < 0.0 ? -1.0 : 1.0;
-    cd.has_axis = angle_deg(axis0, side * F0.col(2)) <= kMaxAxisAngleDeg;
+    cd.has_axis = axis0.squaredNorm() > 0.0 && angle_deg(axis0, side * F0.col(2)) <= kMaxAxisAngleDeg;
     cd.rigid_residual = cd.diameter > 0.0 ? kabsch_rms(a, b) / cd.diameter : 0.0;
     out.components.push_back(cd);
   }

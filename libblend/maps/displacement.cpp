@@ -564,10 +564,13 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
             sat[size_t(row) * (W + 1) + col + 1] + sat[size_t(row + 1) * (W + 1) + col] -
             sat[size_t(row) * (W + 1) + col];
     auto masked_under = [&](const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
-      const int c0 = std::max(0, int(std::floor((lo.x() - map.uv_min.x()) / tau)));
-      const int c1 = std::min(W - 1, int(std::floor((hi.x() - map.uv_min.x()) / tau)));
-      const int r0 = std::max(0, int(std::floor((map.uv_max.y() - hi.y()) / tau)));
-      const int r1 = std::min(H - 1, int(std::floor((map.uv_max.y() - lo.y()) / tau)));
+      auto index = [](double x, int count) {
+        return int(std::clamp(std::floor(x), -1.0, double(count)));
+      };
+      const int c0 = std::max(0, index((lo.x() - map.uv_min.x()) / tau, W));
+      const int c1 = std::min(W - 1, index((hi.x() - map.uv_min.x()) / tau, W));
+      const int r0 = std::max(0, index((map.uv_max.y() - hi.y()) / tau, H));
+      const int r1 = std::min(H - 1, index((map.uv_max.y() - lo.y()) / tau, H));
       if (c0 > c1 || r0 > r1) return false;
       return sat[size_t(r1 + 1) * (W + 1) + c1 + 1] - sat[size_t(r0) * (W + 1) + c1 + 1] -
                  sat[size_t(r1 + 1) * (W + 1) + c0] + sat[size_t(r0) * (W + 1) + c0] >
@@ -585,8 +588,10 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
       }
       return lo.allFinite() && hi.allFinite() && masked_under(lo, hi);
     };
-    // Estimate: edges ≤ e leave triangles of about e²/4, so about 2·A/e²
-    // vertices over the masked area A (world units).
+    // Estimate for uniform refinement (refine_tolerance 0): edges ≤ e leave
+    // triangles of about e²/4, so about 2·A/e² vertices over the masked area
+    // A (world units). Adaptive refinement adds fewer; the cap is enforced
+    // while splitting.
     const double masked_area = diag.masked_texels * (tau * world) * (tau * world);
     const double estimate = 2.0 * masked_area / (o.refine_edge * o.refine_edge);
     auto too_many = [&](const std::string& how) {
@@ -594,19 +599,22 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
            " vertices, more than max_added_vertices " + std::to_string(o.max_added_vertices) +
            "; use a longer refine edge (the map's texel is " + std::to_string(tau * world) + ")");
     };
-    if (estimate > static_cast<double>(o.max_added_vertices))
+    if (o.refine_tolerance == 0.0 && estimate > static_cast<double>(o.max_added_vertices))
       too_many("about " + std::to_string(static_cast<long long>(estimate)));
     // The map's largest displacement, for the adaptive test.
     double height = 0.0;
     for (std::size_t t = 0; t < map.texels(); ++t)
       if (map.mask[t] > o.mask_threshold)
-        height = std::max(height, double(Eigen::Vector3f(map.dx[t], map.dy[t], map.dz[t]).norm()));
+        height = std::max(height, o.mode == DisplacementMode::Vector
+                                      ? double(Eigen::Vector3f(map.dx[t], map.dy[t], map.dz[t]).norm())
+                                      : std::abs(double(map.height_channel[t])));
     height *= std::abs(s);
     const double tolerance = o.refine_tolerance * height;
     // Adaptive: a face under the mask is refined when it is too long to
     // judge by a few samples, or when the map's displacement at its edge
     // midpoints or centroid leaves the linear interpolation of its corners'.
     auto needs_detail = [&](FH f) {
+      if (height == 0.0) return false;  // a map that displaces nothing
       if (tolerance <= 0.0) return true;
       VH v[3];
       int k = 0;

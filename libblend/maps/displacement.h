@@ -202,12 +202,13 @@ struct ApplyMapOptions {
   /// split edge, so the detail is sampled where the map has it instead of
   /// only at the base's own vertices.
   double refine_edge = 0.0;
-  /// Adaptive refinement: an edge longer than refine_edge is split only
-  /// where the map's displacement at its midpoint differs from the mean of
-  /// its end points' by more than this fraction of the map's largest
-  /// displacement, or where it is longer than 8 × refine_edge (too long to
-  /// judge by one midpoint). 0 splits every long edge under the map; in
-  /// [0, 1).
+  /// Adaptive refinement: a face under the map is refined (its edges longer
+  /// than refine_edge split) only where the map's displacement at one of its
+  /// edge midpoints or its centroid differs from the linear interpolation of
+  /// its corners' by more than this fraction of the map's largest
+  /// displacement (of the channel the mode uses), or where one of its edges
+  /// is longer than 8 × refine_edge (too long to judge by a few samples).
+  /// 0 refines every face under the map; in [0, 1).
   double refine_tolerance = 0.002;
   /// Most vertices refinement may add (≥ 0); the estimate is checked before
   /// any work and the count while splitting.
@@ -233,7 +234,7 @@ struct ApplyMapDiagnostics {
   double deviation_max = 0.0;
   double deviation_rms = 0.0;
   double deviation_max_relative = 0.0;
-  double map_height = 0.0;        ///< largest ‖displacement‖ over the masked texels, world units
+  double map_height = 0.0;        ///< largest ‖displacement‖ over the covered masked texels, world units
   /// Masked texels (mask > mask_threshold) whose centre has no base-region
   /// triangle: the region did not cover the whole feature (base boundary,
   /// or a region too distorted to flatten).

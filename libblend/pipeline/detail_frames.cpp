@@ -6,7 +6,6 @@
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
-#include "libblend/core/topology.h"
 #include "solvers/deform/arap.h"
 
 namespace blend {
@@ -43,14 +42,40 @@ std::vector<int> tail_anchors(const Mesh& patch, const Mesh& thin_plate,
     height[static_cast<size_t>(i)] =
         N.row(i).squaredNorm() > 0 ? std::abs(d.dot(N.row(i))) : d.norm();
   }
-  const Components comps = connected_components(patch, mask);
-  for (const auto& members : comps.members()) {
-    double peak = 0.0;
-    int top = members.front();
-    for (int v : members)
-      if (height[static_cast<size_t>(v)] > peak) peak = height[static_cast<size_t>(v)], top = v;
-    for (int v : members)
-      if (v != top && height[static_cast<size_t>(v)] <= fraction * peak) anchors.push_back(v);
+  // Each feature vertex's peak: the local maximum it reaches by steepest
+  // ascent through feature vertices, so a small feature joined to a tall one
+  // down their tails is measured against its own top.
+  std::vector<int> up(static_cast<size_t>(n), -1);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!mask[static_cast<size_t>(i)]) continue;
+    int best = static_cast<int>(i);
+    for (const auto vh : patch.vv_range(Mesh::VertexHandle(static_cast<int>(i)))) {
+      const int j = vh.idx();
+      if (mask[static_cast<size_t>(j)] && height[static_cast<size_t>(j)] > height[static_cast<size_t>(best)])
+        best = j;
+    }
+    up[static_cast<size_t>(i)] = best;
+  }
+  std::vector<int> top(static_cast<size_t>(n), -1);
+  std::vector<int> path;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!mask[static_cast<size_t>(i)] || top[static_cast<size_t>(i)] >= 0) continue;
+    path.clear();
+    int v = static_cast<int>(i);
+    // Heights strictly increase along the path, so it ends.
+    while (top[static_cast<size_t>(v)] < 0 && up[static_cast<size_t>(v)] != v) {
+      path.push_back(v);
+      v = up[static_cast<size_t>(v)];
+    }
+    const int t = top[static_cast<size_t>(v)] >= 0 ? top[static_cast<size_t>(v)] : v;
+    top[static_cast<size_t>(v)] = t;
+    for (int w : path) top[static_cast<size_t>(w)] = t;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!mask[static_cast<size_t>(i)]) continue;
+    const int t = top[static_cast<size_t>(i)];
+    if (t != i && height[static_cast<size_t>(i)] <= fraction * height[static_cast<size_t>(t)])
+      anchors.push_back(static_cast<int>(i));
   }
   std::sort(anchors.begin(), anchors.end());
   return anchors;

@@ -7,8 +7,8 @@
 // it is not rigid: a tall, narrow feature widens or narrows with the offset.
 //
 // The ARAP reconstruction holds a feature's tails at Q (tail_anchors):
-// vertices whose height above 𝒫 is at most a fraction of their feature
-// component's peak. The rigid core is then only the part of the feature that
+// vertices whose height above 𝒫 is at most a fraction of the peak they
+// climb to. The rigid core is then only the part of the feature that
 // stands out, so a wide, long-tailed feature neither sinks into a convex base
 // by the sagitta of its whole footprint nor tilts when little of the patch is
 // smooth (docs/metrics.md).
@@ -19,10 +19,11 @@
 namespace blend {
 
 /// Feature vertices (the complement of `smooth`, sorted) whose height
-/// |n_i · (P_i − 𝒫_i)| above the thin-plate is at most `fraction` of the
-/// largest height in their connected feature component (n_i: 𝒫's vertex
-/// normal). fraction ≤ 0 gives none. Components whose every vertex would be
-/// an anchor keep their peak free. Sorted. InvalidInput when the thin-plate
+/// |n_i · (P_i − 𝒫_i)| above the thin-plate is at most `fraction` of their
+/// peak's (n_i: 𝒫's vertex normal). A vertex's peak is the local maximum it
+/// reaches by steepest ascent through feature vertices, so a small feature
+/// joined to a tall one down their tails keeps its own top free. Peaks are
+/// never anchors. fraction ≤ 0 gives none. InvalidInput when the thin-plate
 /// does not match the patch or fraction is not finite.
 std::vector<int> tail_anchors(const Mesh& patch, const Mesh& thin_plate,
                               const std::vector<int>& smooth, double fraction);

@@ -186,7 +186,7 @@ Lattice build_lattice(const Mesh& patch, const Mesh& thin_plate, const MatX2& th
 
 LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
                              const Eigen::Ref<const MatX3>& fitted, const std::vector<int>& smooth,
-                             const LatticeOptions& options) {
+                             const LatticeOptions& options, const std::vector<int>& pinned) {
   check_options(options);
   const auto n = static_cast<Eigen::Index>(patch.n_vertices());
   if (fitted.rows() != n || L.bary.rows() != n)
@@ -199,9 +199,15 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
                                             " out of range");
     is_smooth[static_cast<size_t>(i)] = 1;
   }
+  std::vector<std::uint8_t> is_pinned = is_smooth;
+  for (int i : pinned) {
+    if (i < 0 || i >= n) throw InvalidInput("lattice: pinned vertex " + std::to_string(i) +
+                                            " out of range");
+    is_pinned[static_cast<size_t>(i)] = 1;
+  }
   LatticeResult r;
 
-  // 3. Lattice ARAP: smooth lattice vertices on 𝒫′, the others free.
+  // 3. Lattice ARAP: smooth (and pinned) lattice vertices on 𝒫′, the others free.
   Timer t0;
   const MatX3 rest = points(L.coarse);
   const auto m = static_cast<Eigen::Index>(L.fine_vertex.size());
@@ -209,7 +215,7 @@ LatticeResult deform_lattice(const Lattice& L, const Mesh& patch,
   std::vector<int> constrained;
   for (Eigen::Index j = 0; j < m; ++j) {
     guess.row(j) = fitted.row(L.fine_vertex[static_cast<size_t>(j)]);
-    if (is_smooth[static_cast<size_t>(L.fine_vertex[static_cast<size_t>(j)])])
+    if (is_pinned[static_cast<size_t>(L.fine_vertex[static_cast<size_t>(j)])])
       constrained.push_back(static_cast<int>(j));
   }
   if (constrained.empty())

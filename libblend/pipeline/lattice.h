@@ -138,9 +138,13 @@ struct LatticeResult {
 
 /// Deforms the lattice with its smooth vertices on `fitted` (𝒫′, n×3 rows
 /// for every fine vertex) and reconstructs the fine patch. `smooth` is
-/// I_smooth (sorted or not, unique, in range). Throws as described above.
+/// I_smooth (sorted or not, unique, in range). Lattice vertices on a
+/// `pinned` fine vertex are held on 𝒫′ too (the reconstruction stage passes
+/// the features' tails, libblend/pipeline/detail_frames.h), but only the
+/// smooth ones are snapped. Throws as described above.
 LatticeResult deform_lattice(const Lattice& lattice, const Mesh& patch,
                              const Eigen::Ref<const MatX3>& fitted, const std::vector<int>& smooth,
-                             const LatticeOptions& options = {});
+                             const LatticeOptions& options = {},
+                             const std::vector<int>& pinned = {});
 
 }  // namespace blend

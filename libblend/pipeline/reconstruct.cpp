@@ -38,13 +38,17 @@ solvers::BiharmonicOptions biharmonic_options(const ReconstructOptions& o) {
 /// prepare() or on first use; deform() reuses them when its problem matches.
 class PreparedDeformers {
  public:
-  bool matches(const Mesh& patch, const std::vector<int>& smooth, const ReconstructOptions& o) const {
-    return patch_ == &patch && n_ == patch.n_vertices() && smooth_ == smooth &&
+  bool matches(const Mesh& patch, const Mesh& thin_plate, const std::vector<int>& smooth,
+               const ReconstructOptions& o) const {
+    return patch_ == &patch && n_ == patch.n_vertices() && thin_plate_ == &thin_plate &&
+           smooth_ == smooth &&
            solver_ == o.solver && threads_ == o.num_threads &&
            tail_anchor_fraction_ == o.tail_anchor_fraction;
   }
-  void remember(const Mesh& patch, const std::vector<int>& smooth, const ReconstructOptions& o) {
+  void remember(const Mesh& patch, const Mesh& thin_plate, const std::vector<int>& smooth,
+                const ReconstructOptions& o) {
     patch_ = &patch;
+    thin_plate_ = &thin_plate;
     tail_anchor_fraction_ = o.tail_anchor_fraction;
     n_ = patch.n_vertices();
     smooth_ = smooth;
@@ -62,6 +66,7 @@ class PreparedDeformers {
 
  private:
   const Mesh* patch_ = nullptr;
+  const Mesh* thin_plate_ = nullptr;  // the tail anchors are measured on it
   std::size_t n_ = 0;
   std::vector<int> smooth_;
   std::string solver_;
@@ -76,10 +81,10 @@ class BiharmonicMethod final : public ReconstructionMethod {
     prepared_ = PreparedDeformers();
     prepared_.biharmonic.precompute(points(s.patch), faces(s.patch), s.smooth, biharmonic_options(o));
     prepared_.has_biharmonic = true;
-    prepared_.remember(s.patch, s.smooth, o);
+    prepared_.remember(s.patch, s.thin_plate, s.smooth, o);
   }
   MethodOutput deform(const ReconstructionProblem& p, const ReconstructOptions& o) override {
-    if (!prepared_.matches(p.patch, p.smooth, o) || !prepared_.has_biharmonic)
+    if (!prepared_.matches(p.patch, p.thin_plate, p.smooth, o) || !prepared_.has_biharmonic)
       prepare({p.patch, p.thin_plate, p.smooth}, o);
     const auto r = prepared_.biharmonic.solve_targets(smooth_rows(p.fitted, p.smooth));
     MethodOutput out;
@@ -111,10 +116,10 @@ class ArapMethod final : public ReconstructionMethod {
     constrained.insert(constrained.end(), prepared_.anchors.begin(), prepared_.anchors.end());
     prepared_.arap.precompute(V0, F, constrained, arap_options(o));
     prepared_.has_arap = true;
-    prepared_.remember(s.patch, s.smooth, o);
+    prepared_.remember(s.patch, s.thin_plate, s.smooth, o);
   }
   MethodOutput deform(const ReconstructionProblem& p, const ReconstructOptions& o) override {
-    if (!prepared_.matches(p.patch, p.smooth, o) || !prepared_.has_arap ||
+    if (!prepared_.matches(p.patch, p.thin_plate, p.smooth, o) || !prepared_.has_arap ||
         (o.arap_initial_guess == ArapInitialGuess::Biharmonic && !prepared_.has_biharmonic))
       prepare({p.patch, p.thin_plate, p.smooth}, o);
     try {
@@ -185,7 +190,9 @@ class LatticeMethod final : public ReconstructionMethod {
     lo.arap.num_threads = o.num_threads;
     lo.snap_solver = o.solver;
     const Lattice L = build_lattice(p.patch, p.thin_plate, p.thin_plate_uv, lo);
-    const LatticeResult r = deform_lattice(L, p.patch, p.fitted, p.smooth, lo);
+    const std::vector<int> tails =
+        tail_anchors(p.patch, p.thin_plate, p.smooth, o.tail_anchor_fraction);
+    const LatticeResult r = deform_lattice(L, p.patch, p.fitted, p.smooth, lo, tails);
     MethodOutput out;
     out.positions = r.positions;
     out.iterations = r.arap.iterations;
@@ -198,6 +205,7 @@ class LatticeMethod final : public ReconstructionMethod {
     out.metrics["lattice_vertices"] = static_cast<double>(L.coarse.n_vertices());
     out.metrics["lattice_faces"] = static_cast<double>(L.coarse.n_faces());
     out.metrics["lattice_constrained"] = r.constrained_lattice_vertices;
+    out.metrics["tail_anchors"] = static_cast<double>(tails.size());
     out.metrics["snapped_outside"] = L.snapped_outside;
     out.metrics["max_snap_over_diagonal"] = diag > 0 ? r.max_snap / diag : 0.0;
     out.metrics["max_snap_residual_over_diagonal"] = diag > 0 ? r.max_snap_residual / diag : 0.0;

@@ -97,7 +97,7 @@ struct ReconstructOptions {
   ArapInitialGuess arap_initial_guess = ArapInitialGuess::Biharmonic;
   /// ARAP holds each feature's tail at the detail carried in the fitted
   /// thin-plate's local frames: the feature vertices whose height above 𝒫 is
-  /// at most this fraction (in [0, 1)) of their component's peak
+  /// at most this fraction (in [0, 1)) of the peak they climb to
   /// (libblend/pipeline/detail_frames.h). 0 gives the paper's ARAP (only the
   /// smooth vertices held).
   double tail_anchor_fraction = 0.8;

@@ -100,4 +100,37 @@ TEST(DetailFrames, TailAnchorsAreTheFeatureVerticesBelowTheFractionOfThePeak) {
   EXPECT_THROW(tail_anchors(b.p.mesh, Mesh(), smooth, 0.5), InvalidInput);
 }
 
+// Two bumps joined down their tails into one feature component, one 0.6 of
+// the other's height: each is measured against its own top, so the small
+// one keeps its top fifth free as the tall one does.
+TEST(DetailFrames, AJoinedSmallerBumpKeepsItsOwnTopFree) {
+  Mesh plate = make_mesh(MatX3(points(flat_bump(41).support)), faces(flat_bump(41).p.mesh));
+  Mesh patch = plate;
+  auto X = points(patch);
+  std::vector<int> smooth;
+  int tall = -1, small = -1;
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    const Eigen::Vector2d q(X(i, 0), X(i, 1));
+    const double a = 0.05 * std::exp(-(q - Eigen::Vector2d(-0.12, 0)).squaredNorm() / (2 * 0.06 * 0.06));
+    const double b = 0.03 * std::exp(-(q - Eigen::Vector2d(0.12, 0)).squaredNorm() / (2 * 0.06 * 0.06));
+    X(i, 2) = a + b;
+    if (a + b < 1e-4) smooth.push_back(static_cast<int>(i));
+    if (tall < 0 || X(i, 2) > X(tall, 2)) tall = static_cast<int>(i);
+    if (q.x() > 0 && (small < 0 || X(i, 2) > X(small, 2))) small = static_cast<int>(i);
+  }
+  const std::vector<int> anchors = tail_anchors(patch, plate, smooth, 0.8);
+  auto anchored = [&](int v) { return std::binary_search(anchors.begin(), anchors.end(), v); };
+  EXPECT_FALSE(anchored(tall));
+  EXPECT_FALSE(anchored(small));
+  // The small bump's top: free where it stands above 0.8 of the small peak,
+  // held below it (a single global peak would hold all of it).
+  int free_small = 0;
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    if (X(i, 0) > 0.06 && X(i, 2) > 0.8 * X(small, 2)) free_small += !anchored(static_cast<int>(i));
+  EXPECT_GT(free_small, 1);
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    if (X(i, 0) > 0.06 && X(i, 2) < 0.7 * X(small, 2) && X(i, 2) >= 1e-4)
+      EXPECT_TRUE(anchored(static_cast<int>(i))) << i;
+}
+
 }  // namespace blend
