@@ -32,20 +32,11 @@ BisectResult bisect_long_edges(Mesh& mesh, double max_edge, int max_added_vertic
   for (auto f : mesh.faces()) push_edges_of(f);
 
   EdgeSplit s;
-  while (!queue.empty()) {
-    const auto [len0, ei] = queue.top();
-    queue.pop();
-    const EH eh(ei);
-    const double len = mesh.calc_edge_length(eh);
-    if (len != len0 || len <= max_edge) continue;  // stale entry
+  // Splits eh at its midpoint and reports it.
+  auto split_edge = [&](EH eh) {
     const HH h[2] = {mesh.halfedge_handle(eh, 0), mesh.halfedge_handle(eh, 1)};
     s.faces[0] = mesh.face_handle(h[0]);
     s.faces[1] = mesh.face_handle(h[1]);
-    if (!is_selected(s.faces[0]) && !is_selected(s.faces[1])) continue;
-    if (r.vertices_added >= max_added_vertices) {
-      r.limit_reached = true;
-      return r;
-    }
     s.a = mesh.from_vertex_handle(h[0]);
     s.b = mesh.to_vertex_handle(h[0]);
     for (int k = 0; k < 2; ++k)
@@ -66,6 +57,59 @@ BisectResult bisect_long_edges(Mesh& mesh, double max_edge, int max_added_vertic
     }
     if (on_split) on_split(s);
     for (FH f : s.around) push_edges_of(f);
+  };
+  // The longest edge of f (ties: the lowest index, so the choice is stable).
+  auto longest = [&](FH f) {
+    EH best;
+    double best_len = -1.0;
+    for (auto h : mesh.fh_range(f)) {
+      const double len = mesh.calc_edge_length(h);
+      if (len > best_len || (len == best_len && h.edge().idx() < best.idx())) {
+        best_len = len;
+        best = h.edge();
+      }
+    }
+    return best;
+  };
+  // Rivara's longest-edge propagation: before eh is split, a neighbour whose
+  // longest edge is another one has that edge split first (recursively),
+  // so that every split cuts a face across its longest edge and no sliver
+  // is left in a face that is not refined itself.
+  std::vector<EH> path;
+  auto conforming_split = [&](EH eh) {
+    path.assign(1, eh);
+    while (!path.empty()) {
+      if (r.vertices_added >= max_added_vertices) {
+        r.limit_reached = true;
+        return;
+      }
+      const EH e = path.back();
+      EH next;
+      for (int k = 0; k < 2 && !next.is_valid(); ++k) {
+        const FH f = mesh.face_handle(mesh.halfedge_handle(e, k));
+        if (!f.is_valid()) continue;
+        const EH l = longest(f);
+        if (l != e && mesh.calc_edge_length(l) > mesh.calc_edge_length(e)) next = l;
+      }
+      if (next.is_valid()) {
+        path.push_back(next);
+      } else {
+        split_edge(e);
+        path.pop_back();
+      }
+    }
+  };
+  while (!queue.empty()) {
+    const auto [len0, ei] = queue.top();
+    queue.pop();
+    const EH eh(ei);
+    const double len = mesh.calc_edge_length(eh);
+    if (len != len0 || len <= max_edge) continue;  // stale entry
+    if (!is_selected(mesh.face_handle(mesh.halfedge_handle(eh, 0))) &&
+        !is_selected(mesh.face_handle(mesh.halfedge_handle(eh, 1))))
+      continue;
+    conforming_split(eh);
+    if (r.limit_reached) return r;
   }
   return r;
 }

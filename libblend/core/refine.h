@@ -1,7 +1,8 @@
 #pragma once
 // Local refinement by longest-edge midpoint bisection: every edge of a
 // selected face that is longer than max_edge is split at its midpoint,
-// longest first, until no selected face has such an edge. The two faces an
+// longest first (with longest-edge propagation into the neighbours), until
+// no selected face has such an edge. The two faces an
 // edge split cuts become four; the new faces are handed to the caller
 // (on_split), which keeps its per-vertex and per-face data in step and may
 // change what is selected. Splits keep the mesh manifold, a closed mesh
@@ -36,9 +37,11 @@ struct BisectResult {
 
 /// Splits the edges longer than max_edge (> 0) of the faces for which
 /// selected(f) holds, longest first; an edge is split when either of its
-/// faces is selected (so an error test belongs in `selected`: a face either
-/// is refined by its edges or left as it is, and no sliver is cut off a face
-/// whose long edge stays). At most max_added_vertices (≥ 0) splits;
+/// faces is selected. Before an edge is split, a neighbouring face whose
+/// longest edge is another, longer one has that edge split first (Rivara's
+/// longest-edge propagation, recursively, in selected faces or not), so that
+/// every split cuts a face across its longest edge and no sliver is left at
+/// the border of the refined part. At most max_added_vertices (≥ 0) splits;
 /// on_split (may be empty) runs after each one. InvalidInput on a max_edge
 /// that is not positive and finite or a negative cap.
 BisectResult bisect_long_edges(Mesh& mesh, double max_edge, int max_added_vertices,

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "libblend/core/errors.h"
@@ -71,6 +72,20 @@ TEST(Refine, SelectedFacesEndWithNoLongEdgeAndTheRestIsUntouched) {
       for (auto h : m.fh_range(f)) longest_right = std::max(longest_right, m.calc_edge_length(h));
   }
   EXPECT_NEAR(longest_right, std::sqrt(2.0) / 8, 1e-12);
+  // Longest-edge propagation: every face, refined or a neighbour of the
+  // refined part, is still a right isosceles triangle (smallest angle 45°);
+  // a split across a neighbour's short edge would leave a sliver.
+  double smallest = 180.0;
+  for (auto f : m.faces()) {
+    Mesh::Point p[3];
+    int k = 0;
+    for (auto v : m.fv_range(f)) p[k++] = m.point(v);
+    for (int i = 0; i < 3; ++i) {
+      const auto u = (p[(i + 1) % 3] - p[i]).normalized(), w = (p[(i + 2) % 3] - p[i]).normalized();
+      smallest = std::min(smallest, std::acos(std::clamp(double(u | w), -1.0, 1.0)) * 180.0 / M_PI);
+    }
+  }
+  EXPECT_GT(smallest, 44.99);
 }
 
 TEST(Refine, TheCapStopsBeforeItAndBadArgumentsAreRefused) {
