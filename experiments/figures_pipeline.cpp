@@ -253,12 +253,16 @@ void fig14_tilt(Context& ctx, FigureRecord& rec) {
   const MethodRun& ar = ctx.run(PatchKind::bumps, BaseKind::cylinder, "arap");
   const auto& comps = bh.result.segmentation.components;
   if (comps.empty()) throw InvalidInput("fig14: the segmentation found no bump");
-  // The bump whose biharmonic tilt change is largest.
-  size_t shown = 0;
+  // The bump with an upright axis whose biharmonic tilt change is largest
+  // (a component without one has no tilt to show, docs/metrics.md).
+  const auto& bc = bh.metrics.components;
+  size_t shown = comps.size();
   for (size_t c = 0; c < comps.size(); ++c)
-    if (bh.metrics.components[c].tilt_change > bh.metrics.components[shown].tilt_change) shown = c;
+    if (bc[c].has_axis && (shown == comps.size() || bc[c].tilt_change > bc[shown].tilt_change))
+      shown = c;
+  if (shown == comps.size()) throw InvalidInput("fig14: no bump has an upright axis");
   rec.options = {{"scene", s.description}, {"shown_component", shown},
-                 {"rule", "largest biharmonic tilt change"}};
+                 {"rule", "largest biharmonic tilt change among the components with an axis"}};
   rec.seeds["patch"] = s.description["patch"]["seed"];
   Csv csv({"component", "vertices", "height", "arap_tilt_change_deg", "biharmonic_tilt_change_deg",
            "arap_shape_rms", "biharmonic_shape_rms", "shown"});
@@ -272,8 +276,19 @@ void fig14_tilt(Context& ctx, FigureRecord& rec) {
 
   const Mesh& P = s.patch.mesh;
   const int foot = bh.metrics.components[shown].foot;
-  // The bump and two rings around it.
-  std::vector<int> verts = k_ring(P, comps[shown].vertices, 1);
+  // The bump's body (where it stands above 2% of its peak: the whole split's
+  // component runs far down the tails, which would make the picture mostly
+  // tail) and one ring around it.
+  std::vector<int> body;
+  {
+    const auto& h = bh.result.segmentation.height;
+    double peak = 0.0;
+    for (int v : comps[shown].vertices)
+      if (static_cast<size_t>(v) < h.size()) peak = std::max(peak, h[static_cast<size_t>(v)]);
+    for (int v : comps[shown].vertices)
+      if (static_cast<size_t>(v) >= h.size() || h[static_cast<size_t>(v)] >= 0.02 * peak) body.push_back(v);
+  }
+  std::vector<int> verts = k_ring(P, body, 1);
   std::vector<std::uint8_t> in(P.n_vertices(), 0);
   for (int v : verts) in[static_cast<size_t>(v)] = 1;
   const MatX3i F = faces(P);
