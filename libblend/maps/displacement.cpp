@@ -551,6 +551,19 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
     f.tv = f.n.cross(f.tu);
     return f;
   };
+  // Per vertex: the displacement it gets (sampled once, on first use);
+  // state 0 not sampled yet, 1 outside the map or the mask, 2 displaced.
+  std::vector<Eigen::Vector3d> vdisp(static_cast<size_t>(nb), Eigen::Vector3d::Zero());
+  std::vector<char> vstate(static_cast<size_t>(nb), 0);
+  auto vertex_displacement = [&](size_t v) -> const Eigen::Vector3d& {
+    if (vstate[v] == 0) {
+      const DisplacementSample smp = sample_displacement_map(map, vuv[v]);
+      const bool on = smp.inside && smp.mask > o.mask_threshold;
+      vstate[v] = on ? 2 : 1;
+      if (on) vdisp[v] = displacement(smp, vframe[v]);
+    }
+    return vdisp[v];
+  };
   Mesh work = base;
   if (o.refine_edge > 0.0) {
     // Masked texels as a summed-area table: "any masked texel under this UV
@@ -621,10 +634,8 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
       for (auto vh : work.fv_range(f)) v[k++] = vh;
       Eigen::Vector3d d[3];
       for (int i = 0; i < 3; ++i) {
-        const auto a = static_cast<size_t>(v[i].idx()), b = static_cast<size_t>(v[(i + 1) % 3].idx());
         if ((work.point(v[i]) - work.point(v[(i + 1) % 3])).norm() > 8.0 * o.refine_edge) return true;
-        d[i] = displacement_at(vuv[a], vframe[a]);
-        (void)b;
+        d[i] = vertex_displacement(static_cast<size_t>(v[i].idx()));
       }
       for (int i = 0; i < 3; ++i) {
         const auto a = static_cast<size_t>(v[i].idx()), b = static_cast<size_t>(v[(i + 1) % 3].idx());
@@ -645,6 +656,8 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
           vuv.push_back(0.5 * (vuv[a] + vuv[c]));
           vframe.push_back(mean_frame(vframe[a], vframe[c]));
           in_region.push_back(in_region[a] && in_region[c]);
+          vdisp.emplace_back(Eigen::Vector3d::Zero());
+          vstate.push_back(0);
           char side[2];
           for (int k = 0; k < 2; ++k)
             side[k] = split.faces[k].is_valid() ? region_face[static_cast<size_t>(split.faces[k].idx())] : 0;
@@ -658,13 +671,11 @@ ApplyMapResult apply_displacement_map(const Mesh& base, const DisplacementMap& m
   }
 
   // Displace.
-  const MatX3 W0 = points(work);
-  MatX3 out = W0;
-  for (Eigen::Index v = 0; v < W0.rows(); ++v) {
+  MatX3 out = points(work);
+  for (Eigen::Index v = 0; v < out.rows(); ++v) {
     if (!in_region[static_cast<size_t>(v)]) continue;
-    const DisplacementSample smp = sample_displacement_map(map, vuv[static_cast<size_t>(v)]);
-    if (!smp.inside || !(smp.mask > o.mask_threshold)) continue;
-    const Eigen::Vector3d d = displacement(smp, vframe[static_cast<size_t>(v)]);
+    const Eigen::Vector3d& d = vertex_displacement(static_cast<size_t>(v));
+    if (vstate[static_cast<size_t>(v)] != 2) continue;
     out.row(v) += d.transpose();
     res.displaced.push_back(static_cast<int>(v));
     diag.max_displacement = std::max(diag.max_displacement, d.norm());

@@ -72,17 +72,11 @@ Mesh flat_bump_patch(int resolution) {
   o.count = 2;
   o.amplitude = 0.06;
   o.sigma = 0.04;
-  for (std::uint64_t seed = 1;; ++seed) {
-    o.patch.seed = seed;
-    synth::Patch p = synth::bump_patch(o);
-    bool inside = true;
-    for (const auto& f : p.features) inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 - 6 * o.sigma;
-    if (!inside && seed < 1000) continue;
-    auto X = points(p.mesh);
-    for (Eigen::Index i = 0; i < X.rows(); ++i)
-      if (!p.feature_mask[static_cast<size_t>(i)]) X(i, 2) = 0.0;
-    return p.mesh;
-  }
+  synth::Patch p = test::interior_bump_patch(o, 6.0);
+  auto X = points(p.mesh);
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    if (!p.feature_mask[static_cast<size_t>(i)]) X(i, 2) = 0.0;
+  return p.mesh;
 }
 
 }  // namespace

@@ -441,4 +441,11 @@ TEST(DisplacementMap, RefinementKeepsARealReliefOnACoarserRealBase) {
   EXPECT_THROW(apply_displacement_map(knight, m.map, bad), InvalidInput);
   bad.refine_edge = 1e-9;
   EXPECT_THROW(apply_displacement_map(knight, m.map, bad), InvalidInput);  // too many vertices
+  bad.refine_edge = refine_edge_for(m.map, scale);
+  bad.refine_tolerance = 1.0;
+  EXPECT_THROW(apply_displacement_map(knight, m.map, bad), InvalidInput);
+  bad.refine_tolerance = 0.002;
+  bad.max_added_vertices = -1;
+  EXPECT_THROW(apply_displacement_map(knight, m.map, bad), InvalidInput);
+  EXPECT_THROW(refine_edge_for(m.map, 0.0), InvalidInput);
 }

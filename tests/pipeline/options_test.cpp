@@ -143,6 +143,10 @@ TEST(ValidateOptions, EveryStageNamesItsBadOption) {
             "reconstruct.blend_width");
   EXPECT_EQ(bad([](TransferOptions& o) { o.reconstruct.method = "none-such"; }),
             "reconstruct.method");
+  EXPECT_EQ(bad([](TransferOptions& o) { o.reconstruct.tail_anchor_fraction = 1.0; }),
+            "reconstruct.tail_anchor_fraction");
+  EXPECT_EQ(bad([](TransferOptions& o) { o.reconstruct.tail_anchor_fraction = -0.1; }),
+            "reconstruct.tail_anchor_fraction");
   EXPECT_EQ(bad([](TransferOptions& o) { o.solver = "umfpack"; }), "solver");
   EXPECT_EQ(bad([](TransferOptions& o) { o.segment.solver = "umfpack"; }), "segment.solver");
   EXPECT_EQ(bad([](TransferOptions& o) { o.num_threads = -1; }), "num_threads");

@@ -61,22 +61,16 @@ synth::Patch flat_bumps(int resolution, double amplitude = 0.06, double sigma = 
   o.count = count;
   o.amplitude = amplitude;
   o.sigma = sigma;
-  for (std::uint64_t seed = 1;; ++seed) {
-    o.patch.seed = seed;
-    synth::Patch p = synth::bump_patch(o);
-    bool inside = true;
-    for (const auto& f : p.features) inside = inside && f.center.cwiseAbs().maxCoeff() <= 0.5 - 6 * sigma;
-    if (!inside && seed < 1000) continue;
-    // Compact bumps: heights below the mask threshold are exactly 0, so the
-    // support (and the thin-plate) is exactly flat outside the features.
-    auto X = points(p.mesh);
-    for (Eigen::Index i = 0; i < X.rows(); ++i)
-      if (!p.feature_mask[static_cast<size_t>(i)]) {
-        X(i, 2) = 0.0;
-        p.height[static_cast<size_t>(i)] = 0.0;
-      }
-    return p;
-  }
+  synth::Patch p = test::interior_bump_patch(o, 6.0);
+  // Compact bumps: heights below the mask threshold are exactly 0, so the
+  // support (and the thin-plate) is exactly flat outside the features.
+  auto X = points(p.mesh);
+  for (Eigen::Index i = 0; i < X.rows(); ++i)
+    if (!p.feature_mask[static_cast<size_t>(i)]) {
+      X(i, 2) = 0.0;
+      p.height[static_cast<size_t>(i)] = 0.0;
+    }
+  return p;
 }
 
 
