@@ -4,33 +4,11 @@
 #include "experiments/cli.h"
 #include "io/mesh_io.h"
 #include "libblend/core/geometry.h"
+#include "libblend/analysis/json.h"
 #include "libblend/core/validate.h"
 
 namespace blend::cli {
 
-namespace {
-
-nlohmann::json report_json(const ValidationReport& r) {
-  return {{"vertices", r.vertices},
-          {"faces", r.faces},
-          {"edges", r.edges},
-          {"boundary_loops", r.boundary_loops},
-          {"connected_components", r.components},
-          {"euler_characteristic", r.euler_characteristic},
-          {"genus", r.genus >= 0 ? nlohmann::json(r.genus) : nlohmann::json(nullptr)},
-          {"manifold", r.manifold()},
-          {"valid", r.ok()},
-          {"non_triangle_faces", r.non_triangle_faces},
-          {"non_manifold_edges", r.non_manifold_edges},
-          {"inconsistent_edges", r.inconsistent_edges},
-          {"non_manifold_vertices", r.non_manifold_vertices},
-          {"degenerate_faces", r.degenerate_faces},
-          {"non_finite_vertices", r.non_finite_vertices},
-          {"isolated_vertices", r.isolated_vertices},
-          {"problems", r.problems()}};
-}
-
-}  // namespace
 
 void add_info(CLI::App& app, Run& run) {
   auto* cmd = app.add_subcommand("info", "validate mesh files and print their topology");
@@ -64,7 +42,7 @@ void add_info(CLI::App& app, Run& run) {
                               " faces could not be added and were skipped (non-manifold or "
                               "invalid; first: " + info.first_skip_reason + ")");
         all_ok = all_ok && problems.empty();
-        auto j = report_json(r);
+        nlohmann::json j = r;
         j["file"] = f;
         j["format"] = io::format_name(info.format);
         j["problems"] = problems;

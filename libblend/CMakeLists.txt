@@ -23,7 +23,7 @@ blend_add_library(blend_merge libblend/merge
   PUBLIC blend_pipeline blend_analysis PRIVATE CGAL::CGAL)
 
 # synth/: generated bases and patches with ground truth.
-blend_add_library(blend_synth libblend/synth PUBLIC blend_core)
+blend_add_library(blend_synth libblend/synth PUBLIC blend_core PRIVATE nlohmann_json::nlohmann_json)
 
 # repair/: mesh repair with CGAL's Polygon Mesh Processing.
 blend_add_library(blend_repair libblend/repair PUBLIC blend_core PRIVATE CGAL::CGAL)

@@ -4,11 +4,38 @@
 
 #include "libblend/analysis/metrics.h"
 #include "libblend/analysis/quality.h"
+#include "libblend/core/validate.h"
 #include "libblend/pipeline/json.h"
+#include "libblend/pipeline/json_detail.h"
 
 namespace blend {
 
 using json = nlohmann::json;
+
+BLEND_DEFINE_OPTIONS(QualityOptions, self_intersections, degenerate_tolerance)
+BLEND_DEFINE_OPTIONS(DistortionOptions, base_neighbours)
+BLEND_DEFINE_OPTIONS(ValidationOptions, degenerate_area_ratio, max_examples)
+
+void to_json(json& j, const ValidationReport& r) {
+  j = {{"vertices", r.vertices},
+       {"faces", r.faces},
+       {"edges", r.edges},
+       {"boundary_loops", r.boundary_loops},
+       {"connected_components", r.components},
+       {"euler_characteristic", r.euler_characteristic},
+       {"genus", r.genus >= 0 ? json(r.genus) : json(nullptr)},
+       {"manifold", r.manifold()},
+       {"valid", r.ok()},
+       {"non_triangle_faces", r.non_triangle_faces},
+       {"invalid_faces", r.invalid_faces},
+       {"non_manifold_edges", r.non_manifold_edges},
+       {"inconsistent_edges", r.inconsistent_edges},
+       {"non_manifold_vertices", r.non_manifold_vertices},
+       {"degenerate_faces", r.degenerate_faces},
+       {"non_finite_vertices", r.non_finite_vertices},
+       {"isolated_vertices", r.isolated_vertices},
+       {"problems", r.problems()}};
+}
 
 void to_json(json& j, const QualityReport& r) {
   j = {{"vertices", r.vertices},

@@ -3,7 +3,9 @@
 // readers and the macros that define to_json / from_json of an options
 // struct from its field list and of an enum from its name table. For the
 // library's own .cpp files; includes <nlohmann/json.hpp>.
+#include <Eigen/Core>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <type_traits>
@@ -44,6 +46,14 @@ template <typename T>
 void read(const json& j, const char* key, T& field) {
   const auto it = j.find(key);
   if (it == j.end()) return;
+  // null is how the results' to_json writes NaN: it reads back as NaN (the
+  // options' checks reject it where NaN means nothing).
+  if constexpr (std::is_floating_point_v<T>) {
+    if (it->is_null()) {
+      field = std::numeric_limits<T>::quiet_NaN();
+      return;
+    }
+  }
   try {
     if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
       if (it->is_number_float()) {
@@ -84,6 +94,33 @@ void enum_from(const json& j, E& e, const std::pair<E, const char*> (&table)[N])
 }
 
 }  // namespace json_detail
+
+}  // namespace blend
+
+// Fixed-size double vectors (a reference direction, a UV corner) as JSON
+// arrays of N numbers.
+namespace nlohmann {
+template <int N>
+struct adl_serializer<Eigen::Matrix<double, N, 1>> {
+  static void to_json(json& j, const Eigen::Matrix<double, N, 1>& v) {
+    j = json::array();
+    for (int i = 0; i < N; ++i) j.push_back(v[i]);
+  }
+  static void from_json(const json& j, Eigen::Matrix<double, N, 1>& v) {
+    if (!j.is_array() || j.size() != std::size_t(N))
+      throw blend::InvalidOption("", "expected an array of " + std::to_string(N) +
+                                         " numbers, got " + j.dump());
+    for (int i = 0; i < N; ++i) {
+      if (!j[std::size_t(i)].is_number())
+        throw blend::InvalidOption("", "expected an array of " + std::to_string(N) +
+                                           " numbers, got " + j.dump());
+      v[i] = j[std::size_t(i)].template get<double>();
+    }
+  }
+};
+}  // namespace nlohmann
+
+namespace blend {
 
 #define BLEND_FIELD_TO(f) j[#f] = v.f;
 #define BLEND_FIELD_FROM(f) ::blend::json_detail::read(j, #f, v.f);
