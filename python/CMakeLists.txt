@@ -31,7 +31,8 @@ set(BLEND_PYTHON_BUILT ON PARENT_SCOPE)
 set(BLEND_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} PARENT_SCOPE)
 
 file(GLOB BLEND_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-pybind11_add_module(blend_python MODULE ${BLEND_PYTHON_SOURCES})
+# NO_EXTRAS: no link-time optimization (GCC LTO objects do not link with lld).
+pybind11_add_module(blend_python MODULE NO_EXTRAS ${BLEND_PYTHON_SOURCES})
 # The module is imported as `libblend`; the target has another name because
 # `libblend` is the C++ umbrella target.
 set_target_properties(blend_python PROPERTIES OUTPUT_NAME libblend
