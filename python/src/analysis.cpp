@@ -7,6 +7,8 @@
 #include "libblend/analysis/json.h"
 #include "libblend/analysis/metrics.h"
 #include "libblend/analysis/quality.h"
+#include "libblend/analysis/sweep.h"
+#include "libblend/core/geometry.h"
 #include "libblend/merge/json.h"
 #include "libblend/merge/merge.h"
 #include "libblend/pipeline/json.h"
@@ -103,6 +105,59 @@ void bind_analysis(py::module_& m) {
       },
       py::arg("patch"), py::arg("thin_plate"), py::arg("blended"), py::arg("fitted"),
       py::arg("segmentation"), py::arg("base") = py::none(), py::arg("options") = py::none());
+
+  // Geometry and the placement helpers of the sweeps (libblend/analysis/sweep.h).
+  m.def(
+      "vertex_normals",
+      [](py::object mesh) {
+        const MeshArg a(mesh, "mesh");
+        return take(nogil([&] { return vertex_normals(a); }));
+      },
+      py::arg("mesh"), "Unit angle-weighted vertex normals (n, 3).");
+  m.def(
+      "bounding_box_diagonal", [](py::object mesh) { return bounding_box_diagonal(MeshArg(mesh, "mesh")); },
+      py::arg("mesh"));
+  m.def(
+      "mean_edge_length", [](py::object mesh) { return mean_edge_length(MeshArg(mesh, "mesh")); },
+      py::arg("mesh"));
+  m.def(
+      "cut_disk",
+      [](py::object source, int center, double radius) {
+        const MeshArg a(source, "source");
+        return nogil([&] { return cut_disk(a, center, radius); });
+      },
+      py::arg("source"), py::arg("center"), py::arg("radius"),
+      "The topological disk of source within geodesic radius (edge-path length) of vertex "
+      "center (TopologyError when that ball is no disk).");
+  m.def(
+      "relief_center",
+      [](py::object source, double radius, int candidates, unsigned seed) {
+        const MeshArg a(source, "source");
+        return nogil([&] { return relief_center(a, radius, candidates, seed); });
+      },
+      py::arg("source"), py::arg("radius"), py::arg("candidates") = 32, py::arg("seed") = 1,
+      "A vertex whose disk of radius is a piece of relief (a height field) rather than a limb.");
+  m.def(
+      "place_patch",
+      [](py::object patch, std::array<double, 3> point, std::array<double, 3> normal, double size,
+         double lift, double spin) {
+        const MeshArg a(patch, "patch");
+        return place_patch(a, Eigen::Vector3d(point[0], point[1], point[2]),
+                           Eigen::Vector3d(normal[0], normal[1], normal[2]), size, lift, spin);
+      },
+      py::arg("patch"), py::arg("point"), py::arg("normal"), py::arg("size"),
+      py::arg("lift") = 0.02, py::arg("spin") = 0.0,
+      "The patch scaled to bounding-box diagonal size, its mean normal turned to normal, spun "
+      "by spin radians, its centroid at point + lift * size * normal: a patch placed over a "
+      "base for transfer().");
+  m.def("sample_vertices",
+        [](py::object base, int count, unsigned seed) {
+          return sample_vertices(MeshArg(base, "base"), count, seed);
+        },
+        py::arg("base"), py::arg("count"), py::arg("seed") = 1,
+        "count base vertices drawn by area, reproducibly from seed.");
+  m.def("interior_vertex", [](py::object mesh) { return interior_vertex(MeshArg(mesh, "mesh")); },
+        py::arg("mesh"), "The vertex of an open mesh farthest from its boundary.");
 }
 
 }  // namespace blend::python

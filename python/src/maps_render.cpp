@@ -107,6 +107,18 @@ std::vector<Item> read_items(py::handle obj) {
       it.item.color = c;
     }
     if (d.contains("wireframe")) it.item.wireframe = d["wireframe"].cast<bool>();
+    // As `blend render` draws a scene: the second and later meshes in label
+    // colours, and a mesh with vertex colours (read from its file) in them,
+    // unless the item says otherwise.
+    if (i > 0 && !d.contains("color")) it.item.color = io::label_colors({int(i) - 1})[0];
+    if (msh.has_vertex_colors() && it.item.scalar.empty() && it.item.vertex_colors.empty() &&
+        it.item.face_colors.empty()) {
+      it.item.vertex_colors.reserve(msh.n_vertices());
+      for (const auto& v : msh.vertices()) {
+        const auto& c = msh.color(v);
+        it.item.vertex_colors.push_back({c[0], c[1], c[2]});
+      }
+    }
     items.push_back(std::move(it));
   };
   const bool one_pair = py::isinstance<py::tuple>(obj) && py::len(obj) == 2 &&
@@ -256,7 +268,9 @@ void bind_maps_render(py::module_& m) {
       py::arg("items"), py::arg("path") = py::none(), py::arg("options") = py::none(),
       "render(items, path=None, options=None, **RenderOptions) -> uint8 array (height, width, 3)"
       "\n\nDraws meshes with the headless software rasterizer. items: a Mesh, a (V, F) pair, a "
-      "dict {mesh, scalar, vertex_colors, face_colors, color, wireframe}, or a list of these. "
+      "dict {mesh, scalar, vertex_colors, face_colors, color, wireframe}, or a list of these "
+      "(as `blend render`: later meshes in label colours, a mesh read with vertex colours in "
+      "them, unless the item sets its own). "
       "path: also write the image as PNG.");
   m.def(
       "write_png",

@@ -249,6 +249,16 @@ void bind_mesh(py::module_& m) {
       "atomically: a failed write leaves no partial file. scalar: one float64 per vertex, PLY "
       "only, stored as scalar_name.");
 
+  m.def(
+      "read_vertex_scalar",
+      [](const std::filesystem::path& path, const std::string& name) -> py::object {
+        auto s = nogil([&] { return io::read_vertex_scalar(path, name); });
+        if (!s) return py::none();
+        return take(std::move(*s));
+      },
+      py::arg("path"), py::arg("name"),
+      "The per-vertex scalar property `name` of a PLY file (float64 array), or None.");
+
   bind_options<ValidationOptions>(m, "ValidationOptions", "Options of validate() and info().");
   m.def(
       "validate",
