@@ -54,7 +54,29 @@ if(TARGET cli_tests AND TARGET blend)
 endif()
 
 # find_package(libblend) from an installed tree (cmake --install).
+# With the Python module, also `import libblend` from the installed prefix.
+set(BLEND_CONSUMER_PYTHON "")
+if(BLEND_PYTHON_BUILT)
+  set(BLEND_CONSUMER_PYTHON -DPYTHON=${BLEND_PYTHON_EXECUTABLE}
+                            -DPYTHON_DIR=${BLEND_PYTHON_INSTALL_DIR})
+endif()
 add_test(NAME install_consumer
          COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
+                 ${BLEND_CONSUMER_PYTHON}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
+
+# The Python module's pytest suite (python/tests), one ctest per file so that
+# they run in parallel with the rest. The tests compare every stage with the
+# blend program's output.
+if(BLEND_PYTHON_BUILT AND TARGET blend)
+  file(GLOB BLEND_PYTHON_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/tests/test_*.py)
+  foreach(file ${BLEND_PYTHON_TESTS})
+    get_filename_component(name ${file} NAME_WE)
+    add_test(NAME python_${name}
+             COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=$<TARGET_FILE_DIR:blend_python>
+                     BLEND_CLI=$<TARGET_FILE:blend> PYTHONDONTWRITEBYTECODE=1
+                     ${BLEND_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${file})
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()

@@ -22,3 +22,16 @@ execute_process(COMMAND "${cbuild}/consumer" RESULT_VARIABLE rc)
 if(rc)
   message(FATAL_ERROR "the consumer ran but its check failed")
 endif()
+
+# The Python module from the same prefix: imported from there, not from the
+# build tree.
+if(PYTHON)
+  execute_process(
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${prefix}/${PYTHON_DIR} PYTHONDONTWRITEBYTECODE=1
+            ${PYTHON} -c "import libblend, sys; f = libblend.__file__; print(libblend.__version__, libblend.list_solvers(), f); sys.exit(0 if f.startswith('${prefix}') and 'cholmod' in libblend.list_solvers() else 1)"
+    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  message(STATUS "python: ${out}${err}")
+  if(rc)
+    message(FATAL_ERROR "import libblend from ${prefix}/${PYTHON_DIR} failed: ${out}${err}")
+  endif()
+endif()
