@@ -86,7 +86,7 @@ void bind_analysis(py::module_& m) {
       "measure_distortion(patch, transfer, base=None, options=None, **DistortionOptions) -> dict"
       "\n\nFeature-distortion metrics of a transfer (docs/metrics.md): per feature component the "
       "local-frame shape error, the tilt of its axis and the rigid residual; their aggregates "
-      "(shape_rms, shape_max, tilt_change_max, ...; NaN where no component has an axis); the "
+      "(shape_rms, shape_max, tilt_change_max_deg, ...; None where no component has an axis); the "
       "support stretch; with base, the fitted thin-plate's distance to it.\n\n"
       "measure_distortion(patch, thin_plate, blended, fitted, segmentation, base=None, ...) "
       "takes the four meshes and the SegmentResult instead.");
