@@ -55,6 +55,12 @@ py::array take(std::vector<T>&& v) {
   return py::array(py::dtype::of<T>(), {py::ssize_t(heap->size())}, {py::ssize_t(sizeof(T))},
                    heap->data(), owner);
 }
+/// A property getter: a read-only view of the array member `member` of the
+/// bound object (no copy; the view keeps the object alive).
+template <typename T, typename M>
+auto member_view(M T::*member) {
+  return [member](py::object self) { return view(self.cast<const T&>().*member, self); };
+}
 /// The mesh's triangles as a new m×3 int32 array.
 py::array faces_array(const Mesh& mesh);
 

@@ -161,7 +161,7 @@ void bind_maps_render(py::module_& m) {
           py::return_value_policy::reference_internal)
       .def_property_readonly(
           "frame_displacement",
-          [](py::object s) { return view(s.cast<const MakeMapResult&>().frame_displacement, s); },
+          member_view(&MakeMapResult::frame_displacement),
           "d_i = F_i^T (P_i - thin-plate_i) per vertex (n, 3)")
       .def_readonly("anchor", &MakeMapResult::anchor)
       .def_readonly("resolution", &MakeMapResult::resolution)
@@ -172,7 +172,7 @@ void bind_maps_render(py::module_& m) {
           "mesh", [](const ApplyMapResult& r) -> const Mesh& { return r.mesh; },
           py::return_value_policy::reference_internal)
       .def_property_readonly(
-          "displaced", [](py::object s) { return view(s.cast<const ApplyMapResult&>().displaced, s); },
+          "displaced", member_view(&ApplyMapResult::displaced),
           "vertices moved, ascending")
       .def_readonly("warnings", &ApplyMapResult::warnings)
       .def_property_readonly("diagnostics",

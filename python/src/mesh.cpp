@@ -68,11 +68,11 @@ void bind_generated(py::module_& m) {
       .def_property_readonly("F", [](const synth::Patch& p) { return faces_array(p.mesh); })
       .def_property_readonly(
           "feature_mask",
-          [](py::object self) { return view(self.cast<const synth::Patch&>().feature_mask, self); },
+          member_view(&synth::Patch::feature_mask),
           "1 on a feature vertex, else 0 (uint8)")
       .def_property_readonly(
           "feature_id",
-          [](py::object self) { return view(self.cast<const synth::Patch&>().feature_id, self); },
+          member_view(&synth::Patch::feature_id),
           "index into features where the mask is 1, else -1")
       .def_property_readonly(
           "features",
@@ -83,16 +83,16 @@ void bind_generated(py::module_& m) {
           },
           "analytic description of each feature (dicts)")
       .def_property_readonly(
-          "support", [](py::object self) { return view(self.cast<const synth::Patch&>().support, self); },
+          "support", member_view(&synth::Patch::support),
           "smooth support S(u, v): the ideal thin plate (n, 3)")
       .def_property_readonly(
-          "normal", [](py::object self) { return view(self.cast<const synth::Patch&>().normal, self); },
+          "normal", member_view(&synth::Patch::normal),
           "unit support normal (n, 3)")
       .def_property_readonly(
-          "height", [](py::object self) { return view(self.cast<const synth::Patch&>().height, self); },
+          "height", member_view(&synth::Patch::height),
           "signed detail height above the support (n,)")
       .def_property_readonly(
-          "uv", [](py::object self) { return view(self.cast<const synth::Patch&>().uv, self); },
+          "uv", member_view(&synth::Patch::uv),
           "parameter coordinates (n, 2)")
       .def("__iter__", [](py::object self) {
         const auto& p = self.cast<const synth::Patch&>();

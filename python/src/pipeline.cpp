@@ -94,29 +94,29 @@ void bind_results(py::module_& m) {
 
   py::class_<SegmentResult>(m, "SegmentResult", "The split of a patch (segment()).")
       .def_property_readonly(
-          "score", [](py::object s) { return view(self_as<SegmentResult>(s).score, s); },
+          "score", member_view(&SegmentResult::score),
           "R per vertex, in [0, 1]")
       .def_property_readonly(
           "displacement",
-          [](py::object s) { return view(self_as<SegmentResult>(s).displacement, s); },
+          member_view(&SegmentResult::displacement),
           "F_d per vertex (before normalisation)")
       .def_property_readonly(
-          "rotation", [](py::object s) { return view(self_as<SegmentResult>(s).rotation, s); },
+          "rotation", member_view(&SegmentResult::rotation),
           "F_r per vertex, radians")
       .def_property_readonly(
-          "height", [](py::object s) { return view(self_as<SegmentResult>(s).height, s); },
+          "height", member_view(&SegmentResult::height),
           "height above the refinement's thin-plate per vertex")
       .def_property_readonly(
-          "smoothed", [](py::object s) { return view(self_as<SegmentResult>(s).smoothed, s); },
+          "smoothed", member_view(&SegmentResult::smoothed),
           "S, the smoothed patch (n, 3)")
       .def_property_readonly(
-          "is_feature", [](py::object s) { return view(self_as<SegmentResult>(s).is_feature, s); },
+          "is_feature", member_view(&SegmentResult::is_feature),
           "1 for I_feature, per vertex (uint8)")
       .def_property_readonly(
-          "feature", [](py::object s) { return view(self_as<SegmentResult>(s).feature, s); },
+          "feature", member_view(&SegmentResult::feature),
           "I_feature, sorted vertex indices")
       .def_property_readonly(
-          "smooth", [](py::object s) { return view(self_as<SegmentResult>(s).smooth, s); },
+          "smooth", member_view(&SegmentResult::smooth),
           "I_smooth, sorted vertex indices")
       .def_property_readonly(
           "components",
@@ -129,7 +129,7 @@ void bind_results(py::module_& m) {
 
   py::class_<ThinPlateResult>(m, "ThinPlateResult", "The thin-plate of a patch (thin_plate()).")
       .def_property_readonly(
-          "positions", [](py::object s) { return view(self_as<ThinPlateResult>(s).positions, s); })
+          "positions", member_view(&ThinPlateResult::positions))
       .def_property_readonly(
           "mesh", [](const ThinPlateResult& r) -> const Mesh& { return r.mesh; },
           py::return_value_policy::reference_internal)
@@ -153,7 +153,7 @@ void bind_results(py::module_& m) {
           "region_uv", [](py::object s) { return view(self_as<FitResult>(s).region_uv.uv, s); },
           "the base region's UV map (one row per region vertex)")
       .def_property_readonly(
-          "aligned_uv", [](py::object s) { return view(self_as<FitResult>(s).aligned_uv, s); },
+          "aligned_uv", member_view(&FitResult::aligned_uv),
           "the thin-plate's UV after alignment")
       .def_property_readonly(
           "region", [](const FitResult& r) -> const Mesh& { return r.region.mesh; },
@@ -169,7 +169,7 @@ void bind_results(py::module_& m) {
 
   py::class_<ReconstructResult>(m, "ReconstructResult", "P' from a reconstruction method.")
       .def_property_readonly(
-          "positions", [](py::object s) { return view(self_as<ReconstructResult>(s).positions, s); })
+          "positions", member_view(&ReconstructResult::positions))
       .def_property_readonly(
           "mesh", [](const ReconstructResult& r) -> const Mesh& { return r.mesh; },
           py::return_value_policy::reference_internal)
