@@ -18,6 +18,7 @@
 #include "io/mesh_io.h"
 #include "io/sha256.h"
 #include "libblend/maps/displacement.h"
+#include "libblend/maps/json.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
 #include "libblend/pipeline/json.h"
@@ -51,21 +52,6 @@ struct ApplyCliOptions {
 };
 
 Eigen::Vector3d vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
-
-nlohmann::json vec_json(const Eigen::Vector2d& v) { return {v.x(), v.y()}; }
-
-nlohmann::json map_json(const DisplacementMap& m) {
-  return {{"width", m.width},
-          {"height", m.height},
-          {"texel_size", m.texel_size()},
-          {"uv_min", vec_json(m.uv_min)},
-          {"uv_max", vec_json(m.uv_max)},
-          {"origin", vec_json(m.origin)},
-          {"uv_to_world", m.uv_to_world},
-          {"frame", m.frame},
-          {"source", m.source},
-          {"software", m.software}};
-}
 
 void log_warnings(const std::vector<std::string>& w) {
   for (const auto& line : w) log("warning: " + line);
@@ -147,7 +133,7 @@ int run_export(const ExportCliOptions& o) {
                     {"threshold", o.threshold},   {"dilate", o.dilate},
                     {"split", o.split.empty() ? nlohmann::json(SegmentOptions{}.split)
                                               : nlohmann::json(o.split)}};
-    j["map"] = map_json(r.map);
+    j["map"] = r.map;
     j["export"] = {{"anchor", r.anchor},
                    {"resolution", r.resolution},
                    {"covered_texels", r.covered_texels},
@@ -210,7 +196,7 @@ int run_apply(const ApplyCliOptions& o) {
                     {"mask_threshold", o.mask_threshold},
                     {"reference", o.reference},
                     {"refine_edge", ao.refine_edge}};
-    j["map"] = map_json(map);
+    j["map"] = map;
     j["apply"] = {{"region_vertices", d.region_vertices},
                   {"vertices_added", d.vertices_added},
                   {"faces_added", d.faces_added},
