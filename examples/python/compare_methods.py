@@ -49,11 +49,7 @@ def real_cases(data):
     if not beast_file.is_file() or not homer_file.is_file():
         print(f"note: {data} has no beast.obj / homer.obj: real cases skipped", file=sys.stderr)
         return
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # beast.obj has two faces that cannot be added
-        beast = libblend.read_mesh(beast_file)
+    beast = libblend.read_mesh(beast_file)
     radius = 0.05 * libblend.bounding_box_diagonal(beast)
     relief = libblend.cut_disk(beast, libblend.relief_center(beast, radius), radius)
     cylinder = libblend.generate("cylinder", radius=1.5, height=4.0, n_around=192, n_along=96)

@@ -160,7 +160,12 @@ bool triangle_near_polygon(const Vec2& a, const Vec2& b, const Vec2& c,
 }
 
 std::string count(size_t n, const std::string& what) {
-  return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
+  if (n == 1) return "1 " + what;
+  // "vertex" → "vertices"; the other nouns take an s.
+  const std::string suffix = " vertex";
+  if (what.size() >= suffix.size() && what.compare(what.size() - suffix.size(), suffix.size(), suffix) == 0)
+    return std::to_string(n) + " " + what.substr(0, what.size() - 2) + "ices";
+  return std::to_string(n) + " " + what + "s";
 }
 
 // ---- the hole --------------------------------------------------------------

@@ -248,6 +248,15 @@ MeshArg::MeshArg(py::handle obj, const std::string& what) {
     mesh_ = &obj.cast<const Mesh&>();
     return;
   }
+  // A result that holds one mesh (ThinPlateResult, Patch, MergeResult, ...).
+  if (!py::isinstance<py::tuple>(obj) && !py::isinstance<py::list>(obj) && py::hasattr(obj, "mesh")) {
+    const py::object inner = obj.attr("mesh");
+    if (py::isinstance<Mesh>(inner)) {
+      keep_ = inner;
+      mesh_ = &inner.cast<const Mesh&>();
+      return;
+    }
+  }
   if ((py::isinstance<py::tuple>(obj) || py::isinstance<py::list>(obj)) && py::len(obj) == 2) {
     const auto seq = py::reinterpret_borrow<py::sequence>(obj);
     const MatX3 V = read_points(seq[0], what + " V");
@@ -260,7 +269,8 @@ MeshArg::MeshArg(py::handle obj, const std::string& what) {
     mesh_ = owned_.get();
     return;
   }
-  throw InvalidInput(what + ": expected a libblend.Mesh or a (V, F) pair of arrays, got " +
+  throw InvalidInput(what + ": expected a libblend.Mesh, a (V, F) pair of arrays or a result "
+                     "with a .mesh, got " +
                      describe(obj));
 }
 

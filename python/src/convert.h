@@ -75,8 +75,9 @@ std::vector<int> read_indices(py::handle obj, Eigen::Index n, const std::string&
 
 // ---- meshes -------------------------------------------------------------------
 
-/// A mesh argument: a libblend.Mesh (used in place) or a (V, F) pair (built
-/// once, checked first).
+/// A mesh argument: a libblend.Mesh (used in place), a result object whose
+/// .mesh is one (ThinPlateResult, Patch, MergeResult, ...), or a (V, F)
+/// pair (built once, checked first).
 class MeshArg {
  public:
   MeshArg(py::handle obj, const std::string& what);
@@ -86,6 +87,7 @@ class MeshArg {
  private:
   const Mesh* mesh_ = nullptr;
   std::unique_ptr<Mesh> owned_;
+  py::object keep_;  ///< the result that owns mesh_, when it came from one
 };
 
 /// A mesh argument that may be None.

@@ -236,13 +236,20 @@ void bind_maps_render(py::module_& m) {
       py::arg("path"), "Reads a displacement map written by write_displacement_exr (OpenEXR).");
   m.def(
       "write_displacement_exr",
-      [](const DisplacementMap& map, const std::filesystem::path& path) {
+      [](py::object map, py::object path) {
+        // The C++ order (map, path); (path, map) as write() takes it works too.
+        if (!py::isinstance<DisplacementMap>(map)) std::swap(map, path);
+        if (!py::isinstance<DisplacementMap>(map))
+          throw InvalidInput("write_displacement_exr: expected a DisplacementMap and a path");
+        const auto& m = map.cast<const DisplacementMap&>();
+        const auto p = path.cast<std::filesystem::path>();
         nogil([&] {
-          io::write_displacement_exr(map, path);
+          io::write_displacement_exr(m, p);
           return 0;
         });
       },
-      py::arg("map"), py::arg("path"), "Writes a displacement map as OpenEXR (X Y Z height mask).");
+      py::arg("map"), py::arg("path"),
+      "Writes a displacement map as OpenEXR (X Y Z height mask); (path, map) works too.");
 
   bind_options<io::RenderOptions>(m, "RenderOptions", "Options of render() (render/render.h).");
   m.def(

@@ -113,6 +113,16 @@ PYBIND11_MODULE(libblend, m) {
       "body.\n\nMeshes are libblend.Mesh objects or (V, F) pairs: V float64 (n, 3), F int32 or "
       "int64 (m, 3). Options are keyword arguments named as the C++ fields; results are objects "
       "whose arrays are numpy and whose diagnostics are dicts. See docs/python.md.";
+  // Fail at import, not at the first array, on an interpreter without numpy.
+  try {
+    py::module_::import("numpy");
+  } catch (py::error_already_set&) {
+    throw py::import_error(
+        "libblend needs numpy for this interpreter (" +
+        py::module_::import("sys").attr("executable").cast<std::string>() +
+        "); the module is built for Debian's /usr/bin/python3 with python3-numpy "
+        "(docs/python.md)");
+  }
   if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
     openblas_set_num_threads(1);
   // The example plug-ins, registered as the blend program registers them.

@@ -407,9 +407,11 @@ void bind_pipeline(py::module_& m) {
       "reconstruct(prepared, method=None, options=None, progress=None, **ReconstructOptions) "
       "-> TransferResult\n\nStage 8 on a preparation, starting from the preparation's "
       "reconstruction options; method: any name of list_methods().\n\n"
-      "reconstruct(patch, thin_plate, fitted, smooth, options=None, components=None, "
+      "reconstruct(patch, thin_plate, fitted, smooth, options=None, segmentation=None, "
       "thin_plate_uv=None, **ReconstructOptions) -> ReconstructResult\n\nThe stage on its own "
-      "inputs: P, its thin-plate, the fitted thin-plate's positions (n, 3) and I_smooth.");
+      "inputs: P, its thin-plate, the fitted thin-plate (a Mesh or positions (n, 3)) and "
+      "I_smooth; segmentation (a SegmentResult) gives the components the boundary blend fades, "
+      "thin_plate_uv the thin-plate's UV map (FitResult.patch_uv).");
   m.def(
       "reconstruct",
       [](py::object patch, py::object thin_plate, py::object fitted, py::object smooth,

@@ -48,6 +48,13 @@ solvers::SpMat read_sparse(py::handle A) {
       t.emplace_back(int(inner.data()[k]), int(c), v);
     }
   M.setFromTriplets(t.begin(), t.end());
+  // The backends read one triangle of a symmetric matrix: a non-symmetric
+  // one would give a wrong answer without an error.
+  const solvers::SpMat At = M.transpose();
+  const double asym = (M - At).norm(), scale = M.norm();
+  if (!(asym <= 1e-12 * scale))
+    throw InvalidInput("A: the solvers need a symmetric positive definite matrix; A is not "
+                       "symmetric (||A - A^T|| / ||A|| = " + std::to_string(asym / scale) + ")");
   return M;
 }
 

@@ -118,6 +118,10 @@ def test_bad_sparse_input():
         libblend.solve(sp.csc_matrix(np.ones((2, 3))), np.ones(2))
     with pytest.raises(libblend.InvalidInput, match="b: expected"):
         libblend.solve(sp.identity(3, format="csc"), np.ones(4))
+    # The backends read one triangle: a non-symmetric matrix would be solved wrongly.
+    upper = sp.csc_matrix(np.triu(np.ones((5, 5))) + 4 * np.eye(5))
+    with pytest.raises(libblend.InvalidInput, match="not symmetric"):
+        libblend.solve(upper, np.ones(5))
 
 
 def test_a_raising_progress_callback_stops_the_transfer(patch):

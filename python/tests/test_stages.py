@@ -68,6 +68,8 @@ def test_thin_plate_and_fit(blend, demo, demo_meshes, tmp_path):
     fit = libblend.fit(tp.mesh, base)
     V, F = libblend.read(tmp_path / "fit.ply")
     assert np.array_equal(V, fit.fitted.V) and np.array_equal(F, fit.fitted.F)
+    # A result that holds a mesh stands for it.
+    assert np.array_equal(libblend.fit(tp, base).fitted.V, V)
     assert fit.auto_references and len(fit.references) > 0
 
 
@@ -173,8 +175,10 @@ def test_export_and_apply_map(blend, demo, demo_meshes, tmp_path):
         assert np.array_equal(getattr(cli_map, channel), getattr(made.map, channel)), channel
     # The map written by Python reads back as the program's.
     libblend.write_displacement_exr(made.map, tmp_path / "py.exr")
-    again = libblend.read_displacement_exr(tmp_path / "py.exr")
-    assert np.array_equal(again.dz, cli_map.dz)
+    libblend.write_displacement_exr(tmp_path / "py2.exr", made.map)  # write()'s order works too
+    for name in ("py.exr", "py2.exr"):
+        again = libblend.read_displacement_exr(tmp_path / name)
+        assert np.array_equal(again.dz, cli_map.dz)
 
     base = libblend.generate("plane", size_x=2, size_y=2, nx=41, ny=41)
     libblend.write(tmp_path / "plane.ply", base)
