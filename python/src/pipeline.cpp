@@ -122,7 +122,7 @@ void bind_results(py::module_& m) {
           "components",
           [](py::object s) { return components_list(s, self_as<SegmentResult>(s).components); },
           "feature components: dicts of vertices, touches_boundary, max_score")
-      .def_readonly("warnings", &SegmentResult::warnings)
+      .def_readonly("warnings", &SegmentResult::warnings, "e.g. a component touching the boundary")
       .def_property_readonly(
           "diagnostics", [](const SegmentResult& r) { return to_python(json(r.diagnostics)); })
       .def("to_dict", [](const SegmentResult& r) { return to_python(json(r)); });
@@ -133,7 +133,7 @@ void bind_results(py::module_& m) {
       .def_property_readonly(
           "mesh", [](const ThinPlateResult& r) -> const Mesh& { return r.mesh; },
           py::return_value_policy::reference_internal)
-      .def_readonly("warnings", &ThinPlateResult::warnings)
+      .def_readonly("warnings", &ThinPlateResult::warnings, "e.g. a residual above max_residual")
       .def_property_readonly(
           "diagnostics", [](const ThinPlateResult& r) { return to_python(json(r.diagnostics)); })
       .def("to_dict", [](const ThinPlateResult& r) { return to_python(json(r)); });
@@ -142,10 +142,10 @@ void bind_results(py::module_& m) {
       .def_property_readonly(
           "fitted", [](const FitResult& r) -> const Mesh& { return r.fitted; },
           py::return_value_policy::reference_internal, "the fitted thin-plate on the base")
-      .def_readonly("references", &FitResult::references)
-      .def_readonly("auto_references", &FitResult::auto_references)
-      .def_readonly("patch_flipped", &FitResult::patch_flipped)
-      .def_readonly("warnings", &FitResult::warnings)
+      .def_readonly("references", &FitResult::references, "the placement references used (list of Reference)")
+      .def_readonly("auto_references", &FitResult::auto_references, "the references were found automatically")
+      .def_readonly("patch_flipped", &FitResult::patch_flipped, "the thin-plate faces away from the base and was reversed")
+      .def_readonly("warnings", &FitResult::warnings, "growths, dropped references, projected vertices, ...")
       .def_property_readonly(
           "patch_uv", [](py::object s) { return view(self_as<FitResult>(s).patch_uv.uv, s); },
           "the thin-plate's UV map (n, 2)")
@@ -173,12 +173,12 @@ void bind_results(py::module_& m) {
       .def_property_readonly(
           "mesh", [](const ReconstructResult& r) -> const Mesh& { return r.mesh; },
           py::return_value_policy::reference_internal)
-      .def_readonly("method", &ReconstructResult::method)
-      .def_readonly("iterations", &ReconstructResult::iterations)
-      .def_readonly("converged", &ReconstructResult::converged)
-      .def_readonly("energy", &ReconstructResult::energy)
-      .def_readonly("flipped_faces", &ReconstructResult::flipped_faces)
-      .def_readonly("warnings", &ReconstructResult::warnings)
+      .def_readonly("method", &ReconstructResult::method, "the registered method that ran")
+      .def_readonly("iterations", &ReconstructResult::iterations, "iterations of its nonlinear solver (0: direct)")
+      .def_readonly("converged", &ReconstructResult::converged, "the method reached its tolerance")
+      .def_readonly("energy", &ReconstructResult::energy, "energy per iteration, if the method has one")
+      .def_readonly("flipped_faces", &ReconstructResult::flipped_faces, "faces of P' whose normal opposes the fitted thin-plate's")
+      .def_readonly("warnings", &ReconstructResult::warnings, "the method's warnings")
       .def_property_readonly("diagnostics",
                              [](const ReconstructResult& r) { return diagnostics(json(r)); })
       .def("to_dict", [](const ReconstructResult& r) { return to_python(json(r)); });
@@ -201,16 +201,20 @@ void bind_results(py::module_& m) {
           "reconstruction",
           [](const TransferResult& r) -> const ReconstructResult& { return r.reconstruction; },
           py::return_value_policy::reference_internal)
-      .def_readonly("warnings", &TransferResult::warnings)
+      .def_readonly("warnings", &TransferResult::warnings, "every stage's warnings, prefixed with its name")
       .def_property_readonly("gates",
                              [](const TransferResult& r) {
                                py::list l;
                                for (const auto& g : r.gates) l.append(to_python(json(g)));
                                return l;
-                             })
-      .def_property_readonly("gates_failed", &TransferResult::gates_failed)
+                             },
+                             "every quality gate (dicts: name, stage, value, threshold, passed, "
+                             "message; docs/quality-gates.md)")
+      .def_property_readonly("gates_failed", &TransferResult::gates_failed,
+                             "some quality gate failed (its message is among the warnings)")
       .def_property_readonly("seconds",
-                             [](const TransferResult& r) { return to_python(json(r.seconds)); })
+                             [](const TransferResult& r) { return to_python(json(r.seconds)); },
+                             "wall time of every stage")
       .def_property_readonly("diagnostics",
                              [](const TransferResult& r) { return diagnostics(json(r)); },
                              "every scalar of every stage (no timings), as a dict")
