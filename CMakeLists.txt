@@ -81,12 +81,13 @@ add_subdirectory(solvers)
 add_subdirectory(libblend)
 add_subdirectory(io)
 add_subdirectory(render)
+add_subdirectory(report)
 
 # Umbrella target: what find_package(libblend) consumers link.
 add_library(libblend INTERFACE)
 add_library(libblend::libblend ALIAS libblend)
 set(BLEND_LIBRARIES blend_solvers blend_core blend_pipeline blend_analysis blend_maps
-                    blend_merge blend_synth blend_repair blend_io blend_render)
+                    blend_merge blend_synth blend_repair blend_io blend_render blend_report)
 target_link_libraries(libblend INTERFACE ${BLEND_LIBRARIES})
 
 if(BLEND_BUILD_EXPERIMENTS OR BLEND_BUILD_TESTS OR BLEND_BUILD_BENCH OR BLEND_BUILD_PYTHON)
@@ -115,7 +116,7 @@ install(TARGETS ${BLEND_LIBRARIES} libblend
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-foreach(dir libblend solvers io render)
+foreach(dir libblend solvers io render report)
   install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/libblend/${dir}
           FILES_MATCHING PATTERN "*.h")
 endforeach()

@@ -68,6 +68,7 @@ void add_displacement(CLI::App& app, Run& run);  // experiments/cmd_displacement
 void add_figures(CLI::App& app, Run& run);    // experiments/cmd_figures.cpp
 void add_sweep(CLI::App& app, Run& run);     // experiments/cmd_sweep.cpp
 void add_repair(CLI::App& app, Run& run);     // experiments/cmd_repair.cpp
+void add_view(CLI::App& app, Run& run);       // experiments/cmd_view.cpp
 
 /// Accepts any registered linear solver backend name (checked when the
 /// command line is parsed, so plug-ins registered in main() count).

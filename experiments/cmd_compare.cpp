@@ -22,13 +22,14 @@
 #include "libblend/core/errors.h"
 #include "libblend/pipeline/json.h"
 #include "libblend/pipeline/transfer.h"
+#include "report/pages.h"
 
 namespace blend::cli {
 
 namespace {
 
 struct CompareCliOptions {
-  std::string patch, base, refs, json;
+  std::string patch, base, refs, json, html;
   std::vector<std::string> methods = {"arap", "biharmonic", "lattice"};
   TransferFlags flags;
 };
@@ -49,6 +50,9 @@ void add_compare(CLI::App& app, Run& run) {
       ->capture_default_str();
   o->flags.add_to(cmd, TransferFlags::Scope::transfer_without_method);
   cmd->add_option("--json", o->json, "also write the rows and full metrics as JSON");
+  cmd->add_option("--html", o->html,
+                  "also write an interactive HTML page: each method's result side by side, "
+                  "coloured by shape error, and the table (docs/report.md)");
   cmd->callback([&run, o] {
     run = [o] {
       // Every option, and every method name, is checked before any work.
@@ -83,9 +87,11 @@ void add_compare(CLI::App& app, Run& run) {
       std::snprintf(line, sizeof line, "%-16s %9s %10s %10s %9s %10s %8s\n", "method",
                     "seconds", "shape_rms", "shape_max", "tilt_max", "rigid_res", "flipped");
       table << line;
+      std::vector<TransferResult> results;
+      std::vector<DistortionMetrics> all_metrics;
       for (const auto& method : o->methods) {
         log("blend compare: method " + method);
-        const TransferResult r = reconstruct(prepared, method);
+        TransferResult r = reconstruct(prepared, method);
         for (const auto& w : r.reconstruction.warnings) log("warning: reconstruct: " + w);
         const double seconds = r.seconds.reconstruct;
         const DistortionMetrics m = measure_distortion(patch, r.thin_plate.mesh, r.blended,
@@ -113,13 +119,21 @@ void add_compare(CLI::App& app, Run& run) {
         if (!r.reconstruction.energy.empty())
           row["reconstruction_energy_final"] = r.reconstruction.energy.back();
         rows.push_back(finite_json(row));
+        if (!o->html.empty()) {
+          results.push_back(std::move(r));
+          all_metrics.push_back(m);
+        }
       }
       std::cout << "stages 1-7 (segment, thin-plate, fit) once: "
                 << std::to_string(prepared.seconds.prepare) << " s; seconds below: stage 8\n";
       std::cout << table.str();
-      if (!o->json.empty()) {
-        j["rows"] = rows;
-        io::write_json(o->json, j);
+      j["rows"] = rows;
+      if (!o->json.empty()) io::write_json(o->json, j);
+      if (!o->html.empty()) {
+        const auto page = report::compare_page(patch, base, o->methods, results, all_metrics, j,
+                                               "blend compare: " + o->patch + " onto " + o->base);
+        const auto written = report::write_html(page, o->html);
+        log("wrote " + o->html + " (" + std::to_string(written.bytes / 1024) + " KiB)");
       }
       return kOk;
     };

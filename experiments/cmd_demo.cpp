@@ -15,7 +15,13 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 
+#include <iostream>
+
 #include "experiments/cli.h"
+#include "libblend/analysis/json.h"
+#include "libblend/analysis/metrics.h"
+#include "render/render.h"
+#include "report/pages.h"
 #include "experiments/transfer_flags.h"
 #include "experiments/transfer_report.h"
 #include "libblend/pipeline/json.h"
@@ -151,6 +157,7 @@ void add_demo(CLI::App& app, Run& run) {
       topt.progress = [](const std::string& line) { log("    " + line); };
       nlohmann::json transfers = nlohmann::json::object();
       std::vector<fs::path> blended_files;
+      std::vector<std::string> pictures;
       auto run_transfer = [&](const std::string& name, const Mesh& p) {
         log("  transfer " + name + " (" + std::to_string(p.n_vertices()) + " vertices, method " +
             topt.reconstruct.method + ")");
@@ -167,6 +174,22 @@ void add_demo(CLI::App& app, Run& run) {
         io::write_mesh(tr.fit.fitted, fitted);
         blended_files.push_back(out);
         blended_files.push_back(fitted);
+        // What to look at: the interactive page (index.html for the first
+        // transfer) and a before/after picture from the page's camera.
+        const DistortionMetrics metrics =
+            measure_distortion(p, tr.thin_plate.mesh, tr.blended, tr.fit.fitted, tr.segmentation, &blade);
+        nlohmann::json page_report = report;
+        page_report["metrics"] = metrics;
+        const auto page = report::transfer_page(p, blade, tr, metrics, page_report,
+                                                "blend demo: " + name + " patch onto the blade");
+        const fs::path html = dir / (blended_files.size() == 2 ? "index.html" : name + ".html");
+        const fs::path png = dir / ("before-after-" + name + ".png");
+        report::write_html(page, html);
+        io::write_png(report::before_after(p, blade, tr, metrics, page), png);
+        blended_files.push_back(html);
+        blended_files.push_back(png);
+        pictures.push_back(html.string());
+        pictures.push_back(png.string());
         transfers[name] = report["diagnostics"];
         transfers[name]["seconds"] = report["seconds"];
       };
@@ -222,6 +245,10 @@ void add_demo(CLI::App& app, Run& run) {
       manifest["total_seconds"] = total;
       io::write_json(dir / "manifest.json", manifest);
       log("wrote " + (dir / "manifest.json").string());
+      // Where to look (printed even with --quiet: it is the demo's answer).
+      std::cout << "open " << (dir / "index.html").string() << " in a browser (the transfer in 3-D)\n";
+      for (const auto& f : pictures)
+        if (f.size() > 4 && f.substr(f.size() - 4) == ".png") std::cout << "picture: " << f << "\n";
       return kOk;
     };
   });

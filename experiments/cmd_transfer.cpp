@@ -26,6 +26,7 @@
 #include "libblend/merge/merge.h"
 #include "libblend/pipeline/json.h"
 #include "libblend/pipeline/transfer.h"
+#include "report/pages.h"
 
 namespace blend::cli {
 
@@ -33,7 +34,7 @@ namespace {
 
 struct TransferCliOptions {
   std::string patch, base, refs, out, report, thinplate_out, fitted_out, segmentation_out;
-  std::string merge = "none", refine, blended_out;
+  std::string merge = "none", refine, blended_out, html;
   double stitch_band = StitchOptions{}.band;
   TransferFlags flags;
 };
@@ -132,6 +133,9 @@ void add_transfer(CLI::App& app, Run& run) {
                   "with --merge: also write the blended patch P' alone");
   cmd->add_option("--report", o->report,
                   "JSON report: options, inputs, outputs, per-stage seconds, diagnostics");
+  cmd->add_option("--html", o->html,
+                  "also write an interactive HTML report (one self-contained file: the layers in "
+                  "3-D, the report's numbers; docs/report.md)");
   cmd->add_option("--thinplate-out", o->thinplate_out, "also write the thin-plate");
   cmd->add_option("--fitted-out", o->fitted_out, "also write the fitted thin-plate");
   cmd->add_option("--segmentation-out", o->segmentation_out,
@@ -182,7 +186,7 @@ void add_transfer(CLI::App& app, Run& run) {
                                       : " (") +
           std::to_string(r.reconstruction.flipped_smooth_faces) + " flipped smooth faces, " +
           std::to_string(r.seconds.total) + " s)");
-      if (!o->report.empty()) {
+      if (!o->report.empty() || !o->html.empty()) {
         auto j = manifest_header("transfer");
         j["inputs"] = {{"patch", file_entry(o->patch)}, {"base", file_entry(o->base)}};
         if (!o->refs.empty()) j["inputs"]["refs"] = file_entry(o->refs);
@@ -203,15 +207,29 @@ void add_transfer(CLI::App& app, Run& run) {
         if (merging && !rejected) j["merge"] = merged;
         // Distortion metrics (libblend/analysis/metrics.h, docs/metrics.md);
         // a failure to measure is reported, not fatal: P′ is already written.
+        DistortionMetrics metrics;
+        bool measured = false;
         try {
-          j["metrics"] = measure_distortion(patch, r.thin_plate.mesh, r.blended, r.fit.fitted,
-                                            r.segmentation, &base);
+          metrics = measure_distortion(patch, r.thin_plate.mesh, r.blended, r.fit.fitted,
+                                       r.segmentation, &base);
+          measured = true;
+          j["metrics"] = metrics;
           if (!r.reconstruction.energy.empty())
             j["metrics"]["reconstruction_energy_final"] = r.reconstruction.energy.back();
         } catch (const InvalidInput& e) {
           j["metrics"] = {{"error", e.what()}};
         }
-        io::write_json(o->report, j);
+        if (!o->report.empty()) io::write_json(o->report, j);
+        if (!o->html.empty() && !rejected && measured) {
+          const auto page = report::transfer_page(patch, base, r, metrics, j,
+                                                  "blend transfer: " + o->patch + " onto " + o->base);
+          const auto written = report::write_html(page, o->html);
+          log("wrote " + o->html + " (" + std::to_string(written.bytes / 1024) + " KiB" +
+              (written.decimated_layers > 0
+                   ? ", " + std::to_string(written.decimated_layers) + " layers decimated"
+                   : std::string()) +
+              ")");
+        }
       }
       if (rejected)
         throw QualityRejected("transfer: quality gates failed (--strict); no mesh written");

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   add_figures(app, run);
   add_sweep(app, run);
   add_repair(app, run);
+  add_view(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

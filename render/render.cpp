@@ -485,6 +485,13 @@ Image render(const std::vector<RenderItem>& items, const RenderOptions& options)
     next += static_cast<std::uint32_t>(p.F.rows());
     p.screen.resize(m.n_vertices());
     for (const auto& vh : m.vertices()) p.screen[vh.idx()] = project(cam, m.point(vh));
+    if (items[k].in_front)
+      for (auto& sv : p.screen) {
+        // A few samples' width towards the camera (orthographic), or the
+        // same share of the depth (perspective).
+        if (!cam.perspective) sv.key -= 4.0 / cam.scale;
+        else sv.key *= 1.0 + 2e-3;
+      }
     p.normal.resize(p.F.rows());
     for (Eigen::Index f = 0; f < p.F.rows(); ++f) {
       const auto& a = m.point(VH(p.F(f, 0)));
@@ -642,6 +649,38 @@ Image hconcat(const std::vector<Image>& images, Rgb background) {
                   &im.rgb[static_cast<std::size_t>(y) * im.width * 3],
                   static_cast<std::size_t>(im.width) * 3);
     x0 += im.width;
+  }
+  return out;
+}
+
+Image vconcat(const std::vector<Image>& images, Rgb background) {
+  if (images.empty()) throw InvalidInput("vconcat: no images given");
+  int width = 0;
+  long long height = 0;
+  for (std::size_t k = 0; k < images.size(); ++k) {
+    const Image& im = images[k];
+    if (im.width <= 0 || im.height <= 0 ||
+        im.rgb.size() != static_cast<std::size_t>(im.width) * im.height * 3)
+      throw InvalidInput("vconcat: image " + std::to_string(k) +
+                         " is empty or its buffer does not match width*height*3");
+    width = std::max(width, im.width);
+    height += im.height;
+  }
+  if (height > kMaxSize * 16LL) throw InvalidInput("vconcat: the combined image is too tall");
+  Image out;
+  out.width = width;
+  out.height = static_cast<int>(height);
+  out.rgb.resize(static_cast<std::size_t>(out.width) * out.height * 3);
+  for (std::size_t k = 0; k < out.rgb.size(); k += 3)
+    out.rgb[k] = background.r, out.rgb[k + 1] = background.g, out.rgb[k + 2] = background.b;
+  int y0 = 0;
+  for (const Image& im : images) {
+    const int x0 = (width - im.width) / 2;
+    for (int y = 0; y < im.height; ++y)
+      std::memcpy(&out.rgb[(static_cast<std::size_t>(y0 + y) * out.width + x0) * 3],
+                  &im.rgb[static_cast<std::size_t>(y) * im.width * 3],
+                  static_cast<std::size_t>(im.width) * 3);
+    y0 += im.height;
   }
   return out;
 }

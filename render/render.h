@@ -92,6 +92,9 @@ struct RenderItem {
   std::vector<Rgb> face_colors;     ///< optional, one per face
   Rgb color{190, 190, 200};         ///< used when none of the above is given
   bool wireframe = false;           ///< dark edges drawn over the faces
+  /// Drawn over surfaces of the other items it coincides with (a blended
+  /// patch lying on its base), by a small depth offset towards the camera.
+  bool in_front = false;
 };
 
 /// Camera; see the header comment for the conventions.
@@ -136,6 +139,8 @@ std::vector<Rgb> label_colors(const std::vector<int>& labels);
 /// shorter image is `background`. InvalidInput for an empty list or an empty
 /// image.
 Image hconcat(const std::vector<Image>& images, Rgb background = {255, 255, 255});
+/// Images stacked top to bottom (centred, padded with `background`).
+Image vconcat(const std::vector<Image>& images, Rgb background = {255, 255, 255});
 
 /// Writes an 8-bit RGB PNG atomically (io/atomic_file.h); IoError on
 /// failure, InvalidInput for an inconsistent image (size vs. buffer). The

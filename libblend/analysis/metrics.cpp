@@ -107,6 +107,7 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
   const auto frames0 = local_frames(thin_plate), frames1 = local_frames(fit);
 
   DistortionMetrics out;
+  out.vertex_shape_error.assign(static_cast<std::size_t>(X.rows()), 0.0);
   double sum_sq = 0.0;
   long count = 0;
   for (const auto& comp : segmentation.components) {
@@ -135,6 +136,8 @@ DistortionMetrics measure_distortion(const Mesh& P, const Mesh& thin_plate, cons
     if (cd.height > 0.0) {
       cd.shape_rms = std::sqrt(e.squaredNorm() / static_cast<double>(vs.size())) / cd.height;
       cd.shape_max = e.maxCoeff() / cd.height;
+      for (size_t k = 0; k < vs.size(); ++k)
+        out.vertex_shape_error[static_cast<std::size_t>(vs[k])] = e(Eigen::Index(k)) / cd.height;
       sum_sq += e.squaredNorm() / (cd.height * cd.height);
     }
     count += static_cast<long>(vs.size());

@@ -98,6 +98,9 @@ struct DistortionMetrics {
   double rigid_residual_mean = 0.0;
   SupportStretch stretch;
   BaseDistance base;
+  /// Per vertex of P: ‖d′_i − d_i‖ / h of its component (the shape error
+  /// before its RMS and max), 0 on the smooth vertices. Not in the JSON form.
+  std::vector<double> vertex_shape_error;
 };
 
 struct DistortionOptions {
