@@ -80,3 +80,20 @@ if(BLEND_PYTHON_BUILT AND TARGET blend)
     set_tests_properties(python_${name} PROPERTIES TIMEOUT 600)
   endforeach()
 endif()
+
+# The HTML reports in headless Chromium (tests/report/test_browser.py; it
+# skips where Chromium is absent).
+if(TARGET blend)
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  set(BLEND_TEST_PYTHON ${Python3_EXECUTABLE})
+  if(BLEND_PYTHON_BUILT)
+    set(BLEND_TEST_PYTHON ${BLEND_PYTHON_EXECUTABLE})
+  endif()
+  if(BLEND_TEST_PYTHON)
+    add_test(NAME report_browser
+             COMMAND ${CMAKE_COMMAND} -E env BLEND_CLI=$<TARGET_FILE:blend> PYTHONDONTWRITEBYTECODE=1
+                     ${BLEND_TEST_PYTHON} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/report/test_browser.py)
+    set_tests_properties(report_browser PROPERTIES TIMEOUT 900)
+  endif()
+endif()

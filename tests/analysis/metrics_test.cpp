@@ -118,6 +118,17 @@ TEST(Metrics, HeightsScaledByTenPercentGiveTenPercentShapeError) {
   EXPECT_GT(m.rigid_residual_max, 1e-4);
   EXPECT_LT(m.rigid_residual_max, 0.1 * 0.1 / m.components[0].diameter);
   EXPECT_FALSE(m.base.measured);
+  // Per vertex: 10% of each vertex's own height over the component's, 0 on
+  // the smooth part, and its RMS over the features is shape_rms.
+  ASSERT_EQ(m.vertex_shape_error.size(), c.patch.n_vertices());
+  double sum_sq = 0.0, max = 0.0;
+  for (std::size_t i = 0; i < m.vertex_shape_error.size(); ++i) {
+    if (!c.seg.is_feature[i]) EXPECT_EQ(m.vertex_shape_error[i], 0.0);
+    sum_sq += m.vertex_shape_error[i] * m.vertex_shape_error[i];
+    max = std::max(max, m.vertex_shape_error[i]);
+  }
+  EXPECT_NEAR(std::sqrt(sum_sq / double(c.seg.feature.size())), m.shape_rms, 1e-12);
+  EXPECT_NEAR(max, 0.1, 1e-9);
 }
 
 TEST(Metrics, FeatureLeanedByTenDegreesGivesTenDegreesTilt) {
