@@ -108,8 +108,10 @@ void fig15_stitch(Context& ctx, FigureRecord& rec) {
   const io::RenderItem b = face_item(om, other_colors, true);
   const Eigen::Vector3d c = s.frame.origin;
   write_png(rec, "fig15_stitch",
-            {panel(ctx, {a, b}, view_from({0, 0, 1})),
-             panel(ctx, {a, b}, view_at(kTopView, c, 1.2 * s.patch_size))});
+            {panel(ctx, {a, b}, view_from({0, 0, 1}),
+                   PanelText{"patch stitched into the base", "grey: P'; wireframe: the base"}),
+             panel(ctx, {a, b}, view_at(kTopView, c, 1.2 * s.patch_size),
+                   PanelText{"close-up of the seam", "the gap filled by constrained Delaunay"})});
 }
 
 // Figure 16: a coarse cylinder morphed onto the wrapped bump patch, without
@@ -155,8 +157,11 @@ void fig16_morph(Context& ctx, FigureRecord& rec) {
   const io::RenderItem b0 = solid(base, kBaseBlue, true);
   const io::RenderItem m0 = solid(plain.mesh, kBaseBlue, true);
   const io::RenderItem m1 = solid(fine.mesh, kBaseBlue, !ctx.quick());
-  write_png(rec, "fig16_morph", {panel(ctx, {b0, wire}, v), panel(ctx, {m0}, v),
-                                 panel(ctx, {m1}, v)});
+  write_png(rec, "fig16_morph",
+            {panel(ctx, {b0, wire}, v, PanelText{"coarse base and P'", "gold: the blended patch"}),
+             panel(ctx, {m0}, v, PanelText{"morphed", "the base's vertices moved onto P'"}),
+             panel(ctx, {m1}, v,
+                   PanelText{"refined, then morphed", "edges split to the patch's resolution"})});
 }
 
 // Figure 19: the cage patch and its segmentation map (with the ground truth).
@@ -184,7 +189,9 @@ void fig19_cage_segmentation(Context& ctx, FigureRecord& rec) {
   const io::View v = view_from({-0.5, -1.0, 0.8});
   const io::RenderItem a = vertex_item(P, mask_colors(seg.is_feature));
   const io::RenderItem b = vertex_item(P, mask_colors(s.patch.feature_mask));
-  write_png(rec, "fig19_cage_segmentation", {panel(ctx, {a}, v), panel(ctx, {b}, v)});
+  write_png(rec, "fig19_cage_segmentation",
+            {panel(ctx, {a}, v, PanelText{"segmentation", "IoU " + fmt(m.iou) + " with the truth"}),
+             panel(ctx, {b}, v, PanelText{"ground truth", "the cages' footprints and walls"})});
 }
 
 // Figure 20: the cages blended onto a cylinder, ARAP and biharmonic.
@@ -207,7 +214,10 @@ void fig20_cage_blend(Context& ctx, FigureRecord& rec) {
     const Mesh shown = lifted(r->result.blended, 0.004 * s.patch_size);
     const io::RenderItem it = vertex_item(shown, mask_colors(r->result.segmentation.is_feature));
     const io::RenderItem base = solid(s.base, kBaseBlue);
-    panels.push_back(panel(ctx, {base, it}, v));
+    panels.push_back(panel(ctx, {base, it}, v,
+                           PanelText{r->method, "shape error RMS " + fmt(r->metrics.shape_rms) +
+                                                    ", tilt max " +
+                                                    fmt(r->metrics.tilt_change_max) + " deg"}));
   }
   write_png(rec, "fig20_cage_blend", panels);
 }
@@ -238,7 +248,11 @@ void fig21_noise(Context& ctx, FigureRecord& rec) {
   const io::RenderItem b = solid(shown, kPatchGrey);
   const io::RenderItem base = solid(s.base, kBaseBlue);
   const io::View v = view_at({1.0, -0.45, 0.45}, s.frame.origin, 1.1 * s.patch_size);
-  write_png(rec, "fig21_noise", {panel(ctx, {base, p}, v), panel(ctx, {base, b}, v)});
+  write_png(rec, "fig21_noise",
+            {panel(ctx, {base, p}, v,
+                   PanelText{"noise patch over the base", "red: segmented as features"}),
+             panel(ctx, {base, b}, v,
+                   PanelText{"result P' (arap)", "shape error RMS " + fmt(ar.metrics.shape_rms)})});
 }
 
 }  // namespace blend::cli::figures

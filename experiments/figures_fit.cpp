@@ -40,20 +40,17 @@ const Mesh& blade_slab(const Scene& s) {
   const MatX3i F = faces(s.base);
   const auto X = points(s.base);
   std::vector<int> keep;
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::RowVector3d c = (X.row(F(f, 0)) + X.row(F(f, 1)) + X.row(F(f, 2))) / 3.0;
-    if (std::abs(c.z() - s.frame.origin.z()) < 0.6 * s.patch_size) keep.push_back(static_cast<int>(f));
-  }
+  // Whole faces between two sections (all three vertices in the band): the
+  // cut runs along the sections instead of zig-zagging through their quads.
+  const auto in_band = [&](int v) {
+    return std::abs(X(v, 2) - s.frame.origin.z()) < 0.6 * s.patch_size;
+  };
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    if (in_band(F(f, 0)) && in_band(F(f, 1)) && in_band(F(f, 2))) keep.push_back(static_cast<int>(f));
   return cache.emplace(&s, submesh(s.base, keep)).first->second;
 }
 
 io::RenderItem base_item(const Scene& s) { return solid(blade_slab(s), kBaseBlue); }
-
-// Looking down the span at the slab: the patch's bend around the nose.
-io::View span_view(const Scene& s) {
-  return view_at(Eigen::Vector3d(0, 0, 1) + 0.15 * s.frame.R.col(2), s.frame.origin,
-                 1.4 * s.patch_size);
-}
 
 void uv_rows(KeyValues& kv, const std::string& p, const ParameterizeResult& r) {
   const auto& d = r.distortion;
@@ -106,8 +103,13 @@ void fig09_references(Context& ctx, FigureRecord& rec) {
   const io::RenderItem green = solid(mb, kGreen);
   const Eigen::Vector3d n = s.frame.R.col(2);
   write_png(rec, "fig09_references",
-            {panel(ctx, {base_item(s), tp, red, green}, blade_view(s, 4.0)),
-             panel(ctx, {base_item(s), tp, red, green}, view_at(n + 0.2 * s.frame.R.col(0) + 1.5 * s.frame.R.col(1), s.frame.origin, 0.9 * s.patch_size))});
+            {panel(ctx, {base_item(s), tp, red, green}, blade_view(s, 4.0),
+                   PanelText{"placement references", std::to_string(pp.size()) +
+                                                         " pairs: patch (red), base (green)"}),
+             panel(ctx, {base_item(s), tp, red, green},
+                   view_at(n + 0.2 * s.frame.R.col(0) + 1.5 * s.frame.R.col(1), s.frame.origin,
+                           0.9 * s.patch_size),
+                   PanelText{"close-up", "each red point over its green base point"})});
 }
 
 // Figure 10: the thin-plate and the base region cut for the blend.
@@ -134,7 +136,11 @@ void fig10_region(Context& ctx, FigureRecord& rec) {
   const io::RenderItem base = face_item(s.base, fc);
   const io::RenderItem tp = solid(r.result.thin_plate.mesh, kPatchGrey);
   write_png(rec, "fig10_region",
-            {panel(ctx, {base, tp}, blade_view(s, 2.2)), panel(ctx, {base}, blade_view(s, 2.2))});
+            {panel(ctx, {base, tp}, blade_view(s, 2.2),
+                   PanelText{"thin-plate over the base", "gold: the base region"}),
+             panel(ctx, {base}, blade_view(s, 2.2),
+                   PanelText{"base region", std::to_string(g.mesh.n_vertices()) +
+                                                " vertices, a disk"})});
 }
 
 // Figure 11: the thin-plate and its planarisation 𝒫_uv (checkerboard of
@@ -159,8 +165,12 @@ void fig11_uv_maps(Context& ctx, FigureRecord& rec) {
   const io::RenderItem t2 = face_item(uv, chk, !ctx.quick());
   const io::RenderItem r2 = solid(ruv, kBaseBlue, true);
   write_png(rec, "fig11_uv_maps",
-            {panel(ctx, {t3}, blade_view(s, 1.3)), panel(ctx, {t2}, view_from({0, 0, 1})),
-             panel(ctx, {r2}, view_from({0, 0, 1}))});
+            {panel(ctx, {t3}, blade_view(s, 1.3),
+                   PanelText{"thin-plate", "checkerboard of its UV coordinates"}),
+             panel(ctx, {t2}, view_from({0, 0, 1}),
+                   PanelText{"its ARAP planarisation", "squares stay squares: near isometric"}),
+             panel(ctx, {r2}, view_from({0, 0, 1}),
+                   PanelText{"base region's planarisation", "wireframe"})});
 }
 
 // Figure 12: planar base B_uv (wireframe) with the aligned 𝒫′_uv, and the
@@ -197,8 +207,10 @@ void fig12_fitted(Context& ctx, FigureRecord& rec) {
   const Mesh shown = lifted(fit.fitted, lift(s));
   const io::RenderItem f = face_item(shown, chk);
   write_png(rec, "fig12_fitted",
-            {panel(ctx, {a, b}, view_from({0, 0, 1})),
-             panel(ctx, {base_item(s), f}, blade_view(s, 1.6))});
+            {panel(ctx, {a, b}, view_from({0, 0, 1}),
+                   PanelText{"aligned UV maps", "thin-plate (checker) on the base region"}),
+             panel(ctx, {base_item(s), f}, blade_view(s, 1.6),
+                   PanelText{"fitted thin-plate", "mapped onto the base through the UV maps"})});
 }
 
 // Figure 13: the segmentation map on P and on the fitted 𝒫′, and P′.
@@ -227,8 +239,10 @@ void fig13_reconstruction(Context& ctx, FigureRecord& rec) {
   const io::RenderItem f = vertex_item(fitted, colors);
   const io::RenderItem b = vertex_item(blended, colors);
   write_png(rec, "fig13_reconstruction",
-            {panel(ctx, {base_item(s), p, f}, blade_view(s, 1.8)),
-             panel(ctx, {base_item(s), b}, blade_view(s, 1.6))});
+            {panel(ctx, {base_item(s), p, f}, blade_view(s, 1.8),
+                   PanelText{"segmentation on P and the fitted thin-plate", "red: features"}),
+             panel(ctx, {base_item(s), b}, blade_view(s, 1.6),
+                   PanelText{"result P' (arap)", "shape error RMS " + fmt(r.metrics.shape_rms)})});
 }
 
 namespace {
@@ -257,13 +271,22 @@ void blade_example(Context& ctx, FigureRecord& rec, PatchKind kind, const std::s
   const Mesh fitted = lifted(ar.result.fit.fitted, lift(s));
   const Mesh blended = lifted(ar.result.blended, lift(s));
   const io::RenderItem p = vertex_item(s.patch.mesh, colors);
-  const io::RenderItem f = solid(fitted, kFitGold);
-  const io::RenderItem b =
-      vertex_item(blended, colors);
+  io::RenderItem f = solid(fitted, kFitGold);
+  io::RenderItem b = vertex_item(blended, colors);
+  // Over the base even where the detail dips into it (a scratch's groove).
+  f.in_front = b.in_front = true;
+  // (b) and (c) face the leading edge, where the patch wraps around the nose.
+  const Eigen::Vector3d n = s.frame.R.col(2), v = s.frame.R.col(1);
+  const io::View nose = view_at(n + 0.35 * v, s.frame.origin, 1.35 * s.patch_size);
+  char caption[128];
+  std::snprintf(caption, sizeof caption, "shape error RMS %.4f (biharmonic %.4f)",
+                ar.metrics.shape_rms, bh.metrics.shape_rms);
   write_png(rec, name,
-            {panel(ctx, {base_item(s), p}, blade_view(s, 1.8)),
-             panel(ctx, {base_item(s), f}, span_view(s)),
-             panel(ctx, {base_item(s), b}, blade_view(s, 1.6))});
+            {panel(ctx, {base_item(s), p}, blade_view(s, 1.8),
+                   PanelText{"patch over the blade", "red: its feature vertices"}),
+             panel(ctx, {base_item(s), f}, nose,
+                   PanelText{"fitted thin-plate", "mapped onto the leading edge"}),
+             panel(ctx, {base_item(s), b}, nose, PanelText{"result P' (arap)", caption})});
 }
 
 }  // namespace

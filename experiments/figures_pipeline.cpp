@@ -77,10 +77,18 @@ void fig03_thinplate(Context& ctx, FigureRecord& rec) {
 
   const io::View v = view_from(kPatchView);
   std::vector<io::Image> panels;
+  const char* titles[] = {"patch P", "one smoothing step S", "thin-plate"};
+  char plate[96];
+  std::snprintf(plate, sizeof plate, "max height %.2f%% of the bumps'", 100.0 * max_t / amplitude);
+  const std::string captions[] = {"bumps of height " + fmt(amplitude),
+                                  "the features shrink but stay", plate};
+  int k = 0;
   for (const auto* item : {&hP, &hS, &hT}) {
     const Mesh& m = item == &hP ? P : (item == &hS ? S : tp.mesh);
     const io::RenderItem it = scalar_item(m, *item);
-    panels.push_back(panel(ctx, {it}, v, "viridis", item == &hT, 0.0, amplitude));
+    panels.push_back(panel(ctx, {it}, v, "viridis", true, 0.0, amplitude,
+                           PanelText{titles[k], captions[k], "height above the support"}));
+    ++k;
   }
   write_png(rec, "fig03_thinplate", panels);
 }
@@ -148,8 +156,11 @@ void fig04_biharmonic(Context& ctx, FigureRecord& rec) {
   const io::RenderItem rest = solid(M, kPatchGrey, true);
   const io::RenderItem def = scalar_item(D, dz, true);
   write_png(rec, "fig04_biharmonic",
-            {panel(ctx, {rest}, view_from({-0.6, -1.0, 0.55})),
-             panel(ctx, {def}, v, "viridis", true, 0.0, lift)});
+            {panel(ctx, {rest}, view_from({-0.6, -1.0, 0.55}),
+                   PanelText{"rest mesh", "the centre vertex is to be lifted by " + fmt(lift)}),
+             panel(ctx, {def}, v, "viridis", true, 0.0, lift,
+                   PanelText{"biharmonic deformation", "a smooth bell, C1 at the fixed ring",
+                             "vertical displacement dz"})});
 }
 
 // Figure 5: the same bump patch reconstructed on a cylinder by biharmonic
@@ -173,15 +184,82 @@ void fig05_arap_vs_biharmonic(Context& ctx, FigureRecord& rec) {
   write_mesh(rec, ar.result.fit.fitted, "fitted.ply");
   write_mesh(rec, s.patch.mesh, "patch.ply");
 
-  // Along the cylinder axis: the arc of the patch and the bumps' lean lie in
-  // the image plane (+x right, +y up).
-  const Eigen::Vector3d c = s.frame.origin;
-  const io::View v = view_at({0.2, 0.0, 1.0}, c, 1.0 * s.patch_size);
+  // Exactly along the cylinder's axis: the patch's arc and every bump's
+  // profile lie in the image plane, so an upright bump points away from the
+  // axis and a tilted one leans along the arc. The third panel draws both
+  // results over each other.
+  // Turned about the axis (for display only) so that the patch's normal
+  // points up in the image and the arc lies across it.
+  const Eigen::Vector3d n = s.frame.R.col(2);
+  const double turn = M_PI / 2 - std::atan2(n.y(), n.x());
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto upright = [&](const Mesh& m) {
+    MatX3 X = points(m) * R.transpose();
+    return with_points(m, X);
+  };
+  const Mesh bh_full = upright(bh.result.blended), ar_full = upright(ar.result.blended);
+  // Close on the bump the biharmonic deformation tilts most.
+  int apex = -1;
+  double most = -1.0;
+  for (const auto& comp : bh.metrics.components)
+    if (comp.has_axis && comp.tilt_change > most) most = comp.tilt_change, apex = comp.apex;
+  const Eigen::Vector3d c =
+      apex >= 0 ? Eigen::Vector3d(points(ar_full).row(apex).transpose()) : R * s.frame.origin;
+  // A thin slice across the axis through that apex: one bump's profile,
+  // not the outline of every bump along the axis.
+  const double half = 2.5 * s.patch_size / (patch_resolution(ctx) - 1);
+  const auto slice = [&](const Mesh& m) {
+    const auto X = points(m);
+    const MatX3i F = faces(m);
+    std::vector<int> keep;
+    const auto near = [&](int i) { return std::abs(X(i, 2) - c.z()) < half; };
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      if (near(F(f, 0)) && near(F(f, 1)) && near(F(f, 2))) keep.push_back(int(f));
+    std::vector<int> map;
+    return submesh(m, keep, &map);
+  };
+  const Mesh bh_mesh = slice(bh_full), ar_mesh = slice(ar_full);
+  const io::View v = view_at({0.0, 0.0, 1.0}, c, 0.4 * s.patch_size);
   std::vector<io::Image> panels;
-  for (const MethodRun* r : {&bh, &ar}) {
-    const io::RenderItem it = vertex_item(r->result.blended, mask_colors(r->result.segmentation.is_feature));
-    panels.push_back(panel(ctx, {it}, v));
+  const auto caption = [](const MethodRun& r) {
+    char text[96];
+    std::snprintf(text, sizeof text, "tilt change max %.1f deg, shape error RMS %.3f",
+                  r.metrics.tilt_change_max, r.metrics.shape_rms);
+    return std::string(text);
+  };
+  for (const auto& [r, m] : {std::pair{&bh, &bh_mesh}, std::pair{&ar, &ar_mesh}}) {
+    const io::RenderItem it = solid(*m, r == &ar ? io::Rgb{60, 110, 200} : io::Rgb{230, 140, 40});
+    panels.push_back(panel(ctx, {it}, v, PanelText{r->method, caption(*r)}));
   }
+  io::RenderItem a = solid(ar_mesh, {60, 110, 200});
+  io::RenderItem b = solid(bh_mesh, {230, 140, 40});
+  // The bump's axis ends: its foot on the fitted thin-plate (black) and its
+  // apex in each result (blue, orange).
+  std::vector<io::RenderItem> items = {b, a};
+  std::vector<Mesh> dots;
+  for (const auto& comp : bh.metrics.components)
+    if (comp.has_axis && comp.apex == apex && comp.foot >= 0) {
+      const Mesh fitted = upright(ar.result.fit.fitted);
+      const double r = 0.006 * s.patch_size;
+      const Eigen::Vector3d foot = points(fitted).row(comp.foot).transpose();
+      dots.push_back(markers({foot}, 2 * r));
+      // Each result's axis, foot to apex, as a dotted line.
+      for (const Mesh* m : {&ar_full, &bh_full}) {
+        const Eigen::Vector3d top = points(*m).row(apex).transpose();
+        std::vector<Eigen::Vector3d> line;
+        for (int k = 1; k <= 14; ++k) line.push_back(foot + (k / 14.0) * (top - foot));
+        dots.push_back(markers(line, r));
+      }
+    }
+  const io::Rgb dot_colors[] = {{20, 20, 20}, {30, 60, 160}, {200, 100, 0}};
+  for (std::size_t k = 0; k < dots.size(); ++k) {
+    io::RenderItem d = solid(dots[k], dot_colors[k]);
+    d.in_front = true;
+    items.push_back(d);
+  }
+  panels.push_back(panel(ctx, items, v,
+                         PanelText{"both: arap (blue), biharmonic (orange)",
+                                   "a slice through one bump; lines: its axis, foot to apex"}));
   write_png(rec, "fig05_arap_vs_biharmonic", panels);
 }
 
@@ -222,8 +300,12 @@ void fig07_segmentation(Context& ctx, FigureRecord& rec) {
   const io::RenderItem truth = vertex_item(P, mask_colors(s.patch.feature_mask,
                                                                 {245, 235, 200}, {70, 70, 90}));
   write_png(rec, "fig07_segmentation",
-            {panel(ctx, {score}, v, "magma", true, 0.0, 1.0), panel(ctx, {segm}, v),
-             panel(ctx, {truth}, v)});
+            {panel(ctx, {score}, v, "magma", true, 0.0, 1.0,
+                   PanelText{"score R", "max of displacement and rotation", "R"}),
+             panel(ctx, {segm}, v,
+                   PanelText{"segmentation", std::to_string(m.predicted) + " feature vertices"}),
+             panel(ctx, {truth}, v,
+                   PanelText{"ground truth", "IoU " + fmt(m.iou) + " with the segmentation"})});
 }
 
 namespace {
@@ -339,12 +421,19 @@ void fig14_tilt(Context& ctx, FigureRecord& rec) {
   io::View ve = v;
   ve.center.z() *= kExaggeration;
   std::vector<io::Image> panels;
+  const std::string titles[] = {"original", "arap", "biharmonic"};
+  const std::string captions[] = {
+      "the bump on its thin-plate's frame",
+      "tilt max " + fmt(ar.metrics.tilt_change_max) + " deg, shape RMS " + fmt(ar.metrics.shape_rms),
+      "tilt max " + fmt(bh.metrics.tilt_change_max) + " deg, shape RMS " + fmt(bh.metrics.shape_rms)};
+  int k = 0;
   for (const Mesh* m : {&before, &after_arap, &after_bh}) {
     MatX3 Y = points(*m);
     Y.col(2) *= kExaggeration;
     const Mesh shown = with_points(*m, Y);
     const io::RenderItem it = solid(shown, kPatchGrey, !ctx.quick());
-    panels.push_back(panel(ctx, {it}, ve));
+    panels.push_back(panel(ctx, {it}, ve, PanelText{titles[k], captions[k] + " (heights x3)"}));
+    ++k;
   }
   write_png(rec, "fig14_tilt", panels);
 }

@@ -12,6 +12,7 @@
 #include "experiments/figures_support.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "render/text.h"
 
 namespace blend::cli::figures {
 
@@ -65,18 +66,28 @@ io::View view_at(const Eigen::Vector3d& dir, const Eigen::Vector3d& center, doub
 }
 
 io::Image panel(const Context& ctx, const std::vector<io::RenderItem>& items, const io::View& view,
-                const std::string& colormap, bool colorbar, double smin, double smax) {
+                const std::string& colormap, bool colorbar, double smin, double smax,
+                const PanelText& text) {
   io::RenderOptions o;
   o.width = panel_width(ctx);
   o.height = panel_height(ctx);
-  o.supersample = 2;
+  o.supersample = 3;
+  o.smooth_shading = true;
   o.view = view;
   o.colormap = colormap;
-  o.colorbar = colorbar;
   o.scalar_min = smin;
   o.scalar_max = smax;
-  if (colorbar) o.view.margin = std::max(o.view.margin, 0.1);
-  return io::render(items, o);
+  io::Image image = io::labelled(io::render(items, o), text.title, text.caption);
+  if (colorbar)
+    image = io::vconcat({image, io::colorbar_strip(colormap, smin, smax, text.scalar_label,
+                                                   image.width)});
+  return image;
+}
+
+io::Image panel(const Context& ctx, const std::vector<io::RenderItem>& items, const io::View& view,
+                const PanelText& text) {
+  return panel(ctx, items, view, "viridis", false, std::numeric_limits<double>::quiet_NaN(),
+               std::numeric_limits<double>::quiet_NaN(), text);
 }
 
 void write_png(const FigureRecord& rec, const std::string& name,

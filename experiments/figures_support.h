@@ -233,11 +233,25 @@ io::View view_from(const Eigen::Vector3d& dir);
 /// Same, framed on a sphere of diameter `extent` around `center`.
 io::View view_at(const Eigen::Vector3d& dir, const Eigen::Vector3d& center, double extent);
 
-/// Renders one panel with the figure's panel size.
+/// The words of a panel: a title above it (e.g. the method), a caption
+/// below it (e.g. the metric it shows), and the label of its colour bar.
+struct PanelText {
+  PanelText(std::string title_ = "", std::string caption_ = "", std::string scalar_label_ = "")
+      : title(std::move(title_)), caption(std::move(caption_)), scalar_label(std::move(scalar_label_)) {}
+  std::string title, caption, scalar_label;
+};
+
+/// Renders one panel with the figure's panel size, smooth shading and
+/// anti-aliasing; with `colorbar`, a labelled horizontal colour bar under it
+/// over [scalar_min, scalar_max] (which must then be given).
 io::Image panel(const Context& ctx, const std::vector<io::RenderItem>& items, const io::View& view,
                 const std::string& colormap = "viridis", bool colorbar = false,
                 double scalar_min = std::numeric_limits<double>::quiet_NaN(),
-                double scalar_max = std::numeric_limits<double>::quiet_NaN());
+                double scalar_max = std::numeric_limits<double>::quiet_NaN(),
+                const PanelText& text = {});
+/// The same without a colour map.
+io::Image panel(const Context& ctx, const std::vector<io::RenderItem>& items, const io::View& view,
+                const PanelText& text);
 
 /// Writes panels side by side as DIR/NAME/NAME.png.
 void write_png(const FigureRecord& rec, const std::string& name,

@@ -1,6 +1,8 @@
 // Software z-buffer rasterizer and PNG files; see render/render.h.
 #include "render/render.h"
 
+#include "libblend/core/geometry.h"
+
 #include <png.h>
 #include <Eigen/Geometry>
 
@@ -321,6 +323,7 @@ struct PreparedItem {
   MatX3i F;
   std::vector<ScreenVertex> screen;
   std::vector<Eigen::Vector3d> normal;  ///< unit face normals (zero for degenerate faces)
+  MatX3 vertex_normal;                  ///< smooth shading: unit vertex normals
   std::uint32_t first = 0;              ///< global id of face 0
 };
 
@@ -492,6 +495,7 @@ Image render(const std::vector<RenderItem>& items, const RenderOptions& options)
         if (!cam.perspective) sv.key -= 4.0 / cam.scale;
         else sv.key *= 1.0 + 2e-3;
       }
+    if (options.smooth_shading) p.vertex_normal = vertex_normals(m);
     p.normal.resize(p.F.rows());
     for (Eigen::Index f = 0; f < p.F.rows(); ++f) {
       const auto& a = m.point(VH(p.F(f, 0)));
@@ -572,7 +576,20 @@ Image render(const std::vector<RenderItem>& items, const RenderOptions& options)
         base = it.face_colors[f];
       }
       // Headlight: towards the camera (orthographic) or the eye (perspective).
-      double lambert = std::abs(p.normal[f].dot(cam.d));
+      Eigen::Vector3d nrm = p.normal[f];
+      if (options.smooth_shading) {
+        // Interpolated vertex normals, each turned to the face's side.
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        const double wv[3] = {w0, w1, w2};
+        const int iv[3] = {i0, i1, i2};
+        for (int k = 0; k < 3; ++k) {
+          Eigen::Vector3d vn = p.vertex_normal.row(iv[k]).transpose();
+          if (vn.dot(nrm) < 0) vn = -vn;
+          acc += wv[k] * vn;
+        }
+        if (acc.norm() > 1e-12) nrm = acc.normalized();
+      }
+      double lambert = std::abs(nrm.dot(cam.d));
       if (cam.perspective) {
         const auto& pa = it.mesh->point(VH(i0));
         const auto& pb = it.mesh->point(VH(i1));
@@ -582,7 +599,7 @@ Image render(const std::vector<RenderItem>& items, const RenderOptions& options)
                                 w0 * pa[2] + w1 * pb[2] + w2 * pc[2]);
         const Eigen::Vector3d l = cam.eye - q;
         const double ln = l.norm();
-        if (ln > 0) lambert = std::abs(p.normal[f].dot(l / ln));
+        if (ln > 0) lambert = std::abs(nrm.dot(l / ln));
       }
       Rgb col = shade(base, kAmbient + (1 - kAmbient) * lambert);
       if (it.wireframe) {

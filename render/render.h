@@ -121,6 +121,10 @@ struct RenderOptions {
   double scalar_max = std::numeric_limits<double>::quiet_NaN();
   Rgb background{255, 255, 255};
   bool colorbar = false;  ///< a vertical colour bar at the right edge
+  /// Light from the angle-weighted vertex normals interpolated across each
+  /// face (smooth surfaces, no facets; long thin triangles do not band)
+  /// instead of the face normals.
+  bool smooth_shading = false;
 };
 
 /// Renders all items into one image (shared camera and z-buffer).
