@@ -37,6 +37,13 @@ namespace blend::cli::figures {
 // Numbers and tables
 // ---------------------------------------------------------------------------
 
+std::string num(double v) {
+  if (std::isnan(v)) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
 std::string fmt(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";

@@ -190,7 +190,7 @@ void fig19_cage_segmentation(Context& ctx, FigureRecord& rec) {
   const io::RenderItem a = vertex_item(P, mask_colors(seg.is_feature));
   const io::RenderItem b = vertex_item(P, mask_colors(s.patch.feature_mask));
   write_png(rec, "fig19_cage_segmentation",
-            {panel(ctx, {a}, v, PanelText{"segmentation", "IoU " + fmt(m.iou) + " with the truth"}),
+            {panel(ctx, {a}, v, PanelText{"segmentation", "IoU " + num(m.iou) + " with the truth"}),
              panel(ctx, {b}, v, PanelText{"ground truth", "the cages' footprints and walls"})});
 }
 
@@ -215,9 +215,9 @@ void fig20_cage_blend(Context& ctx, FigureRecord& rec) {
     const io::RenderItem it = vertex_item(shown, mask_colors(r->result.segmentation.is_feature));
     const io::RenderItem base = solid(s.base, kBaseBlue);
     panels.push_back(panel(ctx, {base, it}, v,
-                           PanelText{r->method, "shape error RMS " + fmt(r->metrics.shape_rms) +
+                           PanelText{r->method, "shape error RMS " + num(r->metrics.shape_rms) +
                                                     ", tilt max " +
-                                                    fmt(r->metrics.tilt_change_max) + " deg"}));
+                                                    num(r->metrics.tilt_change_max) + " deg"}));
   }
   write_png(rec, "fig20_cage_blend", panels);
 }
@@ -252,7 +252,7 @@ void fig21_noise(Context& ctx, FigureRecord& rec) {
             {panel(ctx, {base, p}, v,
                    PanelText{"noise patch over the base", "red: segmented as features"}),
              panel(ctx, {base, b}, v,
-                   PanelText{"result P' (arap)", "shape error RMS " + fmt(ar.metrics.shape_rms)})});
+                   PanelText{"result P' (arap)", "shape error RMS " + num(ar.metrics.shape_rms)})});
 }
 
 }  // namespace blend::cli::figures

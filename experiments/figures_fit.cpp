@@ -242,7 +242,7 @@ void fig13_reconstruction(Context& ctx, FigureRecord& rec) {
             {panel(ctx, {base_item(s), p, f}, blade_view(s, 1.8),
                    PanelText{"segmentation on P and the fitted thin-plate", "red: features"}),
              panel(ctx, {base_item(s), b}, blade_view(s, 1.6),
-                   PanelText{"result P' (arap)", "shape error RMS " + fmt(r.metrics.shape_rms)})});
+                   PanelText{"result P' (arap)", "shape error RMS " + num(r.metrics.shape_rms)})});
 }
 
 namespace {

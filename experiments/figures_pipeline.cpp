@@ -80,7 +80,7 @@ void fig03_thinplate(Context& ctx, FigureRecord& rec) {
   const char* titles[] = {"patch P", "one smoothing step S", "thin-plate"};
   char plate[96];
   std::snprintf(plate, sizeof plate, "max height %.2f%% of the bumps'", 100.0 * max_t / amplitude);
-  const std::string captions[] = {"bumps of height " + fmt(amplitude),
+  const std::string captions[] = {"bumps of height " + num(amplitude),
                                   "the features shrink but stay", plate};
   int k = 0;
   for (const auto* item : {&hP, &hS, &hT}) {
@@ -157,7 +157,7 @@ void fig04_biharmonic(Context& ctx, FigureRecord& rec) {
   const io::RenderItem def = scalar_item(D, dz, true);
   write_png(rec, "fig04_biharmonic",
             {panel(ctx, {rest}, view_from({-0.6, -1.0, 0.55}),
-                   PanelText{"rest mesh", "the centre vertex is to be lifted by " + fmt(lift)}),
+                   PanelText{"rest mesh", "the centre vertex is to be lifted by " + num(lift)}),
              panel(ctx, {def}, v, "viridis", true, 0.0, lift,
                    PanelText{"biharmonic deformation", "a smooth bell, C1 at the fixed ring",
                              "vertical displacement dz"})});
@@ -305,7 +305,7 @@ void fig07_segmentation(Context& ctx, FigureRecord& rec) {
              panel(ctx, {segm}, v,
                    PanelText{"segmentation", std::to_string(m.predicted) + " feature vertices"}),
              panel(ctx, {truth}, v,
-                   PanelText{"ground truth", "IoU " + fmt(m.iou) + " with the segmentation"})});
+                   PanelText{"ground truth (2% of the peak)", "IoU " + num(m.iou) + " with the segmentation"})});
 }
 
 namespace {
@@ -424,8 +424,8 @@ void fig14_tilt(Context& ctx, FigureRecord& rec) {
   const std::string titles[] = {"original", "arap", "biharmonic"};
   const std::string captions[] = {
       "the bump on its thin-plate's frame",
-      "tilt max " + fmt(ar.metrics.tilt_change_max) + " deg, shape RMS " + fmt(ar.metrics.shape_rms),
-      "tilt max " + fmt(bh.metrics.tilt_change_max) + " deg, shape RMS " + fmt(bh.metrics.shape_rms)};
+      "tilt max " + num(ar.metrics.tilt_change_max) + " deg, shape RMS " + num(ar.metrics.shape_rms),
+      "tilt max " + num(bh.metrics.tilt_change_max) + " deg, shape RMS " + num(bh.metrics.shape_rms)};
   int k = 0;
   for (const Mesh* m : {&before, &after_arap, &after_bh}) {
     MatX3 Y = points(*m);

@@ -37,6 +37,8 @@ namespace fs = std::filesystem;
 
 /// "%.6g", with "nan", "inf", "-inf" for non-finite values and "0" for −0.
 std::string fmt(double value);
+/// Three significant digits, for the words under a panel ("-" for NaN).
+std::string num(double value);
 
 /// A CSV table with a fixed header. Cells are strings; numbers go through
 /// fmt(). Fields containing a comma or a quote are quoted.
