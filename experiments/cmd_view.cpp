@@ -31,7 +31,8 @@ void add_view(CLI::App& app, Run& run) {
           report::write_html(report::view_page(ptrs, *meshes, "blend view"), *html);
       log("wrote " + *html + " (" + std::to_string(written.bytes / 1024) + " KiB" +
           (written.decimated_layers > 0
-               ? ", " + std::to_string(written.decimated_layers) + " meshes decimated for the preview"
+               ? ", " + std::to_string(written.decimated_layers) +
+                     (written.decimated_layers == 1 ? " mesh" : " meshes") + " decimated for the preview"
                : std::string()) +
           ")");
       return kOk;
