@@ -240,7 +240,7 @@ void fig13_reconstruction(Context& ctx, FigureRecord& rec) {
   const io::RenderItem b = vertex_item(blended, colors);
   write_png(rec, "fig13_reconstruction",
             {panel(ctx, {base_item(s), p, f}, blade_view(s, 1.8),
-                   PanelText{"segmentation on P and the fitted thin-plate", "red: features"}),
+                   PanelText{"segmentation on P and the fit", "red: features, on P and on the fitted thin-plate"}),
              panel(ctx, {base_item(s), b}, blade_view(s, 1.6),
                    PanelText{"result P' (arap)", "shape error RMS " + num(r.metrics.shape_rms)})});
 }

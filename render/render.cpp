@@ -639,16 +639,26 @@ Image render(const std::vector<RenderItem>& items, const RenderOptions& options)
   return img;
 }
 
-Image hconcat(const std::vector<Image>& images, Rgb background) {
-  if (images.empty()) throw InvalidInput("hconcat: no images given");
-  long long width = 0;
-  int height = 0;
+namespace {
+
+void check_images(const std::vector<Image>& images, const char* what) {
+  if (images.empty()) throw InvalidInput(std::string(what) + ": no images given");
   for (std::size_t k = 0; k < images.size(); ++k) {
     const Image& im = images[k];
     if (im.width <= 0 || im.height <= 0 ||
         im.rgb.size() != static_cast<std::size_t>(im.width) * im.height * 3)
-      throw InvalidInput("hconcat: image " + std::to_string(k) +
+      throw InvalidInput(std::string(what) + ": image " + std::to_string(k) +
                          " is empty or its buffer does not match width*height*3");
+  }
+}
+
+}  // namespace
+
+Image hconcat(const std::vector<Image>& images, Rgb background) {
+  check_images(images, "hconcat");
+  long long width = 0;
+  int height = 0;
+  for (const Image& im : images) {
     width += im.width;
     height = std::max(height, im.height);
   }
@@ -671,15 +681,10 @@ Image hconcat(const std::vector<Image>& images, Rgb background) {
 }
 
 Image vconcat(const std::vector<Image>& images, Rgb background) {
-  if (images.empty()) throw InvalidInput("vconcat: no images given");
+  check_images(images, "vconcat");
   int width = 0;
   long long height = 0;
-  for (std::size_t k = 0; k < images.size(); ++k) {
-    const Image& im = images[k];
-    if (im.width <= 0 || im.height <= 0 ||
-        im.rgb.size() != static_cast<std::size_t>(im.width) * im.height * 3)
-      throw InvalidInput("vconcat: image " + std::to_string(k) +
-                         " is empty or its buffer does not match width*height*3");
+  for (const Image& im : images) {
     width = std::max(width, im.width);
     height += im.height;
   }

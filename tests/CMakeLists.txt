@@ -94,6 +94,7 @@ if(TARGET blend)
              COMMAND ${CMAKE_COMMAND} -E env BLEND_CLI=$<TARGET_FILE:blend> PYTHONDONTWRITEBYTECODE=1
                      ${BLEND_TEST_PYTHON} -m pytest -q -p no:cacheprovider
                      ${CMAKE_CURRENT_SOURCE_DIR}/report/test_browser.py)
-    set_tests_properties(report_browser PROPERTIES TIMEOUT 900)
+    # Started first: it is the longest test, and it runs beside the others.
+    set_tests_properties(report_browser PROPERTIES TIMEOUT 900 COST 10000)
   endif()
 endif()
