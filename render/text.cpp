@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <mutex>
@@ -28,6 +29,12 @@ namespace blend::io {
 
 namespace {
 
+/// $BLEND_FONT_DIR when set, else the build's BLEND_FONT_DIR.
+std::string font_dir() {
+  if (const char* env = std::getenv("BLEND_FONT_DIR"); env && *env) return env;
+  return BLEND_FONT_DIR;
+}
+
 struct Font {
   std::vector<unsigned char> data;
   stbtt_fontinfo info{};
@@ -38,15 +45,14 @@ const Font& font(bool bold) {
   static Font fonts[2];
   const int k = bold ? 1 : 0;
   std::call_once(once[k], [k] {
-    const std::string path =
-        std::string(BLEND_FONT_DIR) + (k ? "/DejaVuSans-Bold.ttf" : "/DejaVuSans.ttf");
+    const std::string path = font_dir() + (k ? "/DejaVuSans-Bold.ttf" : "/DejaVuSans.ttf");
     std::ifstream in(path, std::ios::binary);
     if (!in) return;
     fonts[k].data.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     if (!stbtt_InitFont(&fonts[k].info, fonts[k].data.data(), 0)) fonts[k].data.clear();
   });
   if (fonts[k].data.empty())
-    throw IoError(std::string("text: cannot read the font ") + BLEND_FONT_DIR +
+    throw IoError("text: cannot read the font " + font_dir() +
                   (k ? "/DejaVuSans-Bold.ttf" : "/DejaVuSans.ttf") + " (install fonts-dejavu-core)");
   return fonts[k];
 }

@@ -1,7 +1,7 @@
 #pragma once
 // Text on images: labels, captions and colour-bar numbers drawn with a real
 // font (DejaVu Sans from Debian's fonts-dejavu-core, rasterized by
-// stb_truetype from libstb-dev). Deterministic: the same text, size and
+// stb_truetype from libstb-dev; $BLEND_FONT_DIR names another folder). Deterministic: the same text, size and
 // position give the same bytes.
 #include <string>
 

@@ -194,7 +194,10 @@ constexpr const char* kAppScript = R"JS(
   var radius = data.camera ? data.camera.radius : sphere.radius;
   var dir = data.camera ? new THREE.Vector3().fromArray(data.camera.direction).normalize() : new THREE.Vector3(0.55, -0.65, 0.52).normalize();
   var camera = new THREE.PerspectiveCamera(30, 1, radius / 100, radius * 100);
-  camera.position.copy(target).addScaledVector(dir, radius * 2.6);
+  // Far enough that `radius` about fills the narrower side of a view.
+  var aspect0 = Math.max(0.05, (container.clientWidth / views.length) / Math.max(1, container.clientHeight));
+  var distance = 0.8 * radius / Math.tan(15 * Math.PI / 180) / Math.min(1, aspect0);
+  camera.position.copy(target).addScaledVector(dir, distance);
   camera.up.set(0, 0, 1);
   if (Math.abs(dir.z) > 0.95) camera.up.set(0, 1, 0);
   var light = new THREE.DirectionalLight(0xffffff, 0.6);

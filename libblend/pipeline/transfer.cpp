@@ -163,6 +163,13 @@ TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOp
   return reconstruct_from(prepared, options);
 }
 
+TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options,
+                           std::function<void(const std::string&)> progress) {
+  PreparedTransfer p = prepared;
+  p.options.progress = std::move(progress);
+  return reconstruct_from(std::move(p), options);
+}
+
 TransferResult reconstruct(const PreparedTransfer& prepared, const std::string& method) {
   ReconstructOptions o = prepared.options.reconstruct;
   o.method = method;

@@ -128,6 +128,10 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
 /// does). Validates `options` first. The result carries copies of the
 /// preparation's segmentation, thin-plate and fit, and its timings.
 TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options);
+/// The same, reporting to `progress` (may be empty) instead of the
+/// preparation's callback: for a preparation shared by several callers.
+TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options,
+                           std::function<void(const std::string&)> progress);
 /// The same with the preparation's reconstruction options and `method`.
 TransferResult reconstruct(const PreparedTransfer& prepared, const std::string& method);
 

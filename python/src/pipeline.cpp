@@ -401,10 +401,8 @@ void bind_pipeline(py::module_& m) {
         if (!options.is_none()) base = options_from<ReconstructOptions>(options, py::kwargs());
         ReconstructOptions o = options_from<ReconstructOptions>(py::cast(base), kw);
         if (!method.is_none()) o.method = method.cast<std::string>();
-        if (progress.is_none()) return nogil([&] { return reconstruct(w.prepared, o); });
-        PreparedTransfer copy = w.prepared;
-        return with_progress(progress, copy.options.progress,
-                             [&] { return reconstruct(copy, o); });
+        std::function<void(const std::string&)> report;
+        return with_progress(progress, report, [&] { return reconstruct(w.prepared, o, report); });
       },
       py::arg("prepared"), py::arg("method") = py::none(), py::arg("options") = py::none(),
       py::arg("progress") = py::none(),

@@ -146,3 +146,40 @@ def test_bad_mask_and_indices(patch):
         libblend.thin_plate(patch.mesh, np.array([0, 10**6]))
     with pytest.raises(libblend.InvalidInput, match="mask"):
         libblend.export_map(patch.mesh, patch.mesh, mask=np.ones(3))
+
+
+def test_bad_render_items_and_images(patch, tmp_path):
+    with pytest.raises(libblend.InvalidInput, match="unknown key 'colour'"):
+        libblend.render({"mesh": patch.mesh, "colour": [1, 2, 3]})
+    with pytest.raises(libblend.InvalidInput, match="needs 'mesh'"):
+        libblend.render({"scalar": np.zeros(3)})
+    with pytest.raises(libblend.InvalidInput, match="scalar"):
+        libblend.render({"mesh": patch.mesh, "scalar": np.zeros(3)})
+    with pytest.raises(libblend.InvalidInput, match="outside"):
+        libblend.render({"mesh": patch.mesh, "vertex_colors": np.full((patch.mesh.n_vertices, 3), 300)})
+    with pytest.raises(libblend.InvalidInput, match="no mesh"):
+        libblend.render([])
+    with pytest.raises(libblend.InvalidInput, match="uint8"):
+        libblend.write_png(tmp_path / "a.png", np.zeros((4, 4, 3)))
+    assert not (tmp_path / "a.png").exists()
+
+
+def test_other_bad_arguments(patch):
+    with pytest.raises(libblend.InvalidInput, match="float64"):
+        libblend.validate(np.zeros((3, 2)), [[0, 1, 2]])
+    with pytest.raises(libblend.InvalidInput, match="libblend.Reference"):
+        libblend.transfer(patch.mesh, libblend.generate("plane"), references=[{"patch_vertex": 0}])
+    with pytest.raises(libblend.InvalidInput, match="not JSON"):
+        libblend.SegmentOptions.from_json("{threshold: ")
+    with pytest.raises(libblend.InvalidInput, match="rows"):
+        patch.mesh.with_points(np.zeros((3, 3)))
+    with pytest.raises(libblend.InvalidInput, match="compute"):
+        libblend.LinearSolver("cholmod").solve(np.ones(3))
+    with pytest.raises(libblend.InvalidInput, match="DisplacementMap"):
+        libblend.write_displacement_exr("a.exr", "b.exr")
+
+
+def test_a_missing_font_is_a_file_error(blend, tmp_path, monkeypatch):
+    monkeypatch.setenv("BLEND_FONT_DIR", str(tmp_path / "no-fonts"))
+    blend("figures", "--quick", "--only", "fig04_biharmonic", "--out", tmp_path / "figs", expect=5)
+    assert not (tmp_path / "figs" / "fig04_biharmonic" / "fig04_biharmonic.png").exists()

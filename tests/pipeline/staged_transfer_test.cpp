@@ -59,6 +59,24 @@ TEST(StagedTransfer, ReconstructOnAPreparationEqualsTheWholeTransferBitForBit) {
   EXPECT_FALSE(same_points(reconstruct(p, "arap").blended, reconstruct(p, "biharmonic").blended));
 }
 
+TEST(StagedTransfer, ReconstructReportsToTheProgressItIsGiven) {
+  const StagedCase c = bumps_on_cylinder();
+  std::vector<std::string> prepared_lines, lines;
+  TransferOptions o;
+  o.progress = [&](const std::string& l) { prepared_lines.push_back(l); };
+  const PreparedTransfer p = prepare_transfer(c.patch.mesh, c.base, {}, o);
+  const std::size_t before = prepared_lines.size();
+  ReconstructOptions ro;
+  ro.method = "biharmonic";
+  const TransferResult r =
+      reconstruct(p, ro, [&](const std::string& l) { lines.push_back(l); });
+  // The lines went to the callback given, not to the preparation's.
+  EXPECT_EQ(prepared_lines.size(), before);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front(), "reconstruct: method biharmonic");
+  EXPECT_TRUE(same_points(r.blended, reconstruct(p, ro).blended));
+}
+
 TEST(StagedTransfer, ReconstructChecksItsOptions) {
   const StagedCase c = bumps_on_cylinder();
   const PreparedTransfer p = prepare_transfer(c.patch.mesh, c.base);

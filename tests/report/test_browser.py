@@ -98,7 +98,7 @@ def pages(tmp_path_factory):
     ("transfer", "transfer.json", "result"),
     ("compare", "compare.json", "result-0"),
     ("demo/index", None, "result"),
-    ("view", None, "mesh-0"),
+    ("view", None, "mesh-1"),  # the base: the larger of the two meshes
 ])
 def test_page_loads_draws_and_toggles(pages, tmp_path, name, report, layer):
     page = pages / f"{name}.html"
@@ -115,7 +115,8 @@ def test_page_loads_draws_and_toggles(pages, tmp_path, name, report, layer):
     assert changed > 0.005, f"hiding layer {layer} changed {changed:.4%} of the pixels"
     if report:
         data = json.loads((pages / report).read_text())
-        assert len(dom.cells) >= 6
+        # The cells show real numbers, not only the "-" of missing values.
+        assert sum(json.loads(c["data-value"]) is not None for c in dom.cells) >= 6
         for cell in dom.cells:
             shown = json.loads(cell["data-value"])
             try:
@@ -136,3 +137,13 @@ def test_a_million_vertex_mesh_gives_a_page_under_the_cap(pages, tmp_path):
     assert dom.body.get("data-ready") == "1" and dom.errors == "", dom.errors
     text = page.read_text()
     assert "preview: " in text and "of 1996002 triangles" in text
+
+
+def test_a_missing_three_js_is_a_file_error_and_writes_no_page(pages, tmp_path):
+    exe = os.environ.get("BLEND_CLI", str(pathlib.Path(__file__).resolve().parents[2] / "build/experiments/blend"))
+    page = tmp_path / "none.html"
+    r = subprocess.run([exe, "-q", "view", pages / "demo" / "patch.ply", "--html", page],
+                       capture_output=True, text=True,
+                       env=dict(os.environ, BLEND_THREE_DIR=str(tmp_path / "no-three")))
+    assert r.returncode == 5 and "libjs-three" in r.stderr
+    assert not page.exists()
