@@ -13,6 +13,10 @@
 //   BLEND_BENCH_LARGE=1   add the large sizes (727k camelhead, 1M pipeline)
 //   BLEND_BENCH_QUICK=1   smoke run: only the smallest size of each list
 //   BLEND_BENCH_CACHE=dir cache folder (default: <build>/bench-cache)
+//   BLEND_BENCH_DUMP=dir  write every camelhead twist problem used there as
+//                         text (twist-<level>.{V,F,pinned,targets}, one row
+//                         per line, %.17g), so that a peer library outside
+//                         this project can time the very same problem
 #include <Eigen/Geometry>
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
@@ -115,6 +119,27 @@ struct TwistProblem {
   std::vector<int> pinned;
   MatX3 targets;  ///< one row per pinned vertex
 };
+/// Writes `p` as text files twist-<levels>.{V,F,pinned,targets} in `dir`.
+inline void dump_twist(const std::filesystem::path& dir, int levels, const TwistProblem& p) {
+  std::filesystem::create_directories(dir);
+  const std::string stem = (dir / ("twist-" + std::to_string(levels))).string();
+  auto rows = [](const std::string& path, const auto& M) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) throw std::runtime_error("cannot write " + path);
+    for (Eigen::Index r = 0; r < M.rows(); ++r) {
+      for (Eigen::Index c = 0; c < M.cols(); ++c)
+        std::fprintf(f, c ? " %.17g" : "%.17g", static_cast<double>(M(r, c)));
+      std::fputc('\n', f);
+    }
+    std::fclose(f);
+  };
+  rows(stem + ".V", p.V);
+  rows(stem + ".F", p.F);
+  rows(stem + ".targets", p.targets);
+  rows(stem + ".pinned",
+       Eigen::Map<const Eigen::VectorXi>(p.pinned.data(), static_cast<Eigen::Index>(p.pinned.size())));
+}
+
 inline const TwistProblem& camelhead_twist(int levels) {
   static std::map<int, TwistProblem> cache;
   if (auto it = cache.find(levels); it != cache.end()) return it->second;
@@ -136,6 +161,7 @@ inline const TwistProblem& camelhead_twist(int levels) {
     const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7 * s, dir).toRotationMatrix();
     p.targets.row(static_cast<Eigen::Index>(k)) = (R * x.transpose()).transpose() + centre;
   }
+  if (const char* dir = std::getenv("BLEND_BENCH_DUMP"); dir && *dir) dump_twist(dir, levels, p);
   return cache.emplace(levels, std::move(p)).first->second;
 }
 
