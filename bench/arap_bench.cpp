@@ -1,5 +1,5 @@
 // ARAP (spokes and rims) and biharmonic deformation on Loop-subdivided
-// camelhead meshes (levels 0, 2; level 3 with BLEND_BENCH_LARGE=1), 10% of
+// camelhead meshes (levels 0, 1, 2; level 3 with BLEND_BENCH_LARGE=1), 10% of
 // the vertices pinned (every 10th vertex), the pinned vertices moved by a
 // smooth twist about the mesh's long axis. The libigl and CGAL timings of
 // the same problem at level 2 are in docs/deformation.md (cgal_peer_bench
@@ -63,10 +63,11 @@ void BM_ArapIteration(benchmark::State& state) {
   o.max_iterations = 10;
   blend::solvers::ArapDeformer arap;
   arap.precompute(p.V, p.F, p.pinned, o);
-  double local = 0, global = 0;
+  double local = 0, global = 0, energy = 0;
   int iterations = 0;
   for (auto _ : state) {
     const auto r = arap.solve(p.targets);
+    energy = r.energy.back();
     const double total = std::accumulate(r.iteration_seconds.begin(), r.iteration_seconds.end(), 0.0);
     state.SetIterationTime(total / r.iterations);
     local += r.local_step_seconds / (r.iterations + 1);  // the initial local step included
@@ -77,6 +78,7 @@ void BM_ArapIteration(benchmark::State& state) {
   state.counters["threads"] = static_cast<double>(o.num_threads);
   state.counters["local_s"] = local / iterations;
   state.counters["global_s"] = global / iterations;
+  state.counters["energy"] = energy;  // after the 10 iterations
 }
 
 void BM_ArapToTolerance(benchmark::State& state) {
@@ -124,7 +126,7 @@ void BM_BiharmonicSolve(benchmark::State& state) {
   state.counters["refinement_steps"] = steps;
 }
 
-std::vector<int64_t> levels() { return blend::bench::sizes({0, 2}, {3}); }
+std::vector<int64_t> levels() { return blend::bench::sizes({0, 1, 2}, {3}); }
 
 void register_all() {
   for (int64_t l : levels()) {

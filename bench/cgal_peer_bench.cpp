@@ -45,6 +45,23 @@
 //     call, so its fixed cost and per-iteration cost are separated by timing
 //     1 and 1 + kIterations iterations; ours reports them itself.
 //
+// (c) Time to answer (BM_TimeToAnswer/<who>/<problem>): the wall time,
+//     precompute included, until the energy is within 1e-6 (relative) of
+//     the reference energy E*, our energy after kReferenceIterations
+//     iterations from the same start (each result evaluated by our code).
+//     Deformation: CGAL runs deform(1, 0) again and again (each call starts
+//     from the previous result), ours one solve() of up to
+//     kReferenceIterations iterations, plain (ours/…) or
+//     Anderson-accelerated (ours-anderson5/…); the time is the precompute
+//     plus the solve up to the first iteration that reaches the target
+//     (the solve's own per-iteration timings). Parameterization: CGAL's
+//     parameterize() is one call, so it is run with n = 1, 2, 4, … and then
+//     bisected to the smallest n that reaches the target; its time is that
+//     of the n-iteration call. Counters: seconds, iterations, reached (0
+//     when kReferenceIterations did not reach the target), energy_ratio
+//     (E at the answer / E*). BM_AnswerRatio/<ours…>/<problem>: CGAL's
+//     seconds / ours.
+//
 // BM_PeerRatio/<ours|ours-2t>/<name> (registered last) reports CGAL time /
 // our time for precompute, per iteration and total (precompute + 10
 // iterations) of every problem measured before it, in wall time (*_ratio)
@@ -76,6 +93,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -513,6 +531,210 @@ void BM_OursArapParam(benchmark::State& state) {
   state.SetLabel("ours ArapParameterizer, Tutte start, cholmod");
 }
 
+// ---- (c) time to answer ----------------------------------------------------------
+
+constexpr int kReferenceIterations = 500;
+constexpr double kAnswerTolerance = 1e-6;
+
+struct Answer {
+  double seconds = 0;
+  int iterations = 0;
+  bool reached = false;
+  double energy_ratio = 0;
+};
+std::map<std::string, Answer>& answers() {
+  static std::map<std::string, Answer> a;
+  return a;
+}
+void report_answer(benchmark::State& state, const std::string& key, const Answer& a) {
+  answers()[key] = a;
+  state.SetIterationTime(a.seconds);
+  state.counters["seconds"] = a.seconds;
+  state.counters["iterations"] = a.iterations;
+  state.counters["reached"] = a.reached ? 1 : 0;
+  state.counters["energy_ratio"] = a.energy_ratio;
+}
+
+/// E*: our energy after kReferenceIterations plain iterations (cached).
+double deform_reference(int kind, int size, const DeformProblem& p) {
+  static std::map<std::string, double> cache;
+  const std::string key = deform_name(kind, size);
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+  blend::solvers::ArapDeformer arap;
+  arap.precompute(p.V, p.F, p.constrained, our_arap_options(kReferenceIterations, 0));
+  const double e = arap.solve(p.targets).energy.back();
+  return cache[key] = e;
+}
+
+/// who: 0 CGAL, 1 ours plain, 2 ours with Anderson (m = 5); 1 thread.
+void BM_TimeToAnswer(benchmark::State& state, int who, int kind, int size) {
+  const DeformProblem* p = nullptr;
+  if (!guarded(state, [&] { p = &deform_problem(kind, size); })) {
+    for (auto _ : state) {
+    }
+    return;
+  }
+  const double target = deform_reference(kind, size, *p) * (1.0 + kAnswerTolerance);
+  Answer a;
+  for (auto _ : state) {
+    a = Answer{};
+    if (who == 0) {
+      SM sm = p->sm;
+      blend::Timer t0;
+      CgalDeform d(sm);
+      d.insert_roi_vertices(sm.vertices().begin(), sm.vertices().end());
+      for (int v : p->constrained) d.insert_control_vertex(VI(v));
+      if (!d.preprocess()) {
+        state.SkipWithError("CGAL preprocess() failed");
+        return;
+      }
+      for (std::size_t k = 0; k < p->constrained.size(); ++k) {
+        const auto t = p->targets.row(static_cast<Eigen::Index>(k));
+        d.set_target_position(VI(p->constrained[k]), Point3(t[0], t[1], t[2]));
+      }
+      a.seconds = t0.seconds();
+      blend::solvers::ArapDeformer eval;  // our energy of CGAL's iterate, not timed
+      eval.precompute(p->V, p->F, p->constrained, our_arap_options(0, 0));
+      RowMatX3 X(p->V.rows(), 3);
+      while (a.iterations < kReferenceIterations) {
+        blend::Timer t;
+        d.deform(1, 0.0);
+        a.seconds += t.seconds();
+        ++a.iterations;
+        for (VI v : sm.vertices()) {
+          const Point3& q = sm.point(v);
+          X.row(static_cast<Eigen::Index>(v.idx())) << q.x(), q.y(), q.z();
+        }
+        const double e = eval.solve(p->targets, X).energy.front();
+        a.energy_ratio = e / (target / (1.0 + kAnswerTolerance));
+        if (e <= target) {
+          a.reached = true;
+          break;
+        }
+      }
+    } else {
+      auto o = our_arap_options(kReferenceIterations, 1);
+      o.anderson = who == 2 ? 5 : 0;
+      blend::Timer t0;
+      blend::solvers::ArapDeformer arap;
+      arap.precompute(p->V, p->F, p->constrained, o);
+      const double pre = t0.seconds();
+      // Stop at the target: run to it, then time only what it took.
+      const auto r = arap.solve(p->targets);
+      a.seconds = pre + (r.solve_seconds - std::accumulate(r.iteration_seconds.begin(),
+                                                            r.iteration_seconds.end(), 0.0));
+      for (int k = 1; k <= r.iterations; ++k) {
+        a.seconds += r.iteration_seconds[static_cast<std::size_t>(k - 1)];
+        a.iterations = k;
+        a.energy_ratio = r.energy[static_cast<std::size_t>(k)] / (target / (1.0 + kAnswerTolerance));
+        if (r.energy[static_cast<std::size_t>(k)] <= target) {
+          a.reached = true;
+          break;
+        }
+      }
+    }
+  }
+  static const char* names[] = {"cgal", "ours", "ours-anderson5"};
+  report_answer(state, std::string(names[who]) + "/" + deform_name(kind, size), a);
+  state.counters["vertices"] = static_cast<double>(p->V.rows());
+}
+
+/// Parameterization: E* is our map's energy after kReferenceIterations
+/// iterations (who: 0 CGAL, 1 ours plain, 2 ours Anderson m = 5).
+void BM_ParamTimeToAnswer(benchmark::State& state, int who, int resolution) {
+  const ParamProblem& p = param_problem(resolution);
+  static std::map<int, double> reference;
+  if (!reference.count(resolution)) {
+    blend::solvers::ArapParameterizer ours;
+    ours.precompute(p.V, p.F, our_param_options(kReferenceIterations, 0));
+    blend::solvers::MatX2 uv = ours.initialize();
+    reference[resolution] = ours.solve(uv).energy;
+  }
+  const double reference_energy = reference[resolution];
+  const double target = reference_energy * (1.0 + kAnswerTolerance);
+  Answer a;
+  for (auto _ : state) {
+    a = Answer{};
+    if (who == 0) {
+      blend::solvers::ArapParameterizer eval;
+      eval.precompute(p.V, p.F, our_param_options(0, 0));
+      // Our energy of CGAL's map after n iterations (+inf when flipped).
+      std::map<int, std::pair<double, double>> runs;  // n -> (energy, seconds)
+      auto run = [&](int n) {
+        if (auto it = runs.find(n); it != runs.end()) return it->second;
+        const CgalParamRun c = cgal_parameterize(p, static_cast<unsigned>(n));
+        double e = std::numeric_limits<double>::infinity();
+        try {
+          blend::solvers::MatX2 uv = c.uv;
+          e = eval.solve(uv).energy;
+        } catch (const std::exception&) {
+          blend::solvers::MatX2 uv = c.uv;  // mirrored map
+          uv.col(0) *= -1.0;
+          try {
+            e = eval.solve(uv).energy;
+          } catch (const std::exception&) {
+          }
+        }
+        return runs[n] = {e, c.seconds};
+      };
+      int hi = 1;
+      while (hi < kReferenceIterations && run(hi).first > target) hi *= 2;
+      hi = std::min(hi, kReferenceIterations);
+      if (run(hi).first <= target) {
+        int lo = hi / 2;  // run(lo) misses the target (or lo = 0)
+        while (hi - lo > 1) {
+          const int mid = (lo + hi) / 2;
+          (run(mid).first <= target ? hi : lo) = mid;
+        }
+        a.reached = true;
+      }
+      a.iterations = hi;
+      a.seconds = run(hi).second;
+      a.energy_ratio = run(hi).first / reference_energy;
+    } else {
+      auto o = our_param_options(kReferenceIterations, 1);
+      o.anderson = who == 2 ? 5 : 0;
+      o.record_history = true;
+      blend::Timer t0;
+      blend::solvers::ArapParameterizer ours;
+      ours.precompute(p.V, p.F, o);
+      blend::solvers::MatX2 uv = ours.initialize();
+      const double pre = t0.seconds();
+      const auto r = ours.solve(uv);
+      // The iterations are timed as a whole: the answer's share of them.
+      const auto& h = r.energy_history;
+      a.iterations = r.iterations;
+      for (std::size_t k = 1; k < h.size(); ++k)
+        if (h[k] <= target) {
+          a.iterations = static_cast<int>(k);
+          a.reached = true;
+          break;
+        }
+      a.seconds = pre + r.seconds_per_iteration() * a.iterations;
+      a.energy_ratio = h[static_cast<std::size_t>(a.iterations)] / reference_energy;
+    }
+  }
+  static const char* names[] = {"cgal", "ours", "ours-anderson5"};
+  report_answer(state, std::string(names[who]) + "/param/" + std::to_string(resolution), a);
+  state.counters["vertices"] = static_cast<double>(p.V.rows());
+}
+
+void BM_AnswerRatio(benchmark::State& state, const std::string& ours, const std::string& name) {
+  for (auto _ : state) {
+  }
+  const auto& a = answers();
+  const auto c = a.find("cgal/" + name), o = a.find(ours + "/" + name);
+  if (c == a.end() || o == a.end()) {
+    state.SkipWithError(("no answers for " + name + " (filtered out?)").c_str());
+    return;
+  }
+  state.counters["answer_ratio"] = c->second.seconds / o->second.seconds;
+  state.counters["cgal_s"] = c->second.seconds;
+  state.counters["ours_s"] = o->second.seconds;
+  state.counters["both_reached"] = c->second.reached && o->second.reached ? 1 : 0;
+  state.SetLabel("CGAL time / " + ours + " time to within 1e-6 of E*");
+}
+
 // ---- ratios ----------------------------------------------------------------------
 
 void BM_PeerRatio(benchmark::State& state, const std::string& name, const std::string& ours_prefix) {
@@ -566,6 +788,31 @@ int main(int argc, char** argv) {
       reg(benchmark::RegisterBenchmark("BM_OursArapParam", BM_OursArapParam)->Args({r, threads}), r >= 300 ? 1 : 3);
     names.push_back("param/" + std::to_string(r));
   }
+  // (c) time to answer: reconstruct at res 100 (317), twist at levels 0 (2),
+  // parameterization at 10k.
+  std::vector<std::string> answer_names;
+  for (int kind = 0; kind < 2; ++kind)
+    for (int64_t s : kind == 0 ? bb::sizes({100}, {317}) : bb::sizes({0}, {2})) {
+      for (int who = 0; who < 3; ++who)
+        reg(benchmark::RegisterBenchmark(
+                ("BM_TimeToAnswer/" + std::string(who == 0 ? "cgal" : who == 1 ? "ours" : "ours-anderson5") +
+                 "/" + deform_name(kind, static_cast<int>(s))).c_str(),
+                BM_TimeToAnswer, who, kind, static_cast<int>(s)),
+            1);
+      answer_names.push_back(deform_name(kind, static_cast<int>(s)));
+    }
+  for (int who = 0; who < 3; ++who)
+    reg(benchmark::RegisterBenchmark(
+            ("BM_ParamTimeToAnswer/" + std::string(who == 0 ? "cgal" : who == 1 ? "ours" : "ours-anderson5") +
+             "/param/117").c_str(),
+            BM_ParamTimeToAnswer, who, 117),
+        1);
+  answer_names.push_back("param/117");
+  for (const auto& n : answer_names)
+    for (const char* ours : {"ours", "ours-anderson5"})
+      benchmark::RegisterBenchmark(("BM_AnswerRatio/" + std::string(ours) + "/" + n).c_str(), BM_AnswerRatio,
+                                   std::string(ours), n)
+          ->Iterations(1);
   for (const auto& n : names)
     for (const char* ours : {"ours", "ours-2t"})
       benchmark::RegisterBenchmark(("BM_PeerRatio/" + std::string(ours) + "/" + n).c_str(), BM_PeerRatio, n,

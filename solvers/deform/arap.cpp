@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <future>
@@ -21,12 +22,25 @@ namespace {
 
 [[noreturn]] void fail(const std::string& what) { throw SolverError("ARAP: " + what); }
 
-/// One edge (j, k) of a cell with its weight c and rest vector e = p_j − p_k.
+/// One edge (j, k) of a cell, j and k indexing the cell's vertex list, with
+/// its weight c and rest vector e = p_j − p_k.
 struct CellEdge {
-  int j, k;
+  std::uint16_t j, k;
   double c;
   double e[3];
 };
+
+/// One vertex v of a cell with a_v = Σ_{(v,k)} c e − Σ_{(j,v)} c e over the
+/// cell's edges, so that the cell's covariance is C = Σ_v (p'_v − p'_i) a_vᵀ
+/// (Σ_v a_v = 0, hence the centre can be subtracted).
+struct CellVertex {
+  int v;
+  double a[3];
+};
+
+/// Cells with more vertices than this (non-manifold fans) gather their
+/// positions into a heap buffer instead of the stack.
+constexpr std::size_t kStackCellVertices = 64;
 
 /// Vertices per block of the parallel loops. Fixed (independent of the
 /// thread count) so that per-block energy sums, added in block order, give
@@ -177,32 +191,91 @@ inline void closest_rotation_raw(const double C[9], double R[9]) {
   rotation_from_eigen(C, V, lam, R);
 }
 
-/// The same, warm-started: W (row-major 3×3, in/out) holds the eigenvectors
-/// of the previous call for this cell (start: the identity). Jacobi then
-/// runs on WᵀSW, which is nearly diagonal when C changed little, and takes
-/// fewer sweeps; the result is the same rotation to rounding.
-inline void closest_rotation_warm(const double C[9], double R[9], double W[9]) {
-  double S[3][3];
-  gram(C, S);
-  double T[3][3];  // S W
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) T[r][c] = S[r][0] * W[c] + S[r][1] * W[3 + c] + S[r][2] * W[6 + c];
-  double Sp[3][3];  // Wᵀ S W
-  for (int r = 0; r < 3; ++r)
-    for (int c = r; c < 3; ++c) {
-      Sp[r][c] = W[r] * T[0][c] + W[3 + r] * T[1][c] + W[6 + r] * T[2][c];
-      Sp[c][r] = Sp[r][c];
+/// The closest rotation to C by Newton's method on SO(3), started from the
+/// rotation Q (row-major 3×3, in/out) of the previous local step of this
+/// cell, which differs from the answer by the small change of the
+/// iterate. With M = Qᵀ C, f(ω) = tr((Q cay(ω))ᵀ C) has gradient g =
+/// axial(M − Mᵀ) and Hessian −H, H = tr(S) I − S, S = sym(M), at ω = 0;
+/// the step ω = H⁻¹ g is applied through the Cayley map cay(ω) (exactly
+/// orthogonal, equal to exp([ω]×) to second order), so the convergence is
+/// quadratic. Returns false, leaving Q unusable, when H is not positive
+/// definite (Q is not near a maximiser) or when four steps do not
+/// converge; the caller then uses the eigen-decomposition.
+inline bool closest_rotation_newton(const double C[9], double Q[9]) {
+  for (int step = 0; step < 4; ++step) {
+    double M[9];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) M[3 * r + c] = Q[r] * C[c] + Q[3 + r] * C[3 + c] + Q[6 + r] * C[6 + c];
+    const double g[3] = {M[7] - M[5], M[2] - M[6], M[3] - M[1]};
+    const double tr = M[0] + M[4] + M[8];
+    // H = tr(S) I − S, S = ½(M + Mᵀ); its Cholesky factor, for H ω = g.
+    const double h00 = tr - M[0], h11 = tr - M[4], h22 = tr - M[8];
+    const double h01 = -0.5 * (M[1] + M[3]), h02 = -0.5 * (M[2] + M[6]), h12 = -0.5 * (M[5] + M[7]);
+    if (!(h00 > 0)) return false;
+    const double l00 = std::sqrt(h00), l10 = h01 / l00, l20 = h02 / l00;
+    const double d1 = h11 - l10 * l10;
+    if (!(d1 > 0)) return false;
+    const double l11 = std::sqrt(d1), l21 = (h12 - l20 * l10) / l11;
+    const double d2 = h22 - l20 * l20 - l21 * l21;
+    if (!(d2 > 1e-12 * tr)) return false;
+    const double l22 = std::sqrt(d2);
+    const double y0 = g[0] / l00, y1 = (g[1] - l10 * y0) / l11, y2 = (g[2] - l20 * y0 - l21 * y1) / l22;
+    const double w2 = y2 / l22, w1 = (y1 - l21 * w2) / l11, w0 = (y0 - l10 * w1 - l20 * w2) / l00;
+    // Q ← Q cay(ω), cay(ω) = I + 2/(1 + aᵀa) ([a]× + [a]×²), a = ω/2.
+    const double a0 = 0.5 * w0, a1 = 0.5 * w1, a2 = 0.5 * w2;
+    const double aa = a0 * a0 + a1 * a1 + a2 * a2;
+    const double k = 2.0 / (1.0 + aa);
+    const double G[9] = {1.0 + k * (a0 * a0 - aa), k * (a0 * a1 - a2),        k * (a0 * a2 + a1),
+                         k * (a0 * a1 + a2),        1.0 + k * (a1 * a1 - aa), k * (a1 * a2 - a0),
+                         k * (a0 * a2 - a1),        k * (a1 * a2 + a0),        1.0 + k * (a2 * a2 - aa)};
+    double N[9];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) N[3 * r + c] = Q[3 * r] * G[c] + Q[3 * r + 1] * G[3 + c] + Q[3 * r + 2] * G[6 + c];
+    for (int q = 0; q < 9; ++q) Q[q] = N[q];
+    // The error after this step is of the order of the square of ω: with
+    // |ω| ≤ 1e-8 it is at the rounding level of the rotation.
+    if (w0 * w0 + w1 * w1 + w2 * w2 <= 1e-16) return true;
+  }
+  return false;
+}
+
+/// A breadth-first vertex order over F's edges, one component after the
+/// other (a vertex in no face is its own component): order[new] = old.
+/// Neighbours end up close in memory, so that the cells' gathers and the
+/// right-hand side's stencil stay in cache whatever the input's numbering.
+std::vector<int> breadth_first_order(Eigen::Index n, const Eigen::Ref<const RowMatX3i>& F) {
+  std::vector<int> begin(static_cast<std::size_t>(n) + 1, 0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int q = 0; q < 3; ++q) begin[F(f, q) + 1] += 2;
+  for (Eigen::Index i = 0; i < n; ++i) begin[i + 1] += begin[i];
+  std::vector<int> adj(static_cast<std::size_t>(begin[n]));
+  std::vector<int> fill(begin.begin(), begin.end() - 1);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int q = 0; q < 3; ++q) {
+      const int a = F(f, q);
+      adj[fill[a]++] = F(f, (q + 1) % 3);
+      adj[fill[a]++] = F(f, (q + 2) % 3);
     }
-  double Vp[3][3];
-  jacobi_eigen(Sp, Vp);
-  double V[3][3];  // W Vp
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c)
-      V[r][c] = W[3 * r] * Vp[0][c] + W[3 * r + 1] * Vp[1][c] + W[3 * r + 2] * Vp[2][c];
-  double lam[3] = {Sp[0][0], Sp[1][1], Sp[2][2]};
-  rotation_from_eigen(C, V, lam, R);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) W[3 * r + c] = V[r][c];
+  std::vector<int> order;
+  order.reserve(static_cast<std::size_t>(n));
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index s = 0; s < n; ++s) {
+    if (seen[s]) continue;
+    seen[s] = 1;
+    std::size_t head = order.size();
+    order.push_back(static_cast<int>(s));
+    for (; head < order.size(); ++head) {
+      const int v = order[head];
+      for (int p = begin[v]; p < begin[v + 1]; ++p) {
+        const int w = adj[p];
+        if (!seen[w]) {
+          seen[w] = 1;
+          order.push_back(w);
+        }
+      }
+    }
+  }
+  return order;
 }
 
 }  // namespace
@@ -220,14 +293,18 @@ struct ArapDeformer::Impl {
   // --- mesh data (precompute) ---
   ArapOptions options;
   Eigen::Index n = 0;
+  /// Internally the vertices are renumbered breadth-first: order[internal] =
+  /// the caller's index, rank[caller's] = internal. Everything below is in
+  /// the internal numbering except `constrained` (the caller's).
+  std::vector<int> order, rank;
   RowMatX3 V0;
   double alpha = 3.0;                 ///< 3 (spokes and rims) or 2 (spokes)
-  std::vector<int> cell_begin;        ///< n + 1 offsets into cell_edges
-  std::vector<CellEdge> cell_edges;   ///< per cell, flat
-  double weight_sum = 0.0;            ///< Σ |c| over all cell edges
-  double rest_energy_scale = 0.0;     ///< Σ |c| ‖e‖²
-  std::vector<double> cell_rest;      ///< per cell Σ c ‖e‖²
-  std::vector<double> cell_rest_abs;  ///< per cell Σ |c| ‖e‖²
+  std::vector<int> cell_begin;          ///< n + 1 offsets into cell_edges
+  std::vector<CellEdge> cell_edges;     ///< per cell, flat
+  std::vector<int> cell_vbegin;         ///< n + 1 offsets into cell_vertices
+  std::vector<CellVertex> cell_vertices;  ///< per cell, flat; the centre first
+  double weight_sum = 0.0;              ///< Σ |c| over all cell edges
+  double rest_energy_scale = 0.0;       ///< Σ |c| ‖e‖²
   SpMat K;                            ///< −L, full storage; its pattern indexes rhs_a
   std::vector<double> rhs_a;          ///< 3 per nonzero of K: a_iv / α for (row i, column v)
   Eigen::VectorXi component;          ///< component label per vertex
@@ -247,37 +324,47 @@ struct ArapDeformer::Impl {
   double mesh_seconds = 0.0;
 
   // --- per-solve scratch, kept between solves to avoid re-allocation ---
-  std::vector<Eigen::Matrix3d> R;
-  /// Per cell, the eigenvectors of CᵀC from its last rotation fit (row-major
-  /// 3×3), the warm start of the next; reset to the identity by solve(), so
-  /// a solve's result does not depend on earlier solves.
-  std::vector<double> eig_v;
+  /// Per vertex, the rotation of its cell (row-major 3×3); also the start
+  /// of the next local step's Newton iteration.
+  std::vector<double> R;
   std::vector<double> block_energy;
   Eigen::MatrixXd rhs;
 
   /// Cotangent half weights (returned), K = −L and the components;
   /// validates V and F.
+  /// Also renumbers the vertices (order, rank, V0) and writes F in the
+  /// internal numbering to Fi.
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> build_operator(
-      const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F);
+      const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F, RowMatX3i& Fi);
   /// Per-cell rest data and the right-hand-side stencil (needs K's pattern;
   /// independent of the constrained set, so it can run while K_ff is
   /// factored).
   void build_cells(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
                    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W);
   void factor_constrained(const std::vector<int>& c);
-  double local_step(const RowMatX3& P, const std::vector<int>& cells, int threads);
+  /// Fits the rotations of `cells` to P and returns their energy. `warm`:
+  /// R holds these cells' rotations of an earlier step, the start of
+  /// Newton's method (else the eigen-decomposition runs from scratch).
+  double local_step(const RowMatX3& P, const std::vector<int>& cells, int threads, bool warm);
   void assemble_rhs(const Eigen::MatrixXd& KfkY, int threads);
 };
 
 Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> ArapDeformer::Impl::build_operator(
-    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F) {
+    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F, RowMatX3i& Fi) {
   n = V.rows();
-  V0 = V;
   alpha = options.energy == ArapEnergy::SpokesAndRims ? 3.0 : 2.0;
   auto W = cotan_half_weights(V, F, options.cotan);  // validates V, F
-  K = -laplacian_from_half_weights(n, F, W);
+  order = breadth_first_order(n, F);
+  rank.assign(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index k = 0; k < n; ++k) rank[order[k]] = static_cast<int>(k);
+  V0.resize(n, 3);
+  for (Eigen::Index k = 0; k < n; ++k) V0.row(k) = V.row(order[k]);
+  Fi.resize(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int q = 0; q < 3; ++q) Fi(f, q) = rank[F(f, q)];
+  K = -laplacian_from_half_weights(n, Fi, W);
   K.makeCompressed();
-  component = vertex_components(n, F, num_components);
+  component = vertex_components(n, Fi, num_components);
   return W;
 }
 
@@ -311,34 +398,55 @@ void ArapDeformer::Impl::build_cells(
     }
   }
   cell_begin.assign(static_cast<std::size_t>(n) + 1, 0);
+  cell_vbegin.assign(static_cast<std::size_t>(n) + 1, 0);
   cell_edges.clear();
   cell_edges.reserve(raw.size() * 2 / 3 + 16);
+  cell_vertices.clear();
+  cell_vertices.reserve(raw.size() / 2 + 16);
   weight_sum = 0.0;
   rest_energy_scale = 0.0;
-  cell_rest.assign(static_cast<std::size_t>(n), 0.0);
-  cell_rest_abs.assign(static_cast<std::size_t>(n), 0.0);
+  std::vector<int> local;  // the cell's vertices: the centre, then the others ascending
   for (Eigen::Index i = 0; i < n; ++i) {
     auto first = raw.begin() + count[i], last = raw.begin() + count[i + 1];
     std::sort(first, last, [](const Raw& x, const Raw& y) {
       return x.j != y.j ? x.j < y.j : x.k < y.k;
     });
+    local.assign(1, static_cast<int>(i));
+    for (auto it = first; it != last; ++it) {
+      if (it->j != i) local.push_back(it->j);
+      if (it->k != i) local.push_back(it->k);
+    }
+    std::sort(local.begin() + 1, local.end());
+    local.erase(std::unique(local.begin() + 1, local.end()), local.end());
+    if (local.size() > 65535) fail("vertex " + std::to_string(i) + " has too many neighbours");
+    auto index_of = [&](int v) {
+      if (v == i) return std::uint16_t{0};
+      return static_cast<std::uint16_t>(std::lower_bound(local.begin() + 1, local.end(), v) -
+                                        local.begin());
+    };
+    const std::size_t v0 = cell_vertices.size();
+    for (int v : local) cell_vertices.push_back(CellVertex{v, {0, 0, 0}});
     for (auto it = first; it != last;) {
-      CellEdge e{it->j, it->k, 0.0, {0, 0, 0}};
-      for (; it != last && it->j == e.j && it->k == e.k; ++it) e.c += it->c;
+      CellEdge e{index_of(it->j), index_of(it->k), 0.0, {0, 0, 0}};
+      const int gj = it->j, gk = it->k;
+      for (; it != last && it->j == gj && it->k == gk; ++it) e.c += it->c;
       if (e.c == 0.0) continue;
-      for (int d = 0; d < 3; ++d) e.e[d] = V(e.j, d) - V(e.k, d);
+      for (int d = 0; d < 3; ++d) e.e[d] = V(gj, d) - V(gk, d);
       const double sq = e.e[0] * e.e[0] + e.e[1] * e.e[1] + e.e[2] * e.e[2];
       weight_sum += std::abs(e.c);
-      cell_rest[static_cast<std::size_t>(i)] += e.c * sq;
-      cell_rest_abs[static_cast<std::size_t>(i)] += std::abs(e.c) * sq;
       rest_energy_scale += std::abs(e.c) * sq;
+      for (int d = 0; d < 3; ++d) {
+        cell_vertices[v0 + e.j].a[d] += e.c * e.e[d];
+        cell_vertices[v0 + e.k].a[d] -= e.c * e.e[d];
+      }
       cell_edges.push_back(e);
     }
     cell_begin[i + 1] = static_cast<int>(cell_edges.size());
+    cell_vbegin[i + 1] = static_cast<int>(cell_vertices.size());
   }
 
-  // Right-hand-side stencil on K's pattern: b_v = Σ_i R_i a_iv with
-  // a_iv = Σ_{(v,k) ∈ cell(i)} c (p_v − p_k); stored divided by α.
+  // Right-hand-side stencil on K's pattern: b_v = Σ_i R_i a_iv with a_iv the
+  // a_v of cell i; stored divided by α.
   rhs_a.assign(static_cast<std::size_t>(K.nonZeros()) * 3, 0.0);
   const int* outer = K.outerIndexPtr();
   const int* inner = K.innerIndexPtr();
@@ -351,49 +459,49 @@ void ArapDeformer::Impl::build_cells(
   };
   const double inv_alpha = 1.0 / alpha;
   for (Eigen::Index i = 0; i < n; ++i) {
-    for (int q = cell_begin[i]; q < cell_begin[i + 1]; ++q) {
-      const CellEdge& e = cell_edges[q];
-      double* aj = entry(static_cast<int>(i), e.j);
-      double* ak = entry(static_cast<int>(i), e.k);
-      for (int d = 0; d < 3; ++d) {
-        aj[d] += inv_alpha * e.c * e.e[d];
-        ak[d] -= inv_alpha * e.c * e.e[d];
-      }
+    for (int q = cell_vbegin[i]; q < cell_vbegin[i + 1]; ++q) {
+      const CellVertex& cv = cell_vertices[q];
+      double* a = entry(static_cast<int>(i), cv.v);
+      for (int d = 0; d < 3; ++d) a[d] += inv_alpha * cv.a[d];
     }
   }
 }
 
 void ArapDeformer::Impl::factor_constrained(const std::vector<int>& c) {
   if (c.empty()) fail("the constrained set is empty: ARAP needs at least one constrained vertex");
-  std::vector<char> is_constrained(static_cast<std::size_t>(n), 0);
+  std::vector<char> is_constrained(static_cast<std::size_t>(n), 0);  // internal numbering
+  std::vector<int> ci(c.size());
   for (std::size_t q = 0; q < c.size(); ++q) {
     const int i = c[q];
     if (i < 0 || i >= n) {
       fail("constrained index " + std::to_string(i) + " (entry " + std::to_string(q) +
            ") is outside [0, " + std::to_string(n) + ")");
     }
-    if (is_constrained[i]) fail("constrained index " + std::to_string(i) + " is listed twice");
-    is_constrained[i] = 1;
+    ci[q] = rank[i];
+    if (is_constrained[ci[q]]) fail("constrained index " + std::to_string(i) + " is listed twice");
+    is_constrained[ci[q]] = 1;
   }
-  // One constrained vertex per component (a vertex in no face is its own).
+  // One constrained vertex per component (a vertex in no face is its own);
+  // an error names the smallest of the caller's indices concerned.
   std::vector<char> has(static_cast<std::size_t>(num_components), 0);
-  for (int i : c) has[component[i]] = 1;
-  for (Eigen::Index i = 0; i < n; ++i) {
+  for (int i : ci) has[component[i]] = 1;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const int i = rank[v];
     if (!has[component[i]]) {
       const bool isolated = K.outerIndexPtr()[i + 1] == K.outerIndexPtr()[i];
       if (isolated) {
-        fail("vertex " + std::to_string(i) +
+        fail("vertex " + std::to_string(v) +
              " is in no triangle and not constrained: its position is undetermined");
       }
       int size = 0;
-      for (Eigen::Index v = 0; v < n; ++v) size += component[v] == component[i] ? 1 : 0;
-      fail("the connected component containing vertex " + std::to_string(i) + " (" +
+      for (Eigen::Index u = 0; u < n; ++u) size += component[u] == component[i] ? 1 : 0;
+      fail("the connected component containing vertex " + std::to_string(v) + " (" +
            std::to_string(size) +
            " vertices) has no constrained vertex: ARAP leaves its rigid motion undetermined");
     }
   }
 
-  std::vector<int> sorted = c;
+  std::vector<int> sorted = ci;
   std::sort(sorted.begin(), sorted.end());
   if (solver && sorted == sorted_constrained) {  // same set: renumber only
     constrained = c;
@@ -464,50 +572,48 @@ void ArapDeformer::Impl::factor_constrained(const std::vector<int>& c) {
 }
 
 double ArapDeformer::Impl::local_step(const RowMatX3& P, const std::vector<int>& cells,
-                                      int threads) {
+                                      int threads, bool warm) {
   const std::size_t num_blocks = (cells.size() + kBlock - 1) / kBlock;
   if (block_energy.size() < num_blocks) block_energy.resize(num_blocks);
   const double* X = P.data();
   parallel_blocks(threads, num_blocks, [&](std::size_t b) {
     const std::size_t end = std::min(cells.size(), (b + 1) * kBlock);
+    double stack[3 * kStackCellVertices];
+    std::vector<double> heap;
     double energy = 0.0;
     for (std::size_t q = b * kBlock; q < end; ++q) {
       const int i = cells[q];
+      // The cell's deformed positions relative to its centre, gathered once.
+      const CellVertex* vfirst = cell_vertices.data() + cell_vbegin[i];
+      const auto nv = static_cast<std::size_t>(cell_vbegin[i + 1] - cell_vbegin[i]);
+      double* Q = stack;
+      if (nv > kStackCellVertices) {
+        heap.resize(3 * nv);
+        Q = heap.data();
+      }
+      const double* pi = X + 3 * static_cast<std::size_t>(i);
+      double C[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+      for (std::size_t l = 0; l < nv; ++l) {
+        const CellVertex& cv = vfirst[l];
+        const double* pv = X + 3 * static_cast<std::size_t>(cv.v);
+        double* ql = Q + 3 * l;
+        for (int r = 0; r < 3; ++r) ql[r] = pv[r] - pi[r];
+        for (int r = 0; r < 3; ++r)
+          for (int s = 0; s < 3; ++s) C[3 * r + s] += ql[r] * cv.a[s];
+      }
+      double* Rm = R.data() + 9 * static_cast<std::size_t>(i);
+      if (!warm || !closest_rotation_newton(C, Rm)) closest_rotation_raw(C, Rm);
+      // E_i summed from the residuals (no cancellation when the cell is
+      // nearly rigid); the positions are already local.
       const CellEdge* first = cell_edges.data() + cell_begin[i];
       const CellEdge* last = cell_edges.data() + cell_begin[i + 1];
-      double C[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-      double dd = 0.0;  // Σ c‖d‖²
-      for (const CellEdge* e = first; e != last; ++e) {
-        const double* pj = X + 3 * static_cast<std::size_t>(e->j);
-        const double* pk = X + 3 * static_cast<std::size_t>(e->k);
-        const double d[3] = {pj[0] - pk[0], pj[1] - pk[1], pj[2] - pk[2]};
-        const double cd[3] = {e->c * d[0], e->c * d[1], e->c * d[2]};
-        dd += cd[0] * d[0] + cd[1] * d[1] + cd[2] * d[2];
-        for (int r = 0; r < 3; ++r)
-          for (int s = 0; s < 3; ++s) C[3 * r + s] += cd[r] * e->e[s];
-      }
-      double Rm[9];
-      closest_rotation_warm(C, Rm, eig_v.data() + 9 * static_cast<std::size_t>(i));
-      Eigen::Matrix3d& Ri = R[static_cast<std::size_t>(i)];
-      for (int r = 0; r < 3; ++r)
-        for (int s = 0; s < 3; ++s) Ri(r, s) = Rm[3 * r + s];
-      // E_i = Σ c‖d‖² − 2 tr(R_iᵀ C_i) + Σ c‖e‖²: cheap, but it cancels when
-      // the cell is nearly rigid; then sum the residuals directly.
-      double trace = 0.0;
-      for (int k = 0; k < 9; ++k) trace += Rm[k] * C[k];
-      const double rest = cell_rest[static_cast<std::size_t>(i)];
-      const double cheap = dd + rest - 2.0 * trace;
-      if (cheap > 1e-4 * (std::abs(dd) + cell_rest_abs[static_cast<std::size_t>(i)])) {
-        energy += cheap;
-        continue;
-      }
       double cell_energy = 0.0;
       for (const CellEdge* e = first; e != last; ++e) {
-        const double* pj = X + 3 * static_cast<std::size_t>(e->j);
-        const double* pk = X + 3 * static_cast<std::size_t>(e->k);
+        const double* qj = Q + 3 * e->j;
+        const double* qk = Q + 3 * e->k;
         double sq = 0.0;
         for (int r = 0; r < 3; ++r) {
-          const double res = (pj[r] - pk[r]) -
+          const double res = (qj[r] - qk[r]) -
                              (Rm[3 * r] * e->e[0] + Rm[3 * r + 1] * e->e[1] + Rm[3 * r + 2] * e->e[2]);
           sq += res * res;
         }
@@ -534,9 +640,9 @@ void ArapDeformer::Impl::assemble_rhs(const Eigen::MatrixXd& KfkY, int threads) 
       const int v = free_vertices[f];
       double acc[3] = {0, 0, 0};
       for (int p = outer[v]; p < outer[v + 1]; ++p) {
-        const Eigen::Matrix3d& Ri = R[static_cast<std::size_t>(inner[p])];
+        const double* Ri = R.data() + 9 * static_cast<std::size_t>(inner[p]);
         const double* a = rhs_a.data() + 3 * static_cast<std::size_t>(p);
-        for (int r = 0; r < 3; ++r) acc[r] += Ri(r, 0) * a[0] + Ri(r, 1) * a[1] + Ri(r, 2) * a[2];
+        for (int r = 0; r < 3; ++r) acc[r] += Ri[3 * r] * a[0] + Ri[3 * r + 1] * a[1] + Ri[3 * r + 2] * a[2];
       }
       const auto fi = static_cast<Eigen::Index>(f);
       for (int r = 0; r < 3; ++r) rhs(fi, r) = has_known ? acc[r] - KfkY(fi, r) : acc[r];
@@ -561,8 +667,9 @@ void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> W;
+  RowMatX3i Fi;
   try {
-    W = impl->build_operator(V0, F);
+    W = impl->build_operator(V0, F, Fi);
   } catch (const SolverError& e) {
     const std::string what = e.what();
     if (what.rfind("ARAP: ", 0) == 0) throw;
@@ -576,7 +683,7 @@ void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
   Impl& im = *impl;
   auto cells = [&] {
     const Timer tc;
-    im.build_cells(V0, F, W);
+    im.build_cells(im.V0, Fi, W);
     cells_seconds = tc.seconds();
   };
   if (resolve_threads(options.num_threads) >= 2) {
@@ -648,19 +755,21 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
   const int threads = resolve_threads(d.options.num_threads);
   ArapResult result;
   result.precompute_seconds = d.precompute_seconds;
-  RowMatX3& P = result.positions;
-  P = initial_guess.rows() != 0 ? RowMatX3(initial_guess) : d.V0;
+  RowMatX3 P;  // internal numbering
+  if (initial_guess.rows() != 0) {
+    P.resize(d.n, 3);
+    for (Eigen::Index k = 0; k < d.n; ++k) P.row(k) = initial_guess.row(d.order[k]);
+  } else {
+    P = d.V0;
+  }
   Eigen::MatrixXd Y(nk, 3);  // targets in sorted-constrained order
   for (Eigen::Index k = 0; k < nk; ++k) {
-    const int v = d.constrained[k];
+    const int v = d.rank[d.constrained[k]];
     P.row(v) = targets.row(k);
     Y.row(-1 - d.slot[v]) = targets.row(k);
   }
   const Eigen::MatrixXd KfkY = d.Kfk * Y;
-  d.R.resize(static_cast<std::size_t>(d.n));
-  d.eig_v.assign(9 * static_cast<std::size_t>(d.n), 0.0);
-  for (Eigen::Index v = 0; v < d.n; ++v)
-    for (int k = 0; k < 3; ++k) d.eig_v[9 * static_cast<std::size_t>(v) + 4 * k] = 1.0;
+  d.R.assign(9 * static_cast<std::size_t>(d.n), 0.0);
   d.rhs.resize(static_cast<Eigen::Index>(d.free_vertices.size()), 3);
 
   // Rounding floor of the energy: residuals of size 64·ε·(edge + position scale).
@@ -670,8 +779,8 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
 
   // Cells with only constrained vertices keep their rotation and energy.
   Timer t_local;
-  const double frozen_energy = d.local_step(P, d.frozen_cells, threads);
-  double energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+  const double frozen_energy = d.local_step(P, d.frozen_cells, threads, false);
+  double energy = frozen_energy + d.local_step(P, d.active_cells, threads, false);
   result.local_step_seconds += t_local.seconds();
   result.energy.push_back(energy);
   result.converged = std::abs(energy) <= floor;
@@ -711,13 +820,13 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
     scatter(next);
     result.global_step_seconds += t_it.seconds();
     t_local.restart();
-    energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+    energy = frozen_energy + d.local_step(P, d.active_cells, threads, true);
     if (extrapolated && !(energy < previous)) {
       // Safeguard: the plain global step never raises the energy.
       ++result.anderson_rejected;
       next = Xf.data();
       scatter(next);
-      energy = frozen_energy + d.local_step(P, d.active_cells, threads);
+      energy = frozen_energy + d.local_step(P, d.active_cells, threads, true);
     }
     result.local_step_seconds += t_local.seconds();
     if (anderson) x_cur = Eigen::Map<const Eigen::VectorXd>(next, 3 * nf);
@@ -730,6 +839,8 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
     }
   }
   if (!has_free) result.converged = true;
+  result.positions.resize(d.n, 3);
+  for (Eigen::Index k = 0; k < d.n; ++k) result.positions.row(d.order[k]) = P.row(k);
   result.solve_seconds = t_start.seconds();
   return result;
 }
