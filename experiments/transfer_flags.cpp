@@ -127,7 +127,7 @@ void TransferFlags::add_to(CLI::App* cmd, Scope scope) {
   bind<int>(cmd, "--anderson", "reconstruct.arap.anderson",
             "ARAP Anderson acceleration history (0: plain local-global)");
   bind<std::string>(cmd, "--arap-init", "reconstruct.arap_initial_guess",
-                    "ARAP initial guess: biharmonic, fitted, rest");
+                    "ARAP initial guess: detail (P's detail in the thin-plate's frames), biharmonic, fitted, rest");
   bind<double>(cmd, "--tail-anchor", "reconstruct.tail_anchor_fraction",
                "ARAP holds feature vertices below this fraction of their peak at the detail "
                "carried by the fitted thin-plate (0: the paper's ARAP)");

@@ -162,7 +162,8 @@ BLEND_DEFINE_ENUM(LatticePriority, {LatticePriority::EdgeLength, "edge-length"},
 BLEND_DEFINE_ENUM(BoundaryBlend, {BoundaryBlend::Off, "off"}, {BoundaryBlend::Auto, "auto"},
                   {BoundaryBlend::On, "on"})
 BLEND_DEFINE_ENUM(ArapInitialGuess, {ArapInitialGuess::Biharmonic, "biharmonic"},
-                  {ArapInitialGuess::Fitted, "fitted"}, {ArapInitialGuess::Rest, "rest"})
+                  {ArapInitialGuess::Fitted, "fitted"}, {ArapInitialGuess::Rest, "rest"},
+                  {ArapInitialGuess::Detail, "detail"})
 
 BLEND_DEFINE_OPTIONS(SegmentOptions, lambda, threshold, combine, rotation, percentile,
                      min_scale_fraction, min_component_size, erode, dilate, split, refine_fraction,

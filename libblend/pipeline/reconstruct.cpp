@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <numeric>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
@@ -151,6 +152,14 @@ class ArapMethod final : public ReconstructionMethod {
       }
       case ArapInitialGuess::Fitted: guess = p.fitted; break;
       case ArapInitialGuess::Rest: guess = points(p.patch); break;
+      case ArapInitialGuess::Detail: {
+        const Timer t;
+        std::vector<int> all(static_cast<std::size_t>(p.patch.n_vertices()));
+        std::iota(all.begin(), all.end(), 0);
+        guess = transported_detail(p.patch, p.thin_plate, p.fitted, all);
+        out.metrics["detail_guess_seconds"] = t.seconds();
+        break;
+      }
     }
     const auto r = prepared_.arap.solve(held, guess);
     out.positions = r.positions;
@@ -230,7 +239,7 @@ MethodRegistry& registry() {
   static MethodRegistry* r = [] {
     auto* reg = new MethodRegistry;  // never destroyed: usable from other statics' destructors
     reg->add("arap", [] { return std::make_unique<ArapMethod>(); },
-             "ARAP local-global (spokes and rims), biharmonic initial guess", true);
+             "ARAP local-global (spokes and rims), transported-detail initial guess", true);
     reg->add("biharmonic", [] { return std::make_unique<BiharmonicMethod>(); },
              "biharmonic deformation (paper fig. 14c)", true);
     reg->add("lattice", [] { return std::make_unique<LatticeMethod>(); },

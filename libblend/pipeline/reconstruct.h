@@ -12,8 +12,9 @@
 //
 // Methods are chosen by name from a registry:
 //   "arap"        ARAP (solvers/deform/arap.h, spokes and rims by default) of P with
-//                 the smooth vertices on 𝒫′; initial guess the biharmonic
-//                 result (ReconstructOptions::arap_initial_guess).
+//                 the smooth vertices on 𝒫′; initial guess the detail
+//                 carried in the thin-plate's frames
+//                 (ReconstructOptions::arap_initial_guess).
 //   "biharmonic"  Δ²d = 0 on the features, d = 𝒫′ − P on I_smooth
 //                 (solvers/deform/biharmonic.h): the paper's comparison (fig. 14c).
 //   "lattice"     the coarse skinning lattice (libblend/pipeline/lattice.h).
@@ -76,9 +77,13 @@ enum class BoundaryBlend {
 };
 
 enum class ArapInitialGuess {
-  Biharmonic,  ///< the biharmonic reconstruction (default)
+  Biharmonic,  ///< the biharmonic reconstruction (one more factorization)
   Fitted,      ///< 𝒫′ (the fitted thin-plate)
   Rest,        ///< P itself
+  /// P's detail carried in the thin-plate's local frames onto 𝒫′ (default)
+  /// (transported_detail of detail_frames.h, every vertex): upright and at
+  /// its height wherever 𝒫′ bends, O(#V) with no linear solve.
+  Detail,
 };
 
 struct ReconstructOptions {
@@ -94,7 +99,10 @@ struct ReconstructOptions {
   /// reaches the tolerance in a fraction of the plain iterations on large
   /// patches (docs/deformation.md); anderson = 0 gives the plain method.
   solvers::ArapOptions arap{.tolerance = 1e-6, .max_iterations = 200, .anderson = 5};
-  ArapInitialGuess arap_initial_guess = ArapInitialGuess::Biharmonic;
+  /// Detail by default: nearer the minimum than the biharmonic result (fewer
+  /// iterations to the tolerance) and without its factorization
+  /// (docs/performance.md, time to answer).
+  ArapInitialGuess arap_initial_guess = ArapInitialGuess::Detail;
   /// ARAP holds each feature's tail at the detail carried in the fitted
   /// thin-plate's local frames: the feature vertices whose height above 𝒫 is
   /// at most this fraction (in [0, 1)) of the peak they climb to

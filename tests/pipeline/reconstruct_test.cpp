@@ -163,7 +163,8 @@ TEST(Reconstruct, PreparedMethodGivesTheSameResultAndIsCheckedAgainstTheOptions)
 TEST(Reconstruct, ArapInitialGuessesAgree) {
   const Case s = setup(2, 0.6);
   std::vector<MatX3> results;
-  for (auto g : {ArapInitialGuess::Biharmonic, ArapInitialGuess::Fitted, ArapInitialGuess::Rest}) {
+  for (auto g : {ArapInitialGuess::Biharmonic, ArapInitialGuess::Fitted, ArapInitialGuess::Rest,
+                 ArapInitialGuess::Detail}) {
     ReconstructOptions o;
     o.arap_initial_guess = g;
     o.arap.tolerance = 1e-10;
@@ -173,6 +174,7 @@ TEST(Reconstruct, ArapInitialGuessesAgree) {
   // Same minimum from every start (the problem is well constrained).
   EXPECT_LT((results[0] - results[1]).cwiseAbs().maxCoeff(), 1e-4);
   EXPECT_LT((results[0] - results[2]).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_LT((results[0] - results[3]).cwiseAbs().maxCoeff(), 1e-4);
 }
 
 TEST(Reconstruct, BoundaryBlendingFadesOnlyComponentsTouchingTheBoundary) {

@@ -17,13 +17,16 @@
 #include <string>
 #include <vector>
 
+#include "io/mesh_io.h"
 #include "libblend/core/mesh.h"
 #include "libblend/synth/synth.h"
 #include "solvers/deform/arap.h"
 #include "tests/test_support.h"
 
 namespace blend::solvers {
-namespace {
+// Named, not anonymous: the unity build puts this file next to others with
+// helpers of the same names.
+namespace arap_tests {
 
 struct Arrays {
   RowMatX3 V;
@@ -242,6 +245,67 @@ TEST(Arap, BumpHeightIsKeptWhenBentOntoACylinder) {
   // Relative to the bump amplitude: the detail follows the curvature.
   const double err = (r.positions - b.truth).rowwise().norm().maxCoeff();
   EXPECT_LT(err, 0.15 * 0.06);
+}
+
+// The deformer renumbers the vertices internally for locality; any input
+// numbering must give the same answer. camelhead.off (a real scan) with its
+// vertices shuffled, every 10th of the original numbering twisted.
+TEST(Arap, TheInputsNumberingDoesNotChangeTheAnswer) {
+  const auto path = test::data_file("camelhead.off");
+  if (!path) GTEST_SKIP() << "camelhead.off not found (set BLEND_DATA)";
+  const Arrays a = arrays(io::read_mesh(*path));
+  const Eigen::Index n = a.V.rows();
+  std::vector<int> c = every_kth(n, 10);
+  RowMatX3 targets(static_cast<Eigen::Index>(c.size()), 3);
+  const Eigen::Matrix3d twist = Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const Eigen::Vector3d x = a.V.row(c[k]).transpose();
+    targets.row(static_cast<Eigen::Index>(k)) = (x[1] > 0 ? twist * x : x).transpose();
+  }
+  std::vector<int> perm(static_cast<std::size_t>(n));  // perm[old] = new
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), std::mt19937(5));
+  RowMatX3 Vp(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) Vp.row(perm[i]) = a.V.row(i);
+  RowMatX3i Fp = a.F;
+  for (Eigen::Index f = 0; f < Fp.rows(); ++f)
+    for (int q = 0; q < 3; ++q) Fp(f, q) = perm[a.F(f, q)];
+  std::vector<int> cp;
+  for (int i : c) cp.push_back(perm[i]);
+  ArapOptions o;
+  o.max_iterations = 30;
+  o.tolerance = 0.0;
+  const ArapResult r = arap_deform(a.V, a.F, c, targets, RowMatX3(), o);
+  const ArapResult rp = arap_deform(Vp, Fp, cp, targets, RowMatX3(), o);
+  double diff = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) diff = std::max(diff, (r.positions.row(i) - rp.positions.row(perm[i])).norm());
+  const double diag = (a.V.colwise().maxCoeff() - a.V.colwise().minCoeff()).norm();
+  EXPECT_LT(diff, 1e-9 * diag);
+  ASSERT_EQ(r.energy.size(), rp.energy.size());
+  for (std::size_t k = 0; k < r.energy.size(); ++k) EXPECT_NEAR(r.energy[k], rp.energy[k], 1e-10 * r.energy[0]);
+  // The constrained rows are the targets, in the caller's numbering.
+  for (std::size_t k = 0; k < c.size(); ++k)
+    EXPECT_EQ(r.positions.row(c[k]), targets.row(static_cast<Eigen::Index>(k)));
+}
+
+// After the first local step the rotations come from Newton's method started
+// at the previous ones; they must be the best rotations: the energy a solve
+// reports equals the energy of its positions with rotations fitted from
+// scratch (a solve of 0 iterations from those positions).
+TEST(Arap, WarmStartedRotationsAreTheBestRotations) {
+  const BentPatch b = bent_bump_patch(49, 0.5);
+  ArapOptions o;
+  o.max_iterations = 25;
+  o.tolerance = 0.0;
+  ArapDeformer arap;
+  arap.precompute(b.mesh.V, b.mesh.F, b.constrained, o);
+  const ArapResult r = arap.solve(b.targets);
+  ASSERT_EQ(r.iterations, 25);
+  o.max_iterations = 0;
+  arap.set_options(o);
+  const ArapResult cold = arap.solve(b.targets, r.positions);
+  EXPECT_NEAR(r.energy.back(), cold.energy.front(), 1e-12 * r.energy.front());
+  EXPECT_GT(r.energy.front(), 10.0 * r.energy.back());  // the iterations did move
 }
 
 TEST(Arap, OneAndTwoThreadsAreBitIdentical) {
@@ -464,5 +528,5 @@ TEST(Arap, InvalidInputThrowsClearErrors) {
   EXPECT_FALSE(a.ready());
 }
 
-}  // namespace
+}  // namespace arap_tests
 }  // namespace blend::solvers
