@@ -16,6 +16,9 @@
 //     build/bench/parameterize_bench --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
+#include <string>
+
 #include "bench/bench_support.h"
 #include "libblend/core/mesh.h"
 #include "solvers/deform/arap_param.h"
@@ -149,6 +152,56 @@ void BM_ToTolerance(benchmark::State& state) {
   state.counters["refused"] = r.anderson_rejected;
 }
 
+// BM_Converge/<levels>/<method>: from the Tutte start to the default
+// relative tolerance (1e-6) or 1000 iterations, 1 thread. method 0: ARAP with
+// the flip-free line search; 1: ARAP + barrier (ParamEnergy::arap_barrier,
+// default weight and threshold); 2: symmetric Dirichlet (SLIM); 3: plain Liu
+// et al. (no line search, triangles may flip; libigl's iteration). Counters:
+// the ARAP energy of the result, flipped triangles, iterations, seconds per
+// iteration and in all (solve only; precompute and init not included), the
+// smallest step and the number of shortened steps.
+void BM_Converge(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  ArapParamOptions o{.threads = 1, .record_history = false};
+  switch (state.range(1)) {
+    case 1: o.energy = blend::solvers::ParamEnergy::arap_barrier; break;
+    case 2: o.energy = blend::solvers::ParamEnergy::symmetric_dirichlet; break;
+    case 3: o.line_search = false; break;
+    default: break;
+  }
+  if (const char* e = std::getenv("BLEND_BENCH_MAX_ITERATIONS")) o.max_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BLEND_BENCH_ANDERSON")) o.anderson = std::atoi(e);
+  if (const char* e = std::getenv("BLEND_BENCH_INIT")) {
+    const std::string s = e;
+    o.init = s == "lscm"       ? blend::solvers::ArapInit::lscm
+             : s == "harmonic" ? blend::solvers::ArapInit::harmonic
+                               : blend::solvers::ArapInit::tutte;
+  }
+  if (const char* e = std::getenv("BLEND_BENCH_BARRIER_WEIGHT")) o.barrier_weight = std::atof(e);
+  if (const char* e = std::getenv("BLEND_BENCH_BARRIER_AREA")) o.barrier_area = std::atof(e);
+  ArapParameterizer p;
+  p.precompute(in.V, in.F, o);
+  const MatX2 start = p.initialize();
+  blend::solvers::ArapParamReport r;
+  for (auto _ : state) {
+    state.PauseTiming();
+    MatX2 uv = start;
+    state.ResumeTiming();
+    r = p.solve(uv);
+  }
+  state.counters["vertices"] = static_cast<double>(in.V.rows());
+  state.counters["arap_energy"] = r.arap_energy;
+  state.counters["objective"] = r.energy;
+  state.counters["flipped"] = r.flipped;
+  state.counters["iterations"] = r.iterations;
+  state.counters["converged"] = r.converged ? 1 : 0;
+  state.counters["s_per_it"] = r.seconds_per_iteration();
+  state.counters["s_total"] = r.solve_seconds;
+  state.counters["min_step"] = r.min_step;
+  state.counters["limited"] = r.limited_steps;
+  state.counters["init"] = static_cast<double>(r.init_used);
+}
+
 void args(benchmark::internal::Benchmark* b) {
   for (int64_t levels : blend::bench::levels())
     for (int threads : {1, 2}) b->Args({levels, threads});
@@ -161,6 +214,10 @@ BENCHMARK(BM_PrecomputeAndInit)->Apply(args);
 BENCHMARK(BM_Iteration)->Apply(args);
 BENCHMARK(BM_ToTolerance)
     ->ArgsProduct({{0, 1, 2}, {0, 5}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+BENCHMARK(BM_Converge)
+    ->ArgsProduct({blend::bench::levels(), {0, 1, 2, 3}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

@@ -161,6 +161,7 @@ std::string to_string(ParamEnergy energy) {
   switch (energy) {
     case ParamEnergy::arap: return "arap";
     case ParamEnergy::symmetric_dirichlet: return "symmetric_dirichlet";
+    case ParamEnergy::arap_barrier: return "arap_barrier";
   }
   return "unknown";
 }
@@ -217,6 +218,10 @@ void check_options(const ArapParamOptions& options) {
     fail("step_fraction must be in (0, 1)");
   if (options.threads < 0) fail("threads must be >= 0 (0: hardware concurrency)");
   if (options.anderson < 0 || options.anderson > 50) fail("anderson must be in [0, 50]");
+  if (!(options.barrier_weight > 0.0) || !std::isfinite(options.barrier_weight))
+    fail("barrier_weight must be finite and > 0");
+  if (!(options.barrier_area > 0.0 && options.barrier_area < 1.0))
+    fail("barrier_area must be in (0, 1)");
   if (!has_linear_solver(options.backend))
     make_linear_solver(options.backend);  // throws, listing the known names
 }
@@ -321,6 +326,10 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
   im->u_prev.resize(n, 2);
   im->u_glob.resize(n, 2);
   im->solver = std::move(solver);
+  if (options.energy == ParamEnergy::arap_barrier) {
+    im->barrier = true;
+    im->bmat.assign(static_cast<std::size_t>(4 * m), 0.0);
+  }
   if (options.energy == ParamEnergy::symmetric_dirichlet) {
     im->sd = true;
     im->build_sd_pattern();
@@ -389,10 +398,15 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   if (im.opt.anderson > 0 && !im.sd && im.opt.line_search && im.n > 0)
     anderson = std::make_unique<AndersonAccelerator>(2 * im.n, im.opt.anderson,
                                                      std::max(1, im.threads));
+  // ARAP + barrier: directional derivative of the objective along the
+  // current direction u_glob − u_prev (Armijo's condition).
+  double slope = 0.0;
+  constexpr double kArmijo = 1e-4;
   // The plain step: along u_glob − u_prev, the flip-free fraction of the
   // largest injective step, halved until no triangle flips (and, for SD,
-  // the energy does not rise). Sets tau (0: stalled, uv back at u_prev);
-  // returns the energy at the new uv.
+  // the energy does not rise; for ARAP + barrier, Armijo's condition
+  // holds). Sets tau (0: stalled, uv back at u_prev); returns the energy at
+  // the new uv.
   auto line_search_step = [&](double& tau) {
     Timer ts;
     const double tmax = im.opt.line_search ? im.max_step() : 2.0 / im.opt.step_fraction;
@@ -407,7 +421,10 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
       rep.local_seconds += tl.seconds();
       // SD: also require that the energy does not increase (the ARAP step
       // cannot increase it, see the header).
-      if ((bad == 0 && (!im.sd || E_new <= E)) || !im.opt.line_search) return E_new;
+      const bool decreases = im.sd         ? E_new <= E
+                             : im.barrier ? E_new <= E + kArmijo * tau * slope
+                                          : true;
+      if ((bad == 0 && decreases) || !im.opt.line_search) return E_new;
       if (halvings >= 60) {  // give up: stay where we were
         tau = 0.0;
         uv = im.u_prev;
@@ -421,6 +438,8 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
     Timer tg;
     if (im.sd) {
       im.global_step_sd(uv, rep.last_solve);
+    } else if (im.barrier) {
+      slope = im.global_step_barrier(uv, rep.last_solve);
     } else {
       im.global_step(uv, rep.last_solve);
     }
@@ -471,7 +490,7 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
     } else if (E_prev - E <= im.opt.relative_tolerance * E_prev) {
       // Small progress only means convergence when the full step was taken;
       // under a limiting line search it means the flip barrier blocks.
-      if (tau == 1.0 || im.sd) {
+      if (tau == 1.0 || im.sd || im.barrier) {
         rep.converged = true;
         rep.stop = ArapStop::relative_change;
       } else if (++blocked_in_a_row >= kBlockedIterations) {
@@ -486,6 +505,7 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
     rep.stop = ArapStop::max_iterations;
   }
   rep.energy = E;
+  rep.arap_energy = im.sd || im.barrier ? im.arap_energy(uv) : E;
   rep.flipped = im.count_flipped(uv);
   rep.solve_seconds = t_start.seconds();
   return rep;

@@ -123,6 +123,24 @@ enum class ParamEnergy {
   /// iteration. Line search: flip bound, then halving until the energy
   /// does not increase. Reported energy: SD/Σ A_t − 4 (0 ⇔ isometry).
   symmetric_dirichlet,
+  /// ARAP plus a barrier on each triangle's area ratio det J_t that is zero
+  /// above `barrier_area` and infinite at 0 (IPC's clamped log barrier,
+  /// Li et al. 2020): ψ(x) = −(x − δ)² ln(x/δ) for 0 < x < δ,
+  ///
+  ///   f(u) = [Σ_t A_t ‖J_t − R_t‖²_F + μ Σ_t A_t ψ(det J_t)] / Σ_t A_t.
+  ///
+  /// Descent direction: the ARAP global step with the barrier's gradient
+  /// added to its right-hand side, d = K⁻¹(b − ½μ∇Φ) − u, i.e. the gradient
+  /// preconditioned by the FIXED, prefactored ARAP matrix (the accelerated
+  /// quadratic proxy of Kovalsky et al. 2016 with the ARAP proxy); where no
+  /// triangle is below δ it is exactly the ARAP step. Line search: the flip
+  /// bound, then halving until Armijo's condition on f holds. One
+  /// back-substitution per iteration, as for `arap`; unlike `arap` the
+  /// steps are not throttled to zero by triangles that ARAP would flip,
+  /// because the barrier's gradient turns the direction away from
+  /// collapsing them. Reported energy and history: f; the ARAP part alone
+  /// is ArapParamReport::arap_energy.
+  arap_barrier,
 };
 std::string to_string(ParamEnergy energy);
 
@@ -163,6 +181,13 @@ struct ArapParamOptions {
   /// refusals in a row (typically: the flip barrier limits the steps) the
   /// rest of the solve runs plain.
   int anderson = 0;
+  /// arap_barrier: the barrier weight μ (> 0). Smaller weights let the
+  /// triangles that ARAP would flip get closer to collapse, which throttles
+  /// the flip-bounded steps (docs/parameterization.md compares weights).
+  double barrier_weight = 1.0;
+  /// arap_barrier: the area ratio det J below which the barrier acts, in
+  /// (0, 1).
+  double barrier_area = 0.1;
 };
 
 /// Throws SolverError ("ARAP parameterization: ...") for invalid options,
@@ -195,6 +220,9 @@ struct ArapParamReport {
   ArapStop stop = ArapStop::max_iterations;
   double initial_energy = 0.0;  ///< normalised E of the initial map
   double energy = 0.0;          ///< normalised E at the end
+  /// Normalised ARAP energy Σ A ‖J − R‖² / Σ A of the result, whatever the
+  /// energy minimised (equal to `energy` for ParamEnergy::arap).
+  double arap_energy = 0.0;
   /// (E_prev − E)/E_prev of the last iteration (0 without iterations).
   double relative_change = 0.0;
   /// E after iteration k (k = 0: initial map), when record_history.

@@ -63,6 +63,22 @@ struct ArapParameterizer::Impl {
   Eigen::MatrixXd rhs;  // (n−1)×2
   MatX2 u_prev, u_glob;
 
+  // ARAP + barrier state: per triangle the matrix M_t = R_t − ½μψ'(det J_t)
+  // cof(J_t) of the right-hand side (4 per triangle: M00, M01, M10, M11).
+  bool barrier = false;
+  std::vector<double> bmat;
+
+  /// ARAP + barrier local step: rotations, M_t, the normalised objective f
+  /// (+inf when a triangle is not positive); the ARAP part in *arap.
+  double local_step_barrier(const MatX2& uv, int& newly_bad, double* arap = nullptr);
+  /// ARAP + barrier global step: u_glob = K⁻¹ Σ_t A_t M_t ∇φ_t (vertex 0
+  /// fixed at uv(0)), the preconditioned descent direction being
+  /// u_glob − uv. Returns the directional derivative of the normalised f
+  /// along it, −2 dᵀKd / Σ A.
+  double global_step_barrier(const MatX2& uv, SolveReport& rep);
+  /// Normalised ARAP energy of uv (optimal rotations), any mode.
+  double arap_energy(const MatX2& uv) const;
+
   // Symmetric Dirichlet (SLIM) state.
   bool sd = false;
   SpMat H;                    // 2(n−1) × 2(n−1), fixed pattern
@@ -99,7 +115,7 @@ struct ArapParameterizer::Impl {
 
   /// The local step of the chosen energy (ARAP or symmetric Dirichlet).
   double local(const MatX2& uv, int& bad) {
-    return sd ? local_step_sd(uv, bad) : local_step(uv, bad);
+    return sd ? local_step_sd(uv, bad) : barrier ? local_step_barrier(uv, bad) : local_step(uv, bad);
   }
 
   /// SLIM local step: per triangle SVD, proxy weights S, M = S R, energy
