@@ -68,8 +68,8 @@ void TransferFlags::add_fit_flags(CLI::App* cmd) {
                "share of thin-plate vertices that may stay outside the largest region and snap "
                "onto its rim (0: fail with 'cannot fit' instead)");
   bind<std::string>(cmd, "--energy", "fit.parameterize.arap.energy",
-                    "parameterization energy: arap or symmetric-dirichlet")
-      ->check(CLI::IsMember({"arap", "symmetric-dirichlet"}));
+                    "parameterization energy: arap, symmetric-dirichlet or arap-barrier")
+      ->check(CLI::IsMember({"arap", "symmetric-dirichlet", "arap-barrier"}));
   bind<std::string>(cmd, "--align", "fit.align_method",
                     "alignment: procrustes (rigid, closed form) or ceres (--model)")
       ->check(CLI::IsMember({"procrustes", "ceres"}));

@@ -18,7 +18,8 @@ BLEND_DEFINE_ENUM(MassKind, {MassKind::Barycentric, "barycentric"}, {MassKind::V
 BLEND_DEFINE_ENUM(ArapInit, {ArapInit::tutte, "tutte"}, {ArapInit::harmonic, "harmonic"},
                   {ArapInit::lscm, "lscm"}, {ArapInit::plane, "plane"})
 BLEND_DEFINE_ENUM(ParamEnergy, {ParamEnergy::arap, "arap"},
-                  {ParamEnergy::symmetric_dirichlet, "symmetric-dirichlet"})
+                  {ParamEnergy::symmetric_dirichlet, "symmetric-dirichlet"},
+                  {ParamEnergy::arap_barrier, "arap-barrier"})
 BLEND_DEFINE_ENUM(ArapStop, {ArapStop::relative_change, "relative_change"},
                   {ArapStop::energy_tolerance, "energy_tolerance"},
                   {ArapStop::max_iterations, "max_iterations"}, {ArapStop::stalled, "stalled"},
@@ -29,7 +30,7 @@ BLEND_DEFINE_ENUM(AlignLoss, {AlignLoss::squared, "squared"}, {AlignLoss::huber,
                   {AlignLoss::cauchy, "cauchy"})
 
 BLEND_DEFINE_OPTIONS(LinearSolverOptions, tolerance, max_iterations, refinement_threshold,
-                     max_refinement_steps)
+                     max_refinement_steps, many_solves)
 BLEND_DEFINE_OPTIONS(CotanOptions, max_cot, degenerate_area_ratio)
 BLEND_DEFINE_OPTIONS(ArapOptions, energy, tolerance, max_iterations, anderson, num_threads,
                      backend, linear_solver, cotan)
@@ -37,7 +38,7 @@ BLEND_DEFINE_OPTIONS(BiharmonicOptions, mass, backend, linear_solver, cotan, ref
                      max_refinement_steps)
 BLEND_DEFINE_OPTIONS(ArapParamOptions, init, energy, max_iterations, relative_tolerance,
                      energy_tolerance, step_fraction, threads, backend, solver_options,
-                     line_search, record_history, anderson)
+                     line_search, record_history, anderson, barrier_weight, barrier_area)
 
 // AlignOptions by hand: its warp box is an Eigen box, written as
 // {"min": [u, v], "max": [u, v]}, or null when empty (the sources' box).

@@ -547,7 +547,9 @@ void ArapDeformer::Impl::factor_constrained(const std::vector<int>& c) {
   std::unique_ptr<LinearSolver> s = std::move(solver);
   if (!s) {
     try {
-      s = make_linear_solver(options.backend, options.linear_solver);
+      LinearSolverOptions lo = options.linear_solver;
+      lo.many_solves = true;  // one factor, a 3-column solve per iteration
+      s = make_linear_solver(options.backend, lo);
     } catch (const SolverError& e) {
       fail(e.what());
     }

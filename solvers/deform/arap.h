@@ -21,7 +21,15 @@
 // Local step: R_i = argmax tr(R_iᵀ C_i), C_i = Σ c (p'_j − p'_k) e_jkᵀ, the
 // rotation of C_i's SVD U Σ Vᵀ with the sign of the singular vectors of the
 // smallest singular value flipped when det(U Vᵀ) < 0 (no reflections); done
-// per vertex, independently, in parallel. Global step: the Euler–Lagrange
+// per vertex, independently, in parallel. The first local step of a solve
+// computes it from the eigen-decomposition of C_iᵀC_i (closest_rotation);
+// later ones by Newton's method on SO(3) from the cell's previous rotation
+// (quadratic convergence to the same maximiser, with the eigen-decomposition
+// as fallback). Each cell gathers its vertices' positions once and forms
+// C_i = Σ_v (p'_v − p'_i) a_ivᵀ from precomputed stencil vectors a_iv.
+// Internally the vertices are renumbered breadth-first so that a cell's
+// vertices lie close in memory whatever the input's numbering; inputs and
+// results use the caller's numbering. Global step: the Euler–Lagrange
 // system K p' = b(R) with K = −L (cotangent Laplacian, positive
 // semi-definite) restricted to the free vertices; K_ff is factored once per
 // constrained set and x, y, z are solved in one 3-column call. Each step

@@ -309,7 +309,9 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
   for (SpMat::InnerIterator it(im->K, 0); it; ++it) {
     if (it.row() > 0) im->pin_col.emplace_back(static_cast<int>(it.row()), it.value());
   }
-  auto solver = make_linear_solver(options.backend, options.solver_options);
+  LinearSolverOptions lo = options.solver_options;
+  lo.many_solves = true;  // one factor, a 2-column solve per iteration
+  auto solver = make_linear_solver(options.backend, lo);
   try {
     solver->compute(Kff);
   } catch (const SolverError& e) {

@@ -107,6 +107,9 @@ cholmod_sparse view_lower(const SpMat& L) {
 struct CholmodSolver::Impl {
   cholmod_common common{};
   cholmod_factor* factor = nullptr;
+  /// The factor was turned simplicial (LinearSolverOptions::many_solves):
+  /// its symbolic analysis is gone, a new factorization analyses again.
+  bool simplicial = false;
 
   Impl() {
     install_allocator_hooks();
@@ -134,6 +137,7 @@ struct CholmodSolver::Impl {
   void free_factor() {
     if (factor != nullptr) cholmod_free_factor(&factor, &common);
     factor = nullptr;
+    simplicial = false;
   }
 };
 
@@ -153,6 +157,7 @@ void CholmodSolver::analyze_lower(const SpMat& lower) {
 }
 
 void CholmodSolver::factor_lower(const SpMat& lower) {
+  if (impl_->simplicial) analyze_lower(lower);
   cholmod_sparse A = view_lower(lower);
   const int ok = cholmod_factorize(&A, impl_->factor, &impl_->common);
   const int status = impl_->common.status;
@@ -164,6 +169,15 @@ void CholmodSolver::factor_lower(const SpMat& lower) {
   }
   if (!ok || status < CHOLMOD_OK) {
     fail("numeric factorization failed (" + status_note(status) + ")");
+  }
+  if (options().many_solves && impl_->factor->is_super) {
+    // LL' kept (to_ll = 1), simplicial, packed, monotonic.
+    if (!cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, impl_->factor, &impl_->common)) {
+      const int s = impl_->common.status;
+      impl_->free_factor();
+      fail("conversion to a simplicial factor failed (" + status_note(s) + ")");
+    }
+    impl_->simplicial = true;
   }
 }
 

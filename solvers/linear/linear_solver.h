@@ -67,6 +67,13 @@ struct LinearSolverOptions {
   double refinement_threshold = 1e-6;
   /// Direct backends: at most this many refinement steps (0 disables).
   int max_refinement_steps = 2;
+  /// The factor serves many solves of a few columns (the global step of a
+  /// local-global iteration). CHOLMOD then turns its supernodal factor into
+  /// a simplicial one after each factorization: the same numbers, but
+  /// triangular solves of 1–4 columns without a BLAS call per supernode,
+  /// which cost more than the arithmetic at so few columns. A later
+  /// factorization analyses the pattern again. Other backends ignore it.
+  bool many_solves = false;
 };
 
 /// What the last solve did. Direct backends report iterations = 1 and the

@@ -398,6 +398,29 @@ class DiagonalKeepsMatrix final : public SpdSolverBase {
   Eigen::VectorXd d_;
 };
 
+TEST(CholmodSolver, ManySolvesGivesTheSameSolutionsAndRefactors) {
+  const SpMat A1 = grid_laplacian(40, 30, 1.0, 0.5);
+  const SpMat A2 = grid_laplacian(40, 30, 2.5, 0.2);  // same pattern, new values
+  LinearSolverOptions many;
+  many.many_solves = true;
+  auto plain = make_linear_solver("cholmod");
+  auto fast = make_linear_solver("cholmod", many);
+  plain->compute(A1);
+  fast->compute(A1);
+  for (int k = 1; k <= 5; ++k) {
+    const Eigen::MatrixXd B = A1 * smooth_block(A1.rows(), k, 0.3 * k);
+    EXPECT_LT(rel_error(fast->solve(B), plain->solve(B)), 1e-12) << k << " columns";
+  }
+  // A new factorization of the simplicial factor: analysed again, right answer.
+  const Eigen::MatrixXd X = smooth_block(A2.rows(), 3);
+  fast->factor(A2);
+  EXPECT_LT(rel_error(fast->solve(A2 * X), X), 1e-10);
+  fast->factor(A1);
+  EXPECT_LT(rel_error(fast->solve(A1 * X), X), 1e-10);
+  SpMat N = -A1;
+  EXPECT_THROW(fast->factor(N), SolverError);
+}
+
 TEST(SpdSolverBase, BackendThatKeepsItsMatrixGivesTheResidual) {
   SpMat D(20, 20);
   std::vector<Trip> t;
