@@ -123,19 +123,7 @@ double ArapParameterizer::Impl::global_step_barrier(const MatX2& uv, SolveReport
       rhs(v - 1, 1) = by;
     }
   });
-  const double px = uv(0, 0), py = uv(0, 1);
-  for (const auto& [v, kv] : pin_col) {
-    rhs(v - 1, 0) -= kv * px;
-    rhs(v - 1, 1) -= kv * py;
-  }
-  const Eigen::MatrixXd X = solver->solve(rhs);
-  rep = solver->last_report();
-  u_glob(0, 0) = px;
-  u_glob(0, 1) = py;
-  for (Eigen::Index v = 1; v < n; ++v) {
-    u_glob(v, 0) = X(v - 1, 0);
-    u_glob(v, 1) = X(v - 1, 1);
-  }
+  solve_pinned(uv, rep);
   // dᵀ K d over fixed vertex blocks (d_0 = 0), reduced in block order.
   std::vector<double> part(static_cast<std::size_t>(nb), 0.0);
   parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {

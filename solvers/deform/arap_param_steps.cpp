@@ -220,6 +220,22 @@ double ArapParameterizer::Impl::local_step(const MatX2& uv, int& newly_bad) {
   return e / total_area;
 }
 
+void ArapParameterizer::Impl::solve_pinned(const MatX2& uv, SolveReport& rep) {
+  const double px = uv(0, 0), py = uv(0, 1);
+  for (const auto& [v, kv] : pin_col) {
+    rhs(v - 1, 0) -= kv * px;
+    rhs(v - 1, 1) -= kv * py;
+  }
+  const Eigen::MatrixXd X = solver->solve(rhs);
+  rep = solver->last_report();
+  u_glob(0, 0) = px;
+  u_glob(0, 1) = py;
+  for (Eigen::Index v = 1; v < n; ++v) {
+    u_glob(v, 0) = X(v - 1, 0);
+    u_glob(v, 1) = X(v - 1, 1);
+  }
+}
+
 void ArapParameterizer::Impl::global_step(const MatX2& uv, SolveReport& rep) {
   const int nb = vtx_blocks();
   parallel_blocks(threads, static_cast<std::size_t>(nb), [&](std::size_t bs) {
@@ -239,19 +255,7 @@ void ArapParameterizer::Impl::global_step(const MatX2& uv, SolveReport& rep) {
       rhs(v - 1, 1) = by;
     }
   });
-  const double px = uv(0, 0), py = uv(0, 1);
-  for (const auto& [v, kv] : pin_col) {
-    rhs(v - 1, 0) -= kv * px;
-    rhs(v - 1, 1) -= kv * py;
-  }
-  const Eigen::MatrixXd X = solver->solve(rhs);
-  rep = solver->last_report();
-  u_glob(0, 0) = px;
-  u_glob(0, 1) = py;
-  for (Eigen::Index v = 1; v < n; ++v) {
-    u_glob(v, 0) = X(v - 1, 0);
-    u_glob(v, 1) = X(v - 1, 1);
-  }
+  solve_pinned(uv, rep);
 }
 
 double ArapParameterizer::Impl::max_step() {

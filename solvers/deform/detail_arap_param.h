@@ -137,6 +137,10 @@ struct ArapParameterizer::Impl {
   /// Global step: u_glob = argmin with the current rotations (vertex 0 fixed
   /// at uv(0)).
   void global_step(const MatX2& uv, SolveReport& rep);
+  /// The end of both global steps: moves vertex 0's column of K (at its
+  /// position in uv) to the right-hand side `rhs` (rows 1..n−1), solves with
+  /// the factor and writes u_glob (vertex 0 kept).
+  void solve_pinned(const MatX2& uv, SolveReport& rep);
 
   /// Largest τ in (0, +inf] keeping the positive triangles positive along
   /// u_prev + τ (u_glob − u_prev).

@@ -5,6 +5,7 @@
 // lowering the ARAP energy below the blocked result, monotonically, with
 // the same bits for any thread count.
 #include "solvers/deform/arap_param.h"
+#include "tests/solvers/param_support.h"
 
 #include <gtest/gtest.h>
 
@@ -27,23 +28,10 @@ using blend::solvers::MatX3int;
 using blend::solvers::ParamEnergy;
 using blend::solvers::SolverError;
 
-struct VF {
-  MatX3d V;
-  MatX3int F;
-};
+using blend::test::bumpy_sphere_patch;
+using blend::test::from_mesh;
+using blend::test::VF;
 
-VF from_mesh(const blend::Mesh& m) { return {MatX3d(blend::points(m)), blend::faces(m)}; }
-
-VF bumpy_sphere_patch(int resolution) {
-  blend::synth::BumpOptions o;
-  o.patch.resolution = resolution;
-  o.patch.support = blend::synth::SupportKind::sphere;
-  o.patch.support_radius = 1.0;
-  o.count = 3;
-  o.amplitude = 0.08;
-  o.sigma = 0.06;
-  return from_mesh(blend::synth::bump_patch(o).mesh);
-}
 
 /// Tall bumps on a coarse grid: the ARAP global step wants to flip
 /// triangles, the flip-free ARAP iteration stops `blocked`.

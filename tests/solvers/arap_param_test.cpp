@@ -3,6 +3,7 @@
 // monotone energy, thread-count independence, error cases.
 #include "solvers/common/timer.h"
 #include "solvers/deform/arap_param.h"
+#include "tests/solvers/param_support.h"
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -26,12 +27,9 @@ using blend::solvers::MatX3d;
 using blend::solvers::MatX3int;
 using blend::solvers::SolverError;
 
-struct VF {
-  MatX3d V;
-  MatX3int F;
-};
-
-VF from_mesh(const blend::Mesh& m) { return {MatX3d(blend::points(m)), blend::faces(m)}; }
+using blend::test::bumpy_sphere_patch;
+using blend::test::from_mesh;
+using blend::test::VF;
 
 /// Smooth support of a synthetic patch (no features): developable for the
 /// flat and cylinder supports.
@@ -48,17 +46,6 @@ VF support(blend::synth::SupportKind kind, int resolution, double radius = 1.0,
   return {p.support, blend::faces(p.mesh)};
 }
 
-VF bumpy_sphere_patch(int resolution) {
-  blend::synth::BumpOptions o;
-  o.patch.resolution = resolution;
-  o.patch.support = blend::synth::SupportKind::sphere;
-  o.patch.support_radius = 1.0;
-  o.count = 3;
-  o.amplitude = 0.08;
-  o.sigma = 0.06;
-  const auto p = blend::synth::bump_patch(o);
-  return from_mesh(p.mesh);
-}
 
 /// Tall bumps on a coarse grid: the unconstrained global step flips
 /// triangles, so the line search must shorten steps (7 of 31 iterations).
