@@ -130,11 +130,9 @@ void BM_Iteration(benchmark::State& state) {
   state.counters["line_s_per_it"] = line / iters;
 }
 
-void BM_ToTolerance(benchmark::State& state) {
-  const Input& in = input(static_cast<int>(state.range(0)));
-  ArapParameterizer p;
-  p.precompute(in.V, in.F,
-               {.threads = 2, .record_history = false, .anderson = static_cast<int>(state.range(1))});
+// Times solve() from p's initial map, which is computed once, untimed;
+// returns the last report.
+blend::solvers::ArapParamReport solves_from_the_start(benchmark::State& state, ArapParameterizer& p) {
   const MatX2 start = p.initialize();
   blend::solvers::ArapParamReport r;
   for (auto _ : state) {
@@ -143,6 +141,15 @@ void BM_ToTolerance(benchmark::State& state) {
     state.ResumeTiming();
     r = p.solve(uv);
   }
+  return r;
+}
+
+void BM_ToTolerance(benchmark::State& state) {
+  const Input& in = input(static_cast<int>(state.range(0)));
+  ArapParameterizer p;
+  p.precompute(in.V, in.F,
+               {.threads = 2, .record_history = false, .anderson = static_cast<int>(state.range(1))});
+  const blend::solvers::ArapParamReport r = solves_from_the_start(state, p);
   state.counters["vertices"] = static_cast<double>(in.V.rows());
   state.counters["iterations"] = r.iterations;
   state.counters["converged"] = r.converged ? 1 : 0;
@@ -181,14 +188,7 @@ void BM_Converge(benchmark::State& state) {
   if (const char* e = std::getenv("BLEND_BENCH_BARRIER_AREA")) o.barrier_area = std::atof(e);
   ArapParameterizer p;
   p.precompute(in.V, in.F, o);
-  const MatX2 start = p.initialize();
-  blend::solvers::ArapParamReport r;
-  for (auto _ : state) {
-    state.PauseTiming();
-    MatX2 uv = start;
-    state.ResumeTiming();
-    r = p.solve(uv);
-  }
+  const blend::solvers::ArapParamReport r = solves_from_the_start(state, p);
   state.counters["vertices"] = static_cast<double>(in.V.rows());
   state.counters["arap_energy"] = r.arap_energy;
   state.counters["objective"] = r.energy;
