@@ -16,6 +16,9 @@
 //     build/bench/parameterize_bench --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
+#include <string>
+
 #include <cstdlib>
 #include <string>
 
@@ -188,6 +191,16 @@ void BM_Converge(benchmark::State& state) {
   if (const char* e = std::getenv("BLEND_BENCH_BARRIER_AREA")) o.barrier_area = std::atof(e);
   ArapParameterizer p;
   p.precompute(in.V, in.F, o);
+  if (const char* dir = std::getenv("BLEND_BENCH_DUMP"); dir && *dir) {
+    // The start, for a peer library timed on the same map (with the mesh of
+    // bench_support.h's dump_twist).
+    const MatX2 start = p.initialize();
+    const std::string path = std::string(dir) + "/uv0-" + std::to_string(state.range(0)) + ".txt";
+    if (std::FILE* f = std::fopen(path.c_str(), "w")) {
+      for (Eigen::Index v = 0; v < start.rows(); ++v) std::fprintf(f, "%.17g %.17g\n", start(v, 0), start(v, 1));
+      std::fclose(f);
+    }
+  }
   const blend::solvers::ArapParamReport r = solves_from_the_start(state, p);
   state.counters["vertices"] = static_cast<double>(in.V.rows());
   state.counters["arap_energy"] = r.arap_energy;
