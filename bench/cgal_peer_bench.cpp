@@ -534,6 +534,8 @@ void BM_OursArapParam(benchmark::State& state) {
 // ---- (c) time to answer ----------------------------------------------------------
 
 constexpr int kReferenceIterations = 500;
+/// The solvers timed to the answer, by `who`: CGAL, ours plain, ours with Anderson (m = 5).
+const char* const kAnswerWho[] = {"cgal", "ours", "ours-anderson5"};
 constexpr double kAnswerTolerance = 1e-6;
 
 struct Answer {
@@ -634,8 +636,7 @@ void BM_TimeToAnswer(benchmark::State& state, int who, int kind, int size) {
       }
     }
   }
-  static const char* names[] = {"cgal", "ours", "ours-anderson5"};
-  report_answer(state, std::string(names[who]) + "/" + deform_name(kind, size), a);
+  report_answer(state, std::string(kAnswerWho[who]) + "/" + deform_name(kind, size), a);
   state.counters["vertices"] = static_cast<double>(p->V.rows());
 }
 
@@ -714,8 +715,7 @@ void BM_ParamTimeToAnswer(benchmark::State& state, int who, int resolution) {
       a.energy_ratio = h[static_cast<std::size_t>(a.iterations)] / reference_energy;
     }
   }
-  static const char* names[] = {"cgal", "ours", "ours-anderson5"};
-  report_answer(state, std::string(names[who]) + "/param/" + std::to_string(resolution), a);
+  report_answer(state, std::string(kAnswerWho[who]) + "/param/" + std::to_string(resolution), a);
   state.counters["vertices"] = static_cast<double>(p.V.rows());
 }
 
@@ -795,16 +795,15 @@ int main(int argc, char** argv) {
     for (int64_t s : kind == 0 ? bb::sizes({100}, {317}) : bb::sizes({0}, {2})) {
       for (int who = 0; who < 3; ++who)
         reg(benchmark::RegisterBenchmark(
-                ("BM_TimeToAnswer/" + std::string(who == 0 ? "cgal" : who == 1 ? "ours" : "ours-anderson5") +
-                 "/" + deform_name(kind, static_cast<int>(s))).c_str(),
+                ("BM_TimeToAnswer/" + std::string(kAnswerWho[who]) + "/" + deform_name(kind, static_cast<int>(s)))
+                    .c_str(),
                 BM_TimeToAnswer, who, kind, static_cast<int>(s)),
             1);
       answer_names.push_back(deform_name(kind, static_cast<int>(s)));
     }
   for (int who = 0; who < 3; ++who)
     reg(benchmark::RegisterBenchmark(
-            ("BM_ParamTimeToAnswer/" + std::string(who == 0 ? "cgal" : who == 1 ? "ours" : "ours-anderson5") +
-             "/param/117").c_str(),
+            ("BM_ParamTimeToAnswer/" + std::string(kAnswerWho[who]) + "/param/117").c_str(),
             BM_ParamTimeToAnswer, who, 117),
         1);
   answer_names.push_back("param/117");

@@ -222,4 +222,40 @@ Eigen::VectorXi vertex_components(Eigen::Index num_vertices, const Eigen::Ref<co
   return label;
 }
 
+std::vector<int> breadth_first_order(Eigen::Index n, const Eigen::Ref<const RowMatX3i>& F) {
+  std::vector<int> begin(static_cast<std::size_t>(n) + 1, 0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int q = 0; q < 3; ++q) begin[F(f, q) + 1] += 2;
+  for (Eigen::Index i = 0; i < n; ++i) begin[i + 1] += begin[i];
+  std::vector<int> adj(static_cast<std::size_t>(begin[n]));
+  std::vector<int> fill(begin.begin(), begin.end() - 1);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int q = 0; q < 3; ++q) {
+      const int a = F(f, q);
+      adj[fill[a]++] = F(f, (q + 1) % 3);
+      adj[fill[a]++] = F(f, (q + 2) % 3);
+    }
+  std::vector<int> order;
+  order.reserve(static_cast<std::size_t>(n));
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index s = 0; s < n; ++s) {
+    if (seen[s]) continue;
+    seen[s] = 1;
+    std::size_t head = order.size();
+    order.push_back(static_cast<int>(s));
+    for (; head < order.size(); ++head) {
+      const int v = order[head];
+      for (int p = begin[v]; p < begin[v + 1]; ++p) {
+        const int w = adj[p];
+        if (!seen[w]) {
+          seen[w] = 1;
+          order.push_back(w);
+        }
+      }
+    }
+  }
+  return order;
+}
+
+
 }  // namespace blend::solvers

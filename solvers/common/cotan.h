@@ -20,6 +20,7 @@
 // repeated vertex.
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <vector>
 
 #include "solvers/linear/solver_error.h"
 
@@ -86,5 +87,13 @@ void validate_triangles(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<co
 /// the number of components. Throws SolverError on invalid F.
 Eigen::VectorXi vertex_components(Eigen::Index num_vertices, const Eigen::Ref<const RowMatX3i>& F,
                                   int& count);
+
+/// A breadth-first order of the vertex graph induced by F, one component
+/// after the other (each from its smallest vertex; a vertex in no face is
+/// its own): order[new] = old, a permutation of [0, num_vertices).
+/// Neighbours end up close in the order, so per-vertex passes over one-rings
+/// stay in cache whatever the input's numbering. F's indices must be in
+/// range (validated by the callers, e.g. cotan_half_weights).
+std::vector<int> breadth_first_order(Eigen::Index num_vertices, const Eigen::Ref<const RowMatX3i>& F);
 
 }  // namespace blend::solvers

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <future>
@@ -25,7 +24,7 @@ namespace {
 /// One edge (j, k) of a cell, j and k indexing the cell's vertex list, with
 /// its weight c and rest vector e = p_j − p_k.
 struct CellEdge {
-  std::uint16_t j, k;
+  int j, k;
   double c;
   double e[3];
 };
@@ -239,45 +238,6 @@ inline bool closest_rotation_newton(const double C[9], double Q[9]) {
   return false;
 }
 
-/// A breadth-first vertex order over F's edges, one component after the
-/// other (a vertex in no face is its own component): order[new] = old.
-/// Neighbours end up close in memory, so that the cells' gathers and the
-/// right-hand side's stencil stay in cache whatever the input's numbering.
-std::vector<int> breadth_first_order(Eigen::Index n, const Eigen::Ref<const RowMatX3i>& F) {
-  std::vector<int> begin(static_cast<std::size_t>(n) + 1, 0);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int q = 0; q < 3; ++q) begin[F(f, q) + 1] += 2;
-  for (Eigen::Index i = 0; i < n; ++i) begin[i + 1] += begin[i];
-  std::vector<int> adj(static_cast<std::size_t>(begin[n]));
-  std::vector<int> fill(begin.begin(), begin.end() - 1);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int q = 0; q < 3; ++q) {
-      const int a = F(f, q);
-      adj[fill[a]++] = F(f, (q + 1) % 3);
-      adj[fill[a]++] = F(f, (q + 2) % 3);
-    }
-  std::vector<int> order;
-  order.reserve(static_cast<std::size_t>(n));
-  std::vector<char> seen(static_cast<std::size_t>(n), 0);
-  for (Eigen::Index s = 0; s < n; ++s) {
-    if (seen[s]) continue;
-    seen[s] = 1;
-    std::size_t head = order.size();
-    order.push_back(static_cast<int>(s));
-    for (; head < order.size(); ++head) {
-      const int v = order[head];
-      for (int p = begin[v]; p < begin[v + 1]; ++p) {
-        const int w = adj[p];
-        if (!seen[w]) {
-          seen[w] = 1;
-          order.push_back(w);
-        }
-      }
-    }
-  }
-  return order;
-}
-
 }  // namespace
 
 Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& C) {
@@ -418,11 +378,9 @@ void ArapDeformer::Impl::build_cells(
     }
     std::sort(local.begin() + 1, local.end());
     local.erase(std::unique(local.begin() + 1, local.end()), local.end());
-    if (local.size() > 65535) fail("vertex " + std::to_string(i) + " has too many neighbours");
     auto index_of = [&](int v) {
-      if (v == i) return std::uint16_t{0};
-      return static_cast<std::uint16_t>(std::lower_bound(local.begin() + 1, local.end(), v) -
-                                        local.begin());
+      if (v == i) return 0;
+      return static_cast<int>(std::lower_bound(local.begin() + 1, local.end(), v) - local.begin());
     };
     const std::size_t v0 = cell_vertices.size();
     for (int v : local) cell_vertices.push_back(CellVertex{v, {0, 0, 0}});

@@ -18,19 +18,6 @@ namespace {
 
 using arap_param_detail::kBlock;
 
-/// Closest rotation (c, s) to J = [[a, b], [c_, d]] in Frobenius norm.
-inline void rotation_of(double a, double b, double c, double d, double& cs, double& sn) {
-  const double p = a + d, q = c - b;
-  const double h = std::sqrt(p * p + q * q);
-  if (h > 0.0) {
-    cs = p / h;
-    sn = q / h;
-  } else {
-    cs = 1.0;
-    sn = 0.0;
-  }
-}
-
 /// IPC's clamped log barrier ψ(x) = −(x − δ)² ln(x/δ) on (0, δ), 0 above;
 /// C¹ at δ. Returns ψ and sets dpsi = ψ'(x).
 inline double barrier_of(double x, double delta, double& dpsi) {
@@ -58,14 +45,12 @@ double ArapParameterizer::Impl::local_step_barrier(const MatX2& uv, int& newly_b
     double e = 0.0, ea = 0.0;
     int bad = 0;
     for (Eigen::Index t = t0; t < t1; ++t) {
-      double a, bb, c, d;
-      const char pos = jacobian(uv, t, a, bb, c, d);
-      double cs, sn;
-      rotation_of(a, bb, c, d, cs, sn);
+      const auto f = fit_triangle(uv, t);
+      const double a = f.a, bb = f.bb, c = f.c, d = f.d, cs = f.cs, sn = f.sn;
+      const char pos = f.positive;
       rot[2 * t] = cs;
       rot[2 * t + 1] = sn;
-      const double r0 = a - cs, r1 = bb + sn, r2 = c - sn, r3 = d - cs;
-      const double arap_t = area[t] * (r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3);
+      const double arap_t = f.arap;
       ea += arap_t;
       const double det = a * d - bb * c;
       double* M = &bmat[4 * t];
@@ -150,14 +135,7 @@ double ArapParameterizer::Impl::global_step_barrier(const MatX2& uv, SolveReport
 
 double ArapParameterizer::Impl::arap_energy(const MatX2& uv) const {
   double e = 0.0;
-  for (Eigen::Index t = 0; t < m; ++t) {
-    double a, bb, c, d;
-    jacobian(uv, t, a, bb, c, d);
-    double cs, sn;
-    rotation_of(a, bb, c, d, cs, sn);
-    const double r0 = a - cs, r1 = bb + sn, r2 = c - sn, r3 = d - cs;
-    e += area[t] * (r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3);
-  }
+  for (Eigen::Index t = 0; t < m; ++t) e += fit_triangle(uv, t).arap;
   return e / total_area;
 }
 

@@ -12,21 +12,9 @@ namespace blend::solvers {
 
 namespace {
 
+using arap_param_detail::closest_rotation;
 using arap_param_detail::cross2;
 using arap_param_detail::kBlock;
-
-/// Closest rotation (c, s) to J = [[a, b], [c_, d]] in Frobenius norm.
-inline void closest_rotation(double a, double b, double c, double d, double& cs, double& sn) {
-  const double p = a + d, q = c - b;
-  const double h = std::sqrt(p * p + q * q);  // not std::hypot: several times slower
-  if (h > 0.0) {
-    cs = p / h;
-    sn = q / h;
-  } else {
-    cs = 1.0;
-    sn = 0.0;
-  }
-}
 
 /// Smallest positive root of a0 + a1 τ + a2 τ² (a0 > 0), +inf if none.
 inline double first_positive_root(double a0, double a1, double a2) {
@@ -197,16 +185,12 @@ double ArapParameterizer::Impl::local_step(const MatX2& uv, int& newly_bad) {
     double e = 0.0;
     int bad = 0;
     for (Eigen::Index t = t0; t < t1; ++t) {
-      double a, bb, c, d;
-      const char pos = jacobian(uv, t, a, bb, c, d);
-      double cs, sn;
-      closest_rotation(a, bb, c, d, cs, sn);
-      rot[2 * t] = cs;
-      rot[2 * t + 1] = sn;
-      const double r0 = a - cs, r1 = bb + sn, r2 = c - sn, r3 = d - cs;
-      e += area[t] * (r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3);
-      if (positive[t] && !pos) ++bad;
-      positive_new[t] = pos;
+      const auto f = fit_triangle(uv, t);
+      rot[2 * t] = f.cs;
+      rot[2 * t + 1] = f.sn;
+      e += f.arap;
+      if (positive[t] && !f.positive) ++bad;
+      positive_new[t] = f.positive;
     }
     block_energy[b] = e;
     block_bad[b] = bad;

@@ -1,4 +1,5 @@
 #pragma once
+#include <cmath>
 // Internal to solvers/deform/: the state of an ArapParameterizer and the
 // helpers its three source files share — arap_param.cpp (precompute, the
 // iteration driver, distortion), arap_param_steps.cpp (local and global
@@ -28,6 +29,27 @@ namespace arap_param_detail {
 inline constexpr int kBlock = 4096;
 
 inline double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
+
+/// Closest rotation (c, s) to J = [[a, b], [c_, d]] in Frobenius norm
+/// (identity when J has no rotational part).
+inline void closest_rotation(double a, double b, double c, double d, double& cs, double& sn) {
+  const double p = a + d, q = c - b;
+  const double h = std::sqrt(p * p + q * q);  // not std::hypot: several times slower
+  if (h > 0.0) {
+    cs = p / h;
+    sn = q / h;
+  } else {
+    cs = 1.0;
+    sn = 0.0;
+  }
+}
+
+/// One triangle's Jacobian J = [[a, bb], [c, d]], its closest rotation
+/// (cs, sn), its ARAP term A_t ‖J − R‖²_F and whether its UV area is positive.
+struct TriangleFit {
+  double a, bb, c, d, cs, sn, arap;
+  char positive;
+};
 
 }  // namespace arap_param_detail
 
@@ -102,6 +124,16 @@ struct ArapParameterizer::Impl {
     c = uy0 * g[0] + uy1 * g[2] + uy2 * g[4];
     d = uy0 * g[1] + uy1 * g[3] + uy2 * g[5];
     return arap_param_detail::cross2(ux1 - ux0, uy1 - uy0, ux2 - ux0, uy2 - uy0) > 0.0 ? 1 : 0;
+  }
+
+  /// The local fit of triangle t (jacobian, then the closest rotation).
+  arap_param_detail::TriangleFit fit_triangle(const MatX2& uv, Eigen::Index t) const {
+    arap_param_detail::TriangleFit f{};
+    f.positive = jacobian(uv, t, f.a, f.bb, f.c, f.d);
+    arap_param_detail::closest_rotation(f.a, f.bb, f.c, f.d, f.cs, f.sn);
+    const double r0 = f.a - f.cs, r1 = f.bb + f.sn, r2 = f.c - f.sn, r3 = f.d - f.cs;
+    f.arap = area[t] * (r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3);
+    return f;
   }
 
   /// Fixed blocks of triangles / vertices of the parallel passes.

@@ -308,6 +308,34 @@ TEST(Arap, WarmStartedRotationsAreTheBestRotations) {
   EXPECT_GT(r.energy.front(), 10.0 * r.energy.back());  // the iterations did move
 }
 
+// A vertex with more neighbours than a cell gathers on the stack (a fan of
+// 100 triangles): its cell takes the heap path and must give the same
+// answer. The rim moved rigidly gives the rigid motion of the whole fan.
+TEST(Arap, AHighValenceVertexIsHandledLikeAnyOther) {
+  const int k = 100;
+  RowMatX3 V(k + 1, 3);
+  V.row(0) << 0.0, 0.0, 0.1;
+  for (int q = 0; q < k; ++q) {
+    const double t = 2.0 * M_PI * q / k;
+    V.row(q + 1) << std::cos(t), std::sin(t), 0.0;
+  }
+  RowMatX3i F(k, 3);
+  for (int q = 0; q < k; ++q) F.row(q) << 0, q + 1, (q + 1) % k + 1;
+  std::vector<int> rim(k);
+  std::iota(rim.begin(), rim.end(), 1);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::RowVector3d shift(0.3, -0.2, 0.5);
+  const RowMatX3 moved = (V * R.transpose()).rowwise() + shift;
+  RowMatX3 targets(k, 3);
+  for (int q = 0; q < k; ++q) targets.row(q) = moved.row(q + 1);
+  ArapOptions o;
+  o.tolerance = 0.0;
+  o.max_iterations = 200;
+  const ArapResult r = arap_deform(V, F, rim, targets, RowMatX3(), o);
+  EXPECT_LT((r.positions.row(0) - moved.row(0)).norm(), 1e-8);
+  EXPECT_LT(r.energy.back(), 1e-12 * r.energy.front());
+}
+
 TEST(Arap, OneAndTwoThreadsAreBitIdentical) {
   const BentPatch b = bent_bump_patch(65, 0.5);  // 4225 vertices: several blocks
   ArapOptions o;

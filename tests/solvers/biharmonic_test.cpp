@@ -67,6 +67,41 @@ TEST(Cotan, MatchesTheMeshOperators) {
   EXPECT_EQ(label[6], 2);
 }
 
+// The breadth-first order is a permutation, keeps each component contiguous
+// (from its smallest vertex) and lists every vertex's neighbours within the
+// breadth-first front: on a 30×30 grid numbered column by column backwards
+// (so the input numbering is nothing like the order), grid neighbours lie
+// at most 2·30 + 1 apart in the order.
+TEST(Cotan, BreadthFirstOrderIsALocalPermutationPerComponent) {
+  const int nx = 30;
+  auto id = [&](int x, int y) { return (nx - 1 - x) * nx + (nx - 1 - y); };
+  std::vector<Eigen::RowVector3i> tris;
+  for (int x = 0; x + 1 < nx; ++x)
+    for (int y = 0; y + 1 < nx; ++y) {
+      tris.emplace_back(id(x, y), id(x + 1, y), id(x + 1, y + 1));
+      tris.emplace_back(id(x, y), id(x + 1, y + 1), id(x, y + 1));
+    }
+  tris.emplace_back(nx * nx, nx * nx + 1, nx * nx + 2);  // a second component
+  RowMatX3i F(static_cast<Eigen::Index>(tris.size()), 3);
+  for (std::size_t t = 0; t < tris.size(); ++t) F.row(static_cast<Eigen::Index>(t)) = tris[t];
+  const int n = nx * nx + 4;  // and an isolated vertex
+  const std::vector<int> order = breadth_first_order(n, F);
+  ASSERT_EQ(static_cast<int>(order.size()), n);
+  std::vector<int> rank(n, -1);
+  for (int k = 0; k < n; ++k) {
+    ASSERT_EQ(rank[order[k]], -1) << "vertex " << order[k] << " listed twice";
+    rank[order[k]] = k;
+  }
+  EXPECT_EQ(order[0], 0);
+  EXPECT_EQ(rank[nx * nx], nx * nx);  // the triangle after the grid, then the isolated vertex
+  EXPECT_EQ(rank[nx * nx + 3], n - 1);
+  int widest = 0;
+  for (int x = 0; x + 1 < nx; ++x)
+    for (int y = 0; y < nx; ++y) widest = std::max(widest, std::abs(rank[id(x, y)] - rank[id(x + 1, y)]));
+  EXPECT_LE(widest, 2 * nx + 1);
+  EXPECT_GT(widest, 1);  // the order is not the identity of a row scan
+}
+
 // ---------------------------------------------------------------------------
 // Accuracy
 // ---------------------------------------------------------------------------
