@@ -67,6 +67,7 @@ void add_render(CLI::App& app, Run& run);     // experiments/cmd_render.cpp
 void add_displacement(CLI::App& app, Run& run);  // experiments/cmd_displacement.cpp (export-map, apply-map)
 void add_figures(CLI::App& app, Run& run);    // experiments/cmd_figures.cpp
 void add_sweep(CLI::App& app, Run& run);     // experiments/cmd_sweep.cpp
+void add_place(CLI::App& app, Run& run);     // experiments/cmd_place.cpp
 void add_repair(CLI::App& app, Run& run);     // experiments/cmd_repair.cpp
 void add_view(CLI::App& app, Run& run);       // experiments/cmd_view.cpp
 

@@ -1,5 +1,5 @@
 // blend figures --out DIR [--only NAME[,NAME...]] [--list] [--quick]
-//               [--data DIR] [--threads N]
+//               [--data DIR] [--threads N] [--case BASE/PATCH/METHOD/SPLIT ...]
 // The paper's figures and the results table from generated data with fixed
 // seeds (experiments/figures.h, docs/figures.md).
 #include <iostream>
@@ -15,6 +15,7 @@ namespace {
 struct FiguresCliOptions {
   std::string out;
   std::vector<std::string> only;
+  std::vector<std::string> cases;
   std::string data;
   bool list = false;
   bool quick = false;
@@ -30,6 +31,9 @@ void add_figures(CLI::App& app, Run& run) {
   cmd->add_option("-o,--out", o->out, "output directory (one sub-directory per figure)");
   cmd->add_option("--only", o->only, "figure names, comma-separated (see --list)")
       ->delimiter(',');
+  cmd->add_option("--case", o->cases,
+                  "table_results: only this row, BASE/PATCH/METHOD/SPLIT (repeatable; e.g. "
+                  "plane/bumps/arap/whole)");
   cmd->add_flag("--list", o->list, "print the figure names and exit");
   cmd->add_flag("--quick", o->quick, "coarser meshes and smaller images (for tests)");
   cmd->add_option("--data", o->data,
@@ -51,6 +55,7 @@ void add_figures(CLI::App& app, Run& run) {
       fo.data_dir = o->data.empty() ? figures::default_data_dir() : std::filesystem::path(o->data);
       fo.quick = o->quick;
       fo.threads = o->threads;
+      fo.table_cases = o->cases;
       std::string line = "blend figures --out " + o->out;
       if (!o->only.empty()) {
         line += " --only ";
@@ -59,6 +64,7 @@ void add_figures(CLI::App& app, Run& run) {
       if (o->quick) line += " --quick";
       if (!o->data.empty()) line += " --data " + o->data;
       line += " --threads " + std::to_string(o->threads);
+      for (const auto& c : o->cases) line += " --case " + c;
       (void)cmd;
       figures::run_figures(fo, line);
       log("wrote " + (fo.out / "manifest.json").string());

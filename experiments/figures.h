@@ -27,6 +27,10 @@ struct FiguresOptions {
   std::filesystem::path data_dir;
   bool quick = false;  ///< coarser meshes and smaller images (tests)
   int threads = 1;     ///< threads of the transfer stages (results do not depend on it)
+  /// table_results: only these rows, each "BASE/PATCH/METHOD/SPLIT" (e.g.
+  /// "plane/bumps/arap/whole"), in the table's own order; empty: every row.
+  /// One study case of the workflow (docs/studies.md) is one such row.
+  std::vector<std::string> table_cases;
 };
 
 /// One entry of the registry.
@@ -46,7 +50,8 @@ std::filesystem::path default_data_dir();
 /// Runs the selected figures (every one when options.only is empty) and
 /// writes DIR/manifest.json and DIR/timings.csv; returns the manifest.
 /// Throws InvalidInput for an unknown name (the message lists the names),
-/// a non-positive thread count, or an empty output path; a figure's own
+/// a non-positive thread count, an empty output path, or a table case that
+/// names no row; a figure's own
 /// failure propagates with the figure's name in front of the message.
 nlohmann::json run_figures(const FiguresOptions& options, const std::string& command_line);
 

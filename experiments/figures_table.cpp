@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "experiments/figures_support.h"
@@ -77,9 +78,34 @@ std::pair<double, double> feature_height_errors(const synth::Patch& p, const Mes
   return {worst, n > 0 ? sum / n : 0.0};
 }
 
+// The row key of FiguresOptions::table_cases.
+std::string row_key(BaseKind b, PatchKind p, const std::string& method, bool paper) {
+  return std::string(name_of(b)) + "/" + name_of(p) + "/" + method + "/" +
+         (paper ? "paper" : "whole");
+}
+
+// The selected rows (every row when `cases` is empty); InvalidInput names a
+// case that is no row, before any transfer runs.
+std::set<std::string> selected_rows(const std::vector<std::string>& cases) {
+  std::set<std::string> all;
+  for (BaseKind b : all_bases())
+    for (PatchKind p : all_patches())
+      for (bool paper : {false, true})
+        for (const auto& m : kMethods) all.insert(row_key(b, p, m, paper));
+  if (cases.empty()) return all;
+  for (const auto& c : cases)
+    if (!all.count(c))
+      throw InvalidInput("--case '" + c + "' is no row of the results table: BASE/PATCH/METHOD/"
+                         "SPLIT with BASE plane|cylinder|blade|fandisk, PATCH "
+                         "bumps|scratches|cages|noise, METHOD arap|biharmonic|lattice, SPLIT "
+                         "whole|paper");
+  return {cases.begin(), cases.end()};
+}
+
 }  // namespace
 
 void table_results(Context& ctx, FigureRecord& rec) {
+  const std::set<std::string> rows = selected_rows(ctx.options().table_cases);
   rec.options = {{"methods", kMethods},
                  {"splits", {"whole (defaults)", "paper (the paper's split and ARAP)"}},
                  {"patches", {"bumps", "scratches", "cages", "noise"}},
@@ -93,9 +119,14 @@ void table_results(Context& ctx, FigureRecord& rec) {
   for (BaseKind b : all_bases()) {
     for (PatchKind p : all_patches()) {
       const std::string key = std::string(name_of(p)) + "/" + name_of(b);
+      bool any = false;
+      for (bool paper : {false, true})
+        for (const auto& m : kMethods) any = any || rows.count(row_key(b, p, m, paper));
+      if (!any) continue;
       if (!ctx.has_base(b)) {
         for (bool paper : {false, true})
           for (const auto& m : kMethods) {
+            if (!rows.count(row_key(b, p, m, paper))) continue;
             std::vector<std::string> row(kColumns.size(), "");
             row[0] = name_of(b), row[1] = name_of(p), row[2] = m, row[3] = paper ? "paper" : "whole";
             row[4] = "skipped: fandisk.obj not found";
@@ -110,6 +141,7 @@ void table_results(Context& ctx, FigureRecord& rec) {
       const SurfaceTree base_tree(s.base);
       for (bool paper : {false, true})
       for (const auto& m : kMethods) {
+        if (!rows.count(row_key(b, p, m, paper))) continue;
         std::vector<std::string> row(kColumns.size(), "");
         std::map<std::string, size_t> at;
         for (size_t i = 0; i < kColumns.size(); ++i) at[kColumns[i]] = i;

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   add_displacement(app, run);
   add_figures(app, run);
   add_sweep(app, run);
+  add_place(app, run);
   add_repair(app, run);
   add_view(app, run);
   try {
