@@ -124,7 +124,7 @@ def manifest(args, records, study_text):
         "study": {"file": os.path.relpath(os.path.abspath(args.study), root),
                   "sha256": st.sha256(args.study), "text": study_text},
         "versions": {"blend": version_of([args.blend, "--version"]),
-                     "snakemake": version_of(["snakemake", "--version"]),
+                     "snakemake": args.snakemake_version,
                      "python": platform.python_version()},
         "git": git_state(root),
         "inputs": [inputs[k] for k in sorted(inputs)],
@@ -144,6 +144,7 @@ def main():
     ap.add_argument("--root", required=True)
     ap.add_argument("--name", required=True)
     ap.add_argument("--metrics", required=True, help="comma-separated")
+    ap.add_argument("--snakemake-version", required=True)
     ap.add_argument("records", nargs="+")
     args = ap.parse_args()
     records = []

@@ -86,6 +86,9 @@ def metric_plot(rows, metric, name, path):
         ax.set_xticklabels(bases, rotation=30, ha="right")
         ax.set_title(patch)
         ax.grid(axis="y", alpha=0.3)
+        if not ax.patches:
+            ax.text(0.5, 0.5, "no case succeeded", transform=ax.transAxes, ha="center",
+                    color="#a00000")
     positive = [v for v in values_all if v > 0]
     if positive and len(positive) == len(values_all) and max(positive) / min(positive) > 100:
         for ax in axes[0]:
@@ -97,9 +100,9 @@ def metric_plot(rows, metric, name, path):
             if l not in labels:
                 handles.append(h)
                 labels.append(l)
-    fig.legend(handles, labels, loc="upper right", fontsize=8)
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.suptitle(f"{name}: {metric} per method and base (median; line: min to max)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 0.92, 0.93))
+    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     save(fig, path)
 
 

@@ -1,0 +1,185 @@
+"""The study workflow (experiments/workflow/Snakefile, docs/studies.md) run by
+Snakemake on tiny studies: failure rows and identical tables, a malformed
+study stopped before any job, a resumed study running only what is missing,
+the generic cluster submission through a stand-in submit script, and rows
+of `blend figures`' results table reproduced byte for byte.
+
+Needs snakemake and the blend program ($BLEND_CLI)."""
+
+import collections
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
+SNAKEFILE = os.path.join(ROOT, "experiments", "workflow", "Snakefile")
+TINY = os.path.join(HERE, "tiny.yaml")
+BLEND = os.environ.get("BLEND_CLI", os.path.join(ROOT, "build", "experiments", "blend"))
+sys.path.insert(0, os.path.join(ROOT, "experiments", "workflow"))
+import study as st  # noqa: E402
+
+# 1 patch x 1 base x 2 methods: 2 cases.
+SMALL = """\
+study: small
+patches:
+  - name: bump
+    generate: {kind: bump, resolution: 17, count: 1, size: 0.5}
+bases:
+  - name: plane
+    generate: {kind: plane, resolution: 21}
+methods: [arap, biharmonic]
+metrics: [shape_rms]
+"""
+
+
+def env():
+    e = dict(os.environ, BLEND=BLEND, PYTHONDONTWRITEBYTECODE="1")
+    return e
+
+
+def snakemake(cwd, study, *extra, check=True, **kw):
+    cmd = ["snakemake", "-s", SNAKEFILE, "--configfile", study, "--cores", "2", "-q",
+           "--nocolor"] + list(extra)
+    r = subprocess.run(cmd, cwd=cwd, env=env(), capture_output=True, text=True, **kw)
+    if check and r.returncode != 0:
+        raise AssertionError(f"snakemake failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
+    return r
+
+
+def write(path, text):
+    with open(path, "w") as f:
+        f.write(textwrap.dedent(text))
+    return str(path)
+
+
+def read(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def out_dir(cwd, name):
+    return os.path.join(cwd, "out", "studies", name)
+
+
+@pytest.fixture(scope="module")
+def tiny_reference(tmp_path_factory):
+    """The tiny study run once, uninterrupted."""
+    cwd = str(tmp_path_factory.mktemp("reference"))
+    snakemake(cwd, TINY)
+    return out_dir(cwd, "tiny")
+
+
+def test_failed_cases_are_rows_and_tables_repeat(tiny_reference, tmp_path):
+    lines = read(os.path.join(tiny_reference, "results.csv")).decode().splitlines()
+    assert lines[0] == ",".join(st.TABLE_COLUMNS + ["segment.threshold"])
+    rows = lines[1:]
+    assert len(rows) == 8
+    failed = [r for r in rows if "too-large" in r]
+    assert len(failed) == 4 and all("failed (exit 4)" in r and "does not fit" in r for r in failed)
+    assert all(",ok," in r for r in rows if "too-large" not in r)
+    cases = read(os.path.join(tiny_reference, "cases.csv")).decode()
+    assert cases.count(",4,") == 4
+    for name in ("results.md", "manifest.json", "plots/shape_rms.png", "plots/success.png"):
+        assert os.path.getsize(os.path.join(tiny_reference, name)) > 0
+    # The same study again, elsewhere: the same table, byte for byte.
+    snakemake(str(tmp_path), TINY)
+    assert read(os.path.join(out_dir(str(tmp_path), "tiny"), "results.csv")) == \
+        read(os.path.join(tiny_reference, "results.csv"))
+    import json
+    m = json.loads(read(os.path.join(tiny_reference, "manifest.json")))
+    assert m["versions"]["blend"] and m["versions"]["snakemake"] and m["versions"]["python"]
+    assert m["git"]["commit"]
+    assert all(len(i["sha256"]) == 64 for i in m["inputs"]) and len(m["inputs"]) == 3
+    assert [c["options"] for c in m["cases"][:2]] == [{"segment.threshold": 0.3}] * 2
+
+
+@pytest.mark.parametrize("edit,key", [
+    ("methodz: [arap]\n", "study.methodz"),
+    ("", "patches[0].generate.resolutoin"),
+    ("", "options.segment.thresholdx"),
+])
+def test_malformed_study_fails_before_any_job(tmp_path, edit, key):
+    text = SMALL + edit
+    if key.startswith("patches"):
+        text = text.replace("resolution: 17", "resolutoin: 17")
+    if key.startswith("options"):
+        text += "options:\n  segment.thresholdx: [0.3]\n"
+    r = snakemake(str(tmp_path), write(tmp_path / "bad.yaml", text), check=False)
+    assert r.returncode != 0
+    assert key in r.stderr + r.stdout
+    assert not os.path.exists(tmp_path / "out")
+
+
+def test_resume_runs_only_missing_cases(tiny_reference, tmp_path):
+    cwd = str(tmp_path)
+    cases = os.path.join(out_dir(cwd, "tiny"), "cases")
+    cmd = ["snakemake", "-s", SNAKEFILE, "--configfile", TINY, "--cores", "1", "-q"]
+    p = subprocess.Popen(cmd, cwd=cwd, env=env(), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+
+    def done():
+        if not os.path.isdir(cases):
+            return {}
+        return {c: os.stat(os.path.join(cases, c, "case.json")).st_mtime_ns
+                for c in os.listdir(cases) if os.path.exists(os.path.join(cases, c, "case.json"))}
+
+    deadline = time.monotonic() + 120
+    while len(done()) < 3 and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)  # the study dies half-way, as on a crash
+    p.wait()
+    before = done()
+    assert 3 <= len(before) < 8, f"killed after {len(before)} of 8 cases"
+    # A killed Snakemake leaves its lock: unlock, then start the study again.
+    snakemake(cwd, TINY, "--unlock")
+    snakemake(cwd, TINY, "--rerun-incomplete")
+    after = done()
+    assert len(after) == 8
+    assert {c: after[c] for c in before} == before  # finished cases did not run again
+    assert len([c for c in after if c not in before]) == 8 - len(before)
+    assert read(os.path.join(out_dir(cwd, "tiny"), "results.csv")) == \
+        read(os.path.join(tiny_reference, "results.csv"))
+
+
+def test_cluster_submission_through_a_stand_in(tmp_path):
+    cwd = str(tmp_path)
+    log = str(tmp_path / "submitted.log")
+    study = write(tmp_path / "small.yaml", SMALL)
+    submit = os.path.join(HERE, "stand_in_submit.sh") + " " + log
+    snakemake(cwd, study, "--cluster", submit, "--jobs", "2", "--latency-wait", "30",
+              timeout=240)
+    with open(log) as f:
+        rules = collections.Counter(line.split()[0] for line in f)
+    # Every job but the local 'all' went through the submitter: the two
+    # inputs, the two cases, the table and the plots.
+    assert rules == {"prepare_patch": 1, "prepare_base": 1, "case": 2, "collect": 1, "plot": 1}
+    lines = read(os.path.join(out_dir(cwd, "small"), "results.csv")).decode().splitlines()
+    assert len(lines) == 3 and all(",ok," in l for l in lines[1:])
+
+
+def test_figures_rows_byte_for_byte(tmp_path):
+    cwd = str(tmp_path)
+    study = write(tmp_path / "rows.yaml", """\
+        study: rows
+        scenes: {quick: true}
+        patches: [{name: bumps, scene: bumps}]
+        bases: [{name: plane, scene: plane}]
+        methods: [arap, biharmonic]
+        options: {segment.split: [whole, paper]}
+        """)
+    snakemake(cwd, study)
+    figs = str(tmp_path / "figs")
+    cmd = [BLEND, "--quiet", "figures", "--quick", "--only", "table_results", "--out", figs]
+    for split in ("whole", "paper"):
+        for method in ("arap", "biharmonic"):
+            cmd += ["--case", f"plane/bumps/{method}/{split}"]
+    subprocess.run(cmd, check=True, capture_output=True)
+    expected = read(os.path.join(figs, "table_results", "results.csv"))
+    assert expected.count(b"\n") == 5
+    assert read(os.path.join(out_dir(cwd, "rows"), "results.csv")) == expected
