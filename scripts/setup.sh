@@ -11,7 +11,7 @@ PACKAGES=(
   libnanoflann-dev nlohmann-json3-dev libcli11-dev libssl-dev
   libcgal-dev libpng-dev libopenblas-pthread-dev
   python3-dev pybind11-dev python3-numpy python3-scipy python3-pytest python3-matplotlib
-  libjs-three libstb-dev fonts-dejavu-core chromium
+  libjs-three libstb-dev fonts-dejavu-core chromium snakemake
 )
 
 missing=()

@@ -98,3 +98,8 @@ if(TARGET blend)
     set_tests_properties(report_browser PROPERTIES TIMEOUT 900 COST 10000)
   endif()
 endif()
+
+# The study workflow through Snakemake (tests/workflow).
+if(TARGET blend)
+  add_subdirectory(workflow)
+endif()

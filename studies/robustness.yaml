@@ -1,0 +1,26 @@
+# Real-data robustness: relief disks cut from the detail sources, placed over
+# the real bases and a generated blade at 10 seeded random vertices each,
+# transferred with the defaults and no references (docs/sweep.md's placement
+# sweep as a study). Meshes come from data_root: $BLEND_DATA, else
+# ../shared/data next to the checkout.
+#   snakemake --cores 2 -s experiments/workflow/Snakefile --configfile studies/robustness.yaml
+study: robustness
+patches:
+  - name: beast
+    disk: {file: beast.obj, center: relief, radius: 0.08}
+  - name: ogre
+    disk: {file: ogre.obj, center: relief, radius: 0.08}
+    repair: true
+bases:
+  - {name: cheburashka, file: cheburashka.obj}
+  - {name: homer, file: homer.obj}
+  - {name: decimated-knight, file: decimated-knight.off}
+  - {name: fandisk, file: fandisk.obj}
+  - {name: bumpy-cube, file: bumpy-cube.obj}
+  - name: blade
+    generate: {kind: blade}
+placements:
+  - name: random
+    random: {positions: 10, seed: 1, size: 0.2, lift: 0.02}
+methods: [arap]
+metrics: [tilt_change_max_deg, shape_rms, base_distance_max_rel]

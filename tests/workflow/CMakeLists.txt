@@ -1,0 +1,18 @@
+# The study workflow (experiments/workflow, docs/studies.md) under Snakemake:
+# one ctest per group of tests/workflow/test_workflow.py, so that they run
+# beside the others. They run with the interpreter Snakemake runs with (its
+# script's first line), which has the workflow's modules (yaml, matplotlib).
+find_program(BLEND_SNAKEMAKE snakemake)
+if(NOT BLEND_SNAKEMAKE)
+  message(STATUS "snakemake not found: the workflow tests are not registered")
+  return()
+endif()
+file(STRINGS ${BLEND_SNAKEMAKE} blend_snakemake_shebang LIMIT_COUNT 1)
+string(REGEX REPLACE "^#! *([^ ]+).*$" "\\1" BLEND_WORKFLOW_PYTHON "${blend_snakemake_shebang}")
+foreach(group failed_cases malformed resume cluster figures_rows)
+  add_test(NAME workflow_${group}
+           COMMAND ${CMAKE_COMMAND} -E env BLEND_CLI=$<TARGET_FILE:blend> PYTHONDONTWRITEBYTECODE=1
+                   ${BLEND_WORKFLOW_PYTHON} -m pytest -q -p no:cacheprovider -k ${group}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/test_workflow.py)
+  set_tests_properties(workflow_${group} PROPERTIES TIMEOUT 300)
+endforeach()
