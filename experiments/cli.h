@@ -71,6 +71,13 @@ void add_place(CLI::App& app, Run& run);     // experiments/cmd_place.cpp
 void add_repair(CLI::App& app, Run& run);     // experiments/cmd_repair.cpp
 void add_view(CLI::App& app, Run& run);       // experiments/cmd_view.cpp
 
+/// The centre of a disk cut from `source` (read from `path`) by --center:
+/// relief (relief_center of libblend/analysis/sweep.h with 32 candidates
+/// from `seed`), interior (interior_vertex) or a vertex index; InvalidInput
+/// for anything else (experiments/cmd_place.cpp).
+int disk_center(const Mesh& source, const std::string& path, const std::string& center,
+                double radius, unsigned seed);
+
 /// Accepts any registered linear solver backend name (checked when the
 /// command line is parsed, so plug-ins registered in main() count).
 CLI::Validator linear_solver_check();

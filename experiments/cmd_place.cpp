@@ -33,24 +33,6 @@ struct PlaceCliOptions {
   bool repair = false;
 };
 
-// --center: relief, interior or a vertex index of the source.
-int disk_center(const PlaceCliOptions& o, const Mesh& source, double radius) {
-  if (o.center == "relief") return relief_center(source, radius, 32, o.seed);
-  if (o.center == "interior") return interior_vertex(source);
-  int v = -1;
-  try {
-    size_t used = 0;
-    v = std::stoi(o.center, &used);
-    if (used != o.center.size()) throw std::invalid_argument(o.center);
-  } catch (const std::logic_error&) {
-    throw InvalidInput("--center expects relief, interior or a vertex index, got '" + o.center +
-                       "'");
-  }
-  if (v < 0 || v >= static_cast<int>(source.n_vertices()))
-    throw InvalidInput("--center " + o.center + " is not a vertex of " + o.source);
-  return v;
-}
-
 // The disk around the centre: its k-ring (--rings) or its geodesic ball
 // (--cut-radius, a fraction of the source's diagonal).
 Mesh cut(const PlaceCliOptions& o, const Mesh& source, nlohmann::json& info) {
@@ -61,7 +43,7 @@ Mesh cut(const PlaceCliOptions& o, const Mesh& source, nlohmann::json& info) {
   // the mean edge length times the ring count.
   const double radius =
       o.cut_radius > 0 ? o.cut_radius * diagonal : o.rings * mean_edge_length(source);
-  const int center = disk_center(o, source, radius);
+  const int center = disk_center(source, o.source, o.center, radius, o.seed);
   RegionOptions ro;
   if (o.rings > 0) {
     ro.method = RegionMethod::Rings;
@@ -97,6 +79,24 @@ std::pair<int, double> anchor(const PlaceCliOptions& o, const Mesh& base) {
 }
 
 }  // namespace
+
+int disk_center(const Mesh& source, const std::string& path, const std::string& center,
+                double radius, unsigned seed) {
+  if (center == "relief") return relief_center(source, radius, 32, seed);
+  if (center == "interior") return interior_vertex(source);
+  int v = -1;
+  try {
+    size_t used = 0;
+    v = std::stoi(center, &used);
+    if (used != center.size()) throw std::invalid_argument(center);
+  } catch (const std::logic_error&) {
+    throw InvalidInput("--center expects relief, interior or a vertex index, got '" + center +
+                       "'");
+  }
+  if (v < 0 || v >= static_cast<int>(source.n_vertices()))
+    throw InvalidInput("--center " + center + " is not a vertex of " + path);
+  return v;
+}
 
 void add_place(CLI::App& app, Run& run) {
   auto* cmd = app.add_subcommand(

@@ -79,25 +79,9 @@ void add_sweep(CLI::App& app, Run& run) {
       for (const auto& s : o->sources) {
         const Mesh source = read_input(s, stem(s), o->flags.repair());
         const double radius = o->cut_radius * bounding_box_diagonal(source);
-        int center = 0;
-        if (o->center == "whole") {
-          // The source is the patch already (a disk cut elsewhere).
-        } else if (o->center == "relief") {
-          center = relief_center(source, radius, 32, o->seed);
-        } else if (o->center == "interior") {
-          center = interior_vertex(source);
-        } else {
-          try {
-            size_t used = 0;
-            center = std::stoi(o->center, &used);
-            if (used != o->center.size()) throw std::invalid_argument(o->center);
-          } catch (const std::logic_error&) {
-            throw InvalidInput("--center expects relief, interior, whole or a vertex index, got '" +
-                               o->center + "'");
-          }
-          if (center < 0 || center >= static_cast<int>(source.n_vertices()))
-            throw InvalidInput("--center " + o->center + " is not a vertex of " + s);
-        }
+        // whole: the source is the patch already (a disk cut elsewhere).
+        const int center =
+            o->center == "whole" ? 0 : disk_center(source, s, o->center, radius, o->seed);
         const Mesh disk = o->center == "whole" ? source : cut_disk(source, center, radius);
         log("sweep: " + stem(s) + ": a disk of " + std::to_string(disk.n_vertices()) +
             " vertices around vertex " + std::to_string(center));
