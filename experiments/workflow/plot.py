@@ -2,10 +2,10 @@
 
     plot.py --out DIR --name NAME --metrics M1,M2 results.csv
 
-DIR/METRIC.png: one panel per patch; along x the bases, one bar per method:
-the median over the case's succeeded placements and options, with a line
-from their minimum to their maximum (a log axis when the values span more
-than two decades). DIR/success.png: the share of succeeded cases per base
+DIR/METRIC.png: one panel per patch; along x the bases, one dot per method
+(and per value of the options that vary): the median over the succeeded
+placements, with a line from their minimum to their maximum (a log axis
+above a linear band near 0 when the values span more than two decades). DIR/success.png: the share of succeeded cases per base
 and method, with the counts on the bars.
 """
 
@@ -26,6 +26,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study as st  # noqa: E402
 
 COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b"]
+MARKERS = ["o", "s", "^", "D", "v", "P"]
 
 
 def ordered(values):
@@ -57,42 +58,63 @@ def number(text):
     return v if math.isfinite(v) else None
 
 
+def series_of(rows):
+    """The plotted series: a method, and the values of the case columns that
+    vary (split, the grid's options; not the placement, which the median and
+    the min-max line take in)."""
+    extra = [c for c in rows[0] if c not in st.TABLE_COLUMNS and c != "placement"] if rows else []
+    varying = [c for c in ["split"] + extra if len({r[c] for r in rows}) > 1]
+
+    def key(r):
+        return (r["method"], ", ".join(f"{c}={r[c]}" for c in varying))
+    return key, ordered(key(r) for r in rows)
+
+
 def metric_plot(rows, metric, name, path):
     bases = ordered(r["base"] for r in rows)
     patches = ordered(r["patch"] for r in rows)
-    methods = ordered(r["method"] for r in rows)
-    fig, axes = plt.subplots(1, len(patches), figsize=(max(4.5, 3.2 * len(patches)), 3.8),
+    key, series = series_of(rows)
+    methods = ordered(m for m, _ in series)
+    variants = ordered(v for _, v in series)
+    fig, axes = plt.subplots(1, len(patches), figsize=(max(4.5, 3.4 * len(patches)), 4.0),
                              squeeze=False, sharey=True)
     values_all = []
+    step = 0.8 / len(series)
     for ax, patch in zip(axes[0], patches):
-        width = 0.8 / len(methods)
-        for k, method in enumerate(methods):
+        for k, serie in enumerate(series):
+            method, variant = serie
+            label = method + (f", {variant}" if variant else "")
             for i, base in enumerate(bases):
                 vals = [number(r[metric]) for r in rows
-                        if r["patch"] == patch and r["base"] == base and r["method"] == method
+                        if r["patch"] == patch and r["base"] == base and key(r) == serie
                         and r["status"].startswith("ok")]
                 vals = [v for v in vals if v is not None]
                 if not vals:
                     continue
-                x = i - 0.4 + width * (k + 0.5)
-                med = statistics.median(vals)
+                x = i - 0.4 + step * (k + 0.5)
                 values_all += vals
-                labelled = method in ax.get_legend_handles_labels()[1]
-                ax.bar(x, med, width * 0.9, color=COLORS[k % len(COLORS)],
-                       label=None if labelled else method)
+                # Colour: the method; marker: the options' values.
+                color = COLORS[methods.index(method) % len(COLORS)]
+                marker = MARKERS[variants.index(variant) % len(MARKERS)]
+                labelled = label in ax.get_legend_handles_labels()[1]
+                ax.plot([x], [statistics.median(vals)], marker, color=color, markersize=5,
+                        label=None if labelled else label)
                 if len(vals) > 1:
-                    ax.plot([x, x], [min(vals), max(vals)], color="black", linewidth=1)
+                    ax.plot([x, x], [min(vals), max(vals)], color=color, linewidth=1.2)
         ax.set_xticks(range(len(bases)))
         ax.set_xticklabels(bases, rotation=30, ha="right")
+        ax.set_xlim(-0.6, len(bases) - 0.4)
         ax.set_title(patch)
         ax.grid(axis="y", alpha=0.3)
-        if not ax.patches:
-            ax.text(0.5, 0.5, "no case succeeded", transform=ax.transAxes, ha="center",
-                    color="#a00000")
+        if not ax.lines:
+            ax.text(0.5, 0.5, "no succeeded case with a finite value", transform=ax.transAxes,
+                    ha="center", color="#a00000", fontsize=8)
     positive = [v for v in values_all if v > 0]
-    if positive and len(positive) == len(values_all) and max(positive) / min(positive) > 100:
+    if positive and min(values_all) >= 0 and max(positive) / min(positive) > 100:
+        # Values over many decades (and exact zeros): linear near 0, log above.
         for ax in axes[0]:
-            ax.set_yscale("log")
+            ax.set_yscale("symlog", linthresh=max(min(positive), max(positive) * 1e-6))
+            ax.set_ylim(bottom=0)
     axes[0][0].set_ylabel(metric)
     handles, labels = [], []
     for ax in axes[0]:
@@ -100,9 +122,12 @@ def metric_plot(rows, metric, name, path):
             if l not in labels:
                 handles.append(h)
                 labels.append(l)
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
-    fig.suptitle(f"{name}: {metric} per method and base (median; line: min to max)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    if labels:
+        fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8,
+                   frameon=False)
+    fig.suptitle(f"{name}: {metric} per base (dot: median over placements; line: min to max)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.07 * (1 + (len(labels) - 1) // 6), 1, 0.95))
     save(fig, path)
 
 
