@@ -6,6 +6,7 @@ of `blend figures`' results table reproduced byte for byte.
 
 Needs snakemake and the blend program ($BLEND_CLI)."""
 
+import base64
 import collections
 import os
 import signal
@@ -116,6 +117,27 @@ def test_malformed_study_fails_before_any_job(tmp_path, edit, key):
     assert not os.path.exists(tmp_path / "out")
 
 
+def incomplete_outputs(cwd):
+    """Absolute paths of the outputs Snakemake marked incomplete: the jobs
+    that were running when it stopped (.snakemake/incomplete holds one file
+    per output, its path in URL-safe base64, long names split into folders
+    starting with '@')."""
+    top = os.path.join(cwd, ".snakemake", "incomplete")
+    found = set()
+    for d, _, files in os.walk(top):
+        for f in files:
+            rel = os.path.relpath(os.path.join(d, f), top)
+            if rel == "migration_underway":
+                continue
+            name = "".join(part.lstrip("@") for part in rel.split(os.sep))
+            try:
+                path = base64.urlsafe_b64decode(name).decode()
+            except ValueError:
+                continue
+            found.add(os.path.normpath(os.path.join(cwd, path)))
+    return found
+
+
 def test_resume_runs_only_missing_cases(tiny_reference, tmp_path):
     cwd = str(tmp_path)
     cases = os.path.join(out_dir(cwd, "tiny"), "cases")
@@ -134,8 +156,12 @@ def test_resume_runs_only_missing_cases(tiny_reference, tmp_path):
         time.sleep(0.05)
     os.killpg(p.pid, signal.SIGKILL)  # the study dies half-way, as on a crash
     p.wait()
-    before = done()
-    assert 3 <= len(before) < 8, f"killed after {len(before)} of 8 cases"
+    # Cases whose job was still running (its record written, Snakemake not
+    # yet told) are incomplete and run again; the finished ones must not.
+    running = incomplete_outputs(cwd)
+    before = {c: t for c, t in done().items()
+              if os.path.join(out_dir(cwd, "tiny"), "cases", c, "case.json") not in running}
+    assert 2 <= len(before) < 8, f"killed after {len(before)} of 8 cases"
     # A killed Snakemake leaves its lock: unlock, then start the study again.
     snakemake(cwd, TINY, "--unlock")
     snakemake(cwd, TINY, "--rerun-incomplete")
