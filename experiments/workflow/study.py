@@ -71,13 +71,15 @@ def _check_type(key, value, t):
 
 
 def _check_keys(key, mapping, allowed, required=()):
-    _check_type(key, mapping, dict)
+    """Unknown and missing keys of a mapping; key "" is the study's top level."""
+    _check_type(key or "study file", mapping, dict)
     for k in mapping:
         if k not in allowed:
-            raise StudyError(f"{key}.{k}", "unknown key (known here: " + ", ".join(allowed) + ")")
+            raise StudyError(f"{key}.{k}" if key else str(k),
+                             "unknown key (known here: " + ", ".join(allowed) + ")")
     for k in required:
         if k not in mapping:
-            raise StudyError(f"{key}.{k}", "is required")
+            raise StudyError(f"{key}.{k}" if key else k, "is required")
 
 
 def _get(key, mapping, name, t, default):
@@ -289,9 +291,8 @@ def load_study(config, root, study_dir=None, blend=None, check=True):
     top = ["study", "out", "data_root", "blend", "scenes", "patches", "bases", "placements",
            "methods", "options", "set", "metrics", "resources"]
     if not isinstance(config, dict) or not config:
-        raise StudyError("study", "the study file is empty or not a mapping")
-    _check_keys("study", config, top, ["study", "patches", "bases", "methods"])
-    # The key "study" names the study; errors under other keys name them alone.
+        raise StudyError("study file", "is empty or not a mapping")
+    _check_keys("", config, top, ["study", "patches", "bases", "methods"])
     s.name = _check_type("study", config["study"], str)
     if not NAME.match(s.name):
         raise StudyError("study", f"'{s.name}' may hold letters, digits, '_', '.' and '-' only")

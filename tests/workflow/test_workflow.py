@@ -101,7 +101,7 @@ def test_failed_cases_are_rows_and_tables_repeat(tiny_reference, tmp_path):
 
 
 @pytest.mark.parametrize("edit,key", [
-    ("methodz: [arap]\n", "study.methodz"),
+    ("methodz: [arap]\n", "'methodz'"),
     ("", "patches[0].generate.resolutoin"),
     ("", "options.segment.thresholdx"),
 ])
