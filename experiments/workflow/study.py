@@ -83,9 +83,11 @@ def _check_keys(key, mapping, allowed, required=()):
 
 
 def _get(key, mapping, name, t, default):
+    """mapping[name] checked to be of type t, or the default; key "" is the
+    study's top level."""
     if name not in mapping:
         return default
-    return _check_type(f"{key}.{name}", mapping[name], t)
+    return _check_type(f"{key}.{name}" if key else name, mapping[name], t)
 
 
 def _positive(key, value, allow_zero=False):
@@ -296,16 +298,13 @@ def load_study(config, root, study_dir=None, blend=None, check=True):
     s.name = _check_type("study", config["study"], str)
     if not NAME.match(s.name):
         raise StudyError("study", f"'{s.name}' may hold letters, digits, '_', '.' and '-' only")
-    s.out = _get("out", {"out": config.get("out", "")}, "out", str, "") or \
-        os.path.join("out", "studies", s.name)
+    s.out = _get("", config, "out", str, "") or os.path.join("out", "studies", s.name)
     default_data = os.environ.get("BLEND_DATA") or os.path.join(root, "..", "shared", "data")
-    s.data_root = os.path.abspath(os.path.expandvars(
-        _get("data_root", {"data_root": config.get("data_root", default_data)}, "data_root",
-             str, default_data)))
-    s.blend = blend or config.get("blend") or os.environ.get("BLEND") or \
-        os.path.join(root, "build", "experiments", "blend")
-    _check_type("blend", s.blend, str)
-    s.blend = os.path.abspath(s.blend)
+    s.data_root = os.path.abspath(os.path.expandvars(_get("", config, "data_root", str,
+                                                          default_data)))
+    s.blend = os.path.abspath(blend or _get("", config, "blend", str, "") or
+                              os.environ.get("BLEND") or
+                              os.path.join(root, "build", "experiments", "blend"))
     scenes = config.get("scenes", {})
     _check_keys("scenes", scenes, ["quick"])
     s.scene_quick = _get("scenes", scenes, "quick", bool, False)

@@ -9,7 +9,7 @@ if(NOT BLEND_SNAKEMAKE)
 endif()
 file(STRINGS ${BLEND_SNAKEMAKE} blend_snakemake_shebang LIMIT_COUNT 1)
 string(REGEX REPLACE "^#! *([^ ]+).*$" "\\1" BLEND_WORKFLOW_PYTHON "${blend_snakemake_shebang}")
-foreach(group failed_cases malformed resume cluster figures_rows)
+foreach(group failed_cases malformed resume cluster figures_rows disks real_data)
   add_test(NAME workflow_${group}
            COMMAND ${CMAKE_COMMAND} -E env BLEND_CLI=$<TARGET_FILE:blend> PYTHONDONTWRITEBYTECODE=1
                    ${BLEND_WORKFLOW_PYTHON} -m pytest -q -p no:cacheprovider -k ${group}

@@ -209,3 +209,75 @@ def test_figures_rows_byte_for_byte(tmp_path):
     expected = read(os.path.join(figs, "table_results", "results.csv"))
     assert expected.count(b"\n") == 5
     assert read(os.path.join(out_dir(cwd, "rows"), "results.csv")) == expected
+
+
+def data_root():
+    """$BLEND_DATA, else ../shared/data next to the checkout; None when absent."""
+    for d in (os.environ.get("BLEND_DATA"), os.path.join(ROOT, "..", "shared", "data")):
+        if d and os.path.isfile(os.path.join(d, "beast.obj")):
+            return os.path.abspath(d)
+    return None
+
+
+def test_disks_at_random_positions(tmp_path):
+    cwd = str(tmp_path)
+    source = str(tmp_path / "source.ply")  # a detail source to cut a disk from
+    subprocess.run([BLEND, "--quiet", "generate", "noise", "--resolution", "33", "--out", source],
+                   check=True)
+    study = write(tmp_path / "placed.yaml", f"""\
+        study: placed
+        patches:
+          - name: bumps
+            generate: {{kind: bump, resolution: 33, count: 2}}
+          - name: disk
+            disk: {{file: {source}, center: interior, rings: 6}}
+        bases:
+          - name: sphere
+            generate: {{kind: sphere, subdivisions: 3}}
+        placements:
+          - name: random
+            random: {{positions: 2, seed: 3, size: 0.25}}
+            patches: [disk]
+          - name: at
+            vertex: {{vertex: 7, size: 0.3}}
+            patches: [bumps]
+        methods: [arap]
+        """)
+    snakemake(cwd, study)
+    out = out_dir(cwd, "placed")
+    lines = read(os.path.join(out, "results.csv")).decode().splitlines()
+    assert lines[0].endswith(",placement")
+    assert [l.split(",")[1] + "/" + l.split(",")[-1] for l in lines[1:]] == \
+        ["bumps/at", "disk/random-0", "disk/random-1"]
+    import json
+    infos = [json.loads(read(os.path.join(out, "inputs", "placed", f"disk__sphere__random-{k}.ply"
+                                          ".info.json"))) for k in (0, 1)]
+    assert infos[0]["placement"]["base_vertex"] != infos[1]["placement"]["base_vertex"]
+    assert json.loads(read(os.path.join(out, "inputs", "patches", "disk.ply.info.json"))
+                      )["cut"]["rings"] == 6
+
+
+def test_real_data_robustness_cases(tmp_path):
+    root = data_root()
+    if root is None:
+        pytest.skip("no beast.obj in $BLEND_DATA or ../shared/data")
+    cwd = str(tmp_path)
+    study = write(tmp_path / "real.yaml", f"""\
+        study: real
+        data_root: {root}
+        patches:
+          - name: beast
+            disk: {{file: beast.obj, center: relief, radius: 0.08}}
+        bases:
+          - {{name: fandisk, file: fandisk.obj}}
+          - {{name: knight, file: decimated-knight.off}}
+        placements:
+          - name: random
+            random: {{positions: 2, seed: 1, size: 0.2}}
+        methods: [arap]
+        """)
+    snakemake(cwd, study)
+    lines = read(os.path.join(out_dir(cwd, "real"), "results.csv")).decode().splitlines()
+    assert len(lines) == 5
+    # Every case is a row: a transfer or a failure with its exit code.
+    assert all(",ok," in l or "failed (exit " in l for l in lines[1:])
