@@ -39,15 +39,15 @@ metrics: [shape_rms]
 """
 
 
-def env():
-    e = dict(os.environ, BLEND=BLEND, PYTHONDONTWRITEBYTECODE="1")
-    return e
+def env(**extra):
+    return dict(os.environ, BLEND=BLEND, PYTHONDONTWRITEBYTECODE="1", **extra)
 
 
-def snakemake(cwd, study, *extra, check=True, **kw):
+def snakemake(cwd, study, *extra, check=True, environment=None, **kw):
     cmd = ["snakemake", "-s", SNAKEFILE, "--configfile", study, "--cores", "2", "-q",
            "--nocolor"] + list(extra)
-    r = subprocess.run(cmd, cwd=cwd, env=env(), capture_output=True, text=True, **kw)
+    r = subprocess.run(cmd, cwd=cwd, env=environment or env(), capture_output=True, text=True,
+                       **kw)
     if check and r.returncode != 0:
         raise AssertionError(f"snakemake failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
     return r
@@ -178,8 +178,9 @@ def test_cluster_submission_through_a_stand_in(tmp_path):
     log = str(tmp_path / "submitted.log")
     study = write(tmp_path / "small.yaml", SMALL)
     submit = os.path.join(HERE, "stand_in_submit.sh") + " " + log
+    # CI=true: Snakemake 7 polls cluster jobs every second instead of every 10.
     snakemake(cwd, study, "--cluster", submit, "--jobs", "2", "--latency-wait", "30",
-              timeout=240)
+              environment=env(CI="true"), timeout=240)
     with open(log) as f:
         rules = collections.Counter(line.split()[0] for line in f)
     # Every job but the local 'all' went through the submitter: the two
