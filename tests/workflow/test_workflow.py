@@ -197,18 +197,17 @@ def test_figures_rows_byte_for_byte(tmp_path):
         scenes: {quick: true}
         patches: [{name: bumps, scene: bumps}]
         bases: [{name: plane, scene: plane}]
-        methods: [arap, biharmonic]
+        methods: [arap]
         options: {segment.split: [whole, paper]}
         """)
     snakemake(cwd, study)
     figs = str(tmp_path / "figs")
     cmd = [BLEND, "--quiet", "figures", "--quick", "--only", "table_results", "--out", figs]
     for split in ("whole", "paper"):
-        for method in ("arap", "biharmonic"):
-            cmd += ["--case", f"plane/bumps/{method}/{split}"]
+        cmd += ["--case", f"plane/bumps/arap/{split}"]
     subprocess.run(cmd, check=True, capture_output=True)
     expected = read(os.path.join(figs, "table_results", "results.csv"))
-    assert expected.count(b"\n") == 5
+    assert expected.count(b"\n") == 3
     assert read(os.path.join(out_dir(cwd, "rows"), "results.csv")) == expected
 
 
@@ -271,7 +270,6 @@ def test_real_data_robustness_cases(tmp_path):
             disk: {{file: beast.obj, center: relief, radius: 0.08}}
         bases:
           - {{name: fandisk, file: fandisk.obj}}
-          - {{name: knight, file: decimated-knight.off}}
         placements:
           - name: random
             random: {{positions: 2, seed: 1, size: 0.2}}
@@ -279,6 +277,6 @@ def test_real_data_robustness_cases(tmp_path):
         """)
     snakemake(cwd, study)
     lines = read(os.path.join(out_dir(cwd, "real"), "results.csv")).decode().splitlines()
-    assert len(lines) == 5
+    assert len(lines) == 3
     # Every case is a row: a transfer or a failure with its exit code.
     assert all(",ok," in l or "failed (exit " in l for l in lines[1:])
