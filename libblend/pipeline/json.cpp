@@ -210,6 +210,7 @@ void to_json(json& j, const SegmentDiagnostics& d) {
        {"removed_boundary", d.removed_boundary},
        {"refined", d.refined},
        {"refine_region", d.refine_region},
+       {"refine_factorizations", d.refine_factorizations},
        {"refine_rings_max", d.refine_rings_max},
        {"refine_added", d.refine_added},
        {"refine_removed", d.refine_removed},

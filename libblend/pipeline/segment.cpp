@@ -86,39 +86,59 @@ std::vector<int> indices_of(const std::vector<std::uint8_t>& m, std::uint8_t val
 }
 
 
-/// Height refinement (step 6 of the header): the feature set becomes the
-/// vertices that stand off the thin-plate of a grown region by more than
-/// refine_fraction of their region's peak. Returns false (mask unchanged) when
-/// the region has no fixed vertex to anchor the plate.
-bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
-                      const std::vector<std::uint8_t>& on_boundary, const SegmentOptions& o,
-                      double fraction, const std::vector<int>* limit,
-                      std::vector<std::uint8_t>& mask, std::vector<double>& height,
-                      SegmentDiagnostics& diag, std::vector<std::string>& warnings) {
-  const int n = static_cast<int>(mask.size());
-  // Grow each seed component by max(refine_rings, ceil(refine_growth · its
-  // half-width in rings)): the plate's rim must clear the feature's tail.
+/// The height field of step 6: the thin-plate B over the region D (each
+/// feature component grown by its rings, boundary excluded) and every vertex's height |(P − B)·n_B| off it (0 outside D).
+struct PlateHeights {
+  std::vector<std::uint8_t> region;
+  std::vector<int> free;
+  std::vector<double> height;
+  Components parts;          ///< connected parts of D
+  std::vector<double> peak;  ///< highest height per part
+  MatX3 plate_face_normals;
+  double residual = 0.0;
+};
+
+/// Fills `out` for the feature set `mask`. Returns false when D is empty,
+/// the whole patch, or has a part with no fixed vertex to anchor the plate.
+/// The plate's region for the feature set `mask`: each component grown by
+/// max(refine_rings, ceil(refine_growth · its half-width in rings)) rings,
+/// boundary excluded: the plate's rim must clear the feature's tail.
+std::vector<std::uint8_t> plate_region(const Mesh& patch,
+                                       const std::vector<std::uint8_t>& on_boundary,
+                                       const SegmentOptions& o,
+                                       const std::vector<std::uint8_t>& mask,
+                                       int& rings_max) {
+  const std::size_t n = mask.size();
   const auto depth = ring_distance(patch, indices_of(mask, 0));
   const Components seeds = connected_components(patch, mask);
-  std::vector<std::uint8_t> region(static_cast<std::size_t>(n), 0);
+  std::vector<std::uint8_t> region(n, 0);
   for (const auto& members : seeds.members()) {
     int half_width = 0;
     for (int v : members) half_width = std::max(half_width, depth[static_cast<std::size_t>(v)]);
     const int rings = std::max(o.refine_rings,
                                static_cast<int>(std::ceil(o.refine_growth * half_width)));
-    diag.refine_rings_max = std::max(diag.refine_rings_max, rings);
+    rings_max = std::max(rings_max, rings);
     for (int v : k_ring(patch, members, rings)) region[static_cast<std::size_t>(v)] = 1;
   }
-  for (int v = 0; v < n; ++v)
-    if (on_boundary[static_cast<std::size_t>(v)]) region[static_cast<std::size_t>(v)] = 0;
-  const std::vector<int> free = indices_of(region, 1);
-  diag.refine_region = static_cast<int>(free.size());
-  if (free.empty() || static_cast<int>(free.size()) == n) return false;
+  for (std::size_t v = 0; v < n; ++v)
+    if (on_boundary[v]) region[v] = 0;
+  return region;
+}
+
+bool plate_heights(const Mesh& patch, const ConstPointsMap& P,
+                   const std::vector<std::uint8_t>& on_boundary, const SegmentOptions& o,
+                   const std::vector<std::uint8_t>& mask, PlateHeights& out,
+                   SegmentDiagnostics& diag, std::vector<std::string>& warnings) {
+  const int n = static_cast<int>(mask.size());
+  out.region = plate_region(patch, on_boundary, o, mask, diag.refine_rings_max);
+  out.free = indices_of(out.region, 1);
+  diag.refine_region = static_cast<int>(out.free.size());
+  if (out.free.empty() || static_cast<int>(out.free.size()) == n) return false;
   ThinPlateOptions tpo;
   tpo.solver = o.refine_solver;
   ThinPlateSolver plate;
   try {
-    plate.precompute(patch, free, tpo);
+    plate.precompute(patch, out.free, tpo);
   } catch (const TopologyError& e) {
     // A component of the patch without a fixed vertex (no boundary and the
     // region covers it): the plate is undetermined there.
@@ -128,28 +148,54 @@ bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
   const MatX3 B = plate.solve(P);
   const Mesh plate_mesh = with_points(patch, B);
   const MatX3 nB = vertex_normals(plate_mesh);
-  const MatX3 fB = face_normals(plate_mesh);
-  const MatX3 fP = face_normals(patch);
-  std::fill(height.begin(), height.end(), 0.0);
-  for (int v : free) {
+  out.plate_face_normals = face_normals(plate_mesh);
+  out.height.assign(static_cast<std::size_t>(n), 0.0);
+  for (int v : out.free) {
     const double h = (P.row(v) - B.row(v)).dot(nB.row(v));
-    height[static_cast<std::size_t>(v)] = std::isfinite(h) ? std::abs(h) : 0.0;
+    out.height[static_cast<std::size_t>(v)] = std::isfinite(h) ? std::abs(h) : 0.0;
   }
-  const Components rc = connected_components(patch, region);
-  std::vector<double> peak(static_cast<std::size_t>(rc.count), 0.0);
-  for (int v : free) {
-    double& pk = peak[static_cast<std::size_t>(rc.label[static_cast<std::size_t>(v)])];
-    pk = std::max(pk, height[static_cast<std::size_t>(v)]);
+  out.parts = connected_components(patch, out.region);
+  out.peak.assign(static_cast<std::size_t>(out.parts.count), 0.0);
+  for (int v : out.free) {
+    double& pk = out.peak[static_cast<std::size_t>(out.parts.label[static_cast<std::size_t>(v)])];
+    pk = std::max(pk, out.height[static_cast<std::size_t>(v)]);
   }
+  out.residual = plate.diagnostics().relative_residual;
+  return true;
+}
+
+/// Whether every vertex a pass may add (within `rings` of the set, off the
+/// boundary) lies in the plate's region, where the heights are defined.
+bool plate_covers_reach(const Mesh& patch, const PlateHeights& plate,
+                        const std::vector<std::uint8_t>& on_boundary,
+                        const std::vector<std::uint8_t>& mask, int rings) {
+  const auto reach = ring_distance(patch, indices_of(mask, 1), rings);
+  for (std::size_t v = 0; v < reach.size(); ++v)
+    if (reach[v] >= 0 && !plate.region[v] && !on_boundary[v]) return false;
+  return true;
+}
+
+/// One pass of the height selection (step 6 of the header): the feature set
+/// becomes the vertices of D that stand off the plate by more than
+/// `fraction` of their part's peak, within refine_rings of `mask` (and of
+/// `limit`, when given), plus the feet of walls. Returns whether the set
+/// changed.
+bool select_by_height(const Mesh& patch, const MatX3& patch_face_normals, const SegmentOptions& o,
+                      double fraction, const std::vector<int>* limit, const PlateHeights& plate,
+                      std::vector<std::uint8_t>& mask, SegmentDiagnostics& diag) {
+  const int n = static_cast<int>(mask.size());
+  const auto& height = plate.height;
+  const auto& region = plate.region;
   // Additions stay within refine_rings of the score set (the plate's region
   // may reach farther, to clear a tail): on a surface that is not plate-like
   // at the region's scale the height never spreads the set far.
   const auto reach = ring_distance(patch, indices_of(mask, 1), o.refine_rings);
   std::vector<std::uint8_t> out(static_cast<std::size_t>(n), 0);
-  for (int v : free) {
+  for (int v : plate.free) {
     if (reach[static_cast<std::size_t>(v)] < 0) continue;
     if (limit && (*limit)[static_cast<std::size_t>(v)] < 0) continue;
-    const double pk = peak[static_cast<std::size_t>(rc.label[static_cast<std::size_t>(v)])];
+    const double pk =
+        plate.peak[static_cast<std::size_t>(plate.parts.label[static_cast<std::size_t>(v)])];
     out[static_cast<std::size_t>(v)] = pk > 0.0 && height[static_cast<std::size_t>(v)] > fraction * pk;
   }
   // A repeated pass (limit given) grows only down a decaying tail: a vertex
@@ -158,7 +204,7 @@ bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
   // curved support, or noise — the growth stops.
   if (limit) {
     std::vector<std::uint8_t> grown = out;
-    for (int v : free) {
+    for (int v : plate.free) {
       const auto sv = static_cast<std::size_t>(v);
       if (!out[sv] || mask[sv]) continue;
       bool falls = false;
@@ -176,7 +222,7 @@ bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
   std::vector<std::uint8_t> foot(static_cast<std::size_t>(n), 0);
   for (auto fh : patch.faces()) {
     const int f = fh.idx();
-    if (fP.row(f).dot(fB.row(f)) >= cos_wall) continue;
+    if (patch_face_normals.row(f).dot(plate.plate_face_normals.row(f)) >= cos_wall) continue;
     bool reaches = false;
     for (auto fv : patch.fv_range(fh)) reaches = reaches || out[static_cast<std::size_t>(fv.idx())];
     if (!reaches) continue;
@@ -194,9 +240,9 @@ bool refine_by_height(const Mesh& patch, const ConstPointsMap& P,
   }
   diag.refine_added = added;
   diag.refine_removed = removed;
-  diag.refine_solve_residual = plate.diagnostics().relative_residual;
+  const bool changed = out != mask;
   mask = std::move(out);
-  return true;
+  return changed;
 }
 
 }  // namespace
@@ -435,25 +481,37 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
     for (int v : boundary) boundary_features += mask[static_cast<std::size_t>(v)];
     const bool whole = options.split == SplitMethod::whole;
     const double fraction = whole ? options.capture_fraction : options.refine_fraction;
-    diag.refined = refine_by_height(patch, P, on_boundary, options, fraction, nullptr, mask,
-                                    res.height, diag, res.warnings);
-    if (diag.refined && whole && options.capture_rings > 0) {
-      // Each pass may add refine_rings rings; within capture_rings of the
-      // first pass's set.
-      const int first = count_set(mask);
-      const auto limit = ring_distance(patch, indices_of(mask, 1), options.capture_rings);
-      const int passes = (options.capture_rings + options.refine_rings - 1) / options.refine_rings;
-      for (int pass = 0; pass < passes; ++pass) {
-        const auto before = mask;
-        std::vector<double> h(static_cast<std::size_t>(n), 0.0);
-        if (!refine_by_height(patch, P, on_boundary, options, fraction, &limit, mask, h, diag,
-                              res.warnings))
-          break;
-        ++diag.capture_passes;
-        res.height = std::move(h);
-        if (mask == before) break;
+    PlateHeights plate;
+    diag.refined = plate_heights(patch, P, on_boundary, options, mask, plate, diag, res.warnings);
+    if (diag.refined) {
+      const MatX3 fP = face_normals(patch);
+      int factorizations = 1;
+      select_by_height(patch, fP, options, fraction, nullptr, plate, mask, diag);
+      if (whole && options.capture_rings > 0) {
+        // Each pass may add refine_rings rings; within capture_rings of the
+        // first pass's set. A pass reuses the last plate while the vertices
+        // it may add (within refine_rings of the set) lie in the plate's
+        // region, and grows a new one from the set otherwise: a wide
+        // feature's region, grown by half its width, serves several passes.
+        const int first = count_set(mask);
+        const auto limit = ring_distance(patch, indices_of(mask, 1), options.capture_rings);
+        const int passes =
+            (options.capture_rings + options.refine_rings - 1) / options.refine_rings;
+        bool stopped = false;
+        for (int pass = 0; pass < passes && !stopped; ++pass) {
+          if (!plate_covers_reach(patch, plate, on_boundary, mask, options.refine_rings)) {
+            if (!plate_heights(patch, P, on_boundary, options, mask, plate, diag, res.warnings))
+              break;
+            ++factorizations;
+          }
+          ++diag.capture_passes;
+          stopped = !select_by_height(patch, fP, options, fraction, &limit, plate, mask, diag);
+        }
+        diag.capture_added = count_set(mask) - first;
       }
-      diag.capture_added = count_set(mask) - first;
+      diag.refine_factorizations = factorizations;
+      diag.refine_solve_residual = plate.residual;
+      res.height = std::move(plate.height);
     }
     if (diag.refined) diag.removed_boundary += boundary_features;
     if (diag.refined && options.min_component_size > 1) {

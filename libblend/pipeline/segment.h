@@ -76,7 +76,9 @@ enum class SplitMethod {
   /// the features into the tails that still stand off the fill, until no
   /// vertex is added (at most capture_rings rings beyond the first pass):
   /// the whole of a long-tailed feature goes into the detail, and the
-  /// thin-plate does not rise under it (docs/segmentation.md).
+  /// thin-plate does not rise under it (docs/segmentation.md). A pass keeps
+  /// the last fill while every vertex it may add lies in that fill's region,
+  /// and grows a new region from the set otherwise.
   whole,
 };
 
@@ -190,7 +192,8 @@ struct SegmentDiagnostics {
   bool refined = false;      ///< the height refinement ran (split height or whole, and a plate could be built)
   int capture_passes = 0;    ///< whole: refinement passes after the first
   int capture_added = 0;     ///< whole: vertices those passes added (net)
-  int refine_region = 0;     ///< free vertices of the refinement's thin-plate
+  int refine_region = 0;     ///< free vertices of the refinement's (last) thin-plate
+  int refine_factorizations = 0;  ///< thin-plates the refinement solved (whole: ≤ 1 + capture_passes)
   int refine_rings_max = 0;  ///< largest growth (rings) of a component
   int refine_added = 0;      ///< vertices the refinement added
   int refine_removed = 0;    ///< vertices the refinement removed

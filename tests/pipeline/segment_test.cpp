@@ -139,6 +139,28 @@ TEST(SegmentRefinement, ScratchOnCurvedSupports) {
   }
 }
 
+TEST(SegmentRefinement, WholeSplitKeepsAWideFeaturesFillAcrossPasses) {
+  // A bump's region is grown by half its width: the passes' additions stay
+  // inside it, so fewer fills are factored than passes run.
+  const auto bump = make_patch(synth::FeatureKind::bump, 129);
+  const auto wide = segment(bump.mesh);
+  ASSERT_TRUE(wide.diagnostics.refined);
+  EXPECT_GE(wide.diagnostics.capture_passes, 2);
+  EXPECT_LT(wide.diagnostics.refine_factorizations, 1 + wide.diagnostics.capture_passes);
+  // A scratch's region is refine_rings wide: a pass that grows the set
+  // towards the rim gets a new fill.
+  synth::ScratchOptions o;
+  o.patch = patch_options(65);
+  o.patch.support = synth::SupportKind::cylinder;
+  const auto narrow = segment(synth::scratch_patch(o).mesh);
+  ASSERT_TRUE(narrow.diagnostics.refined);
+  EXPECT_GE(narrow.diagnostics.refine_factorizations, 2);
+  // The height split solves one fill.
+  SegmentOptions h;
+  h.split = SplitMethod::height;
+  EXPECT_EQ(segment(bump.mesh, h).diagnostics.refine_factorizations, 1);
+}
+
 TEST(SegmentRefinement, HeightIsTheDetailHeightOnAFlatSupport) {
   // Flat support: the plate of the grown region is the plane z = 0 up to the
   // Gaussian tail left outside it, so the refinement's height is |h|.
