@@ -148,6 +148,7 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   {
     ParameterizeOptions po = options.parameterize;
     po.arap.init = options.patch_init;
+    po.arap.energy_tolerance = options.patch_energy_tolerance;
     po.what = "patch";
     r.patch_uv = in_stage("parameterize (patch)", [&] { return parameterize(plate, po); });
   }

@@ -87,6 +87,12 @@ struct FitOptions {
   /// to LSCM, then Tutte, if a triangle flips). At 1M vertices it saves the
   /// LSCM factorization of a 2n × 2n system (docs/fitting.md).
   solvers::ArapInit patch_init = solvers::ArapInit::plane;
+  /// The thin-plate's flattening stops once its normalised ARAP energy is
+  /// at most this (replacing parameterize.arap.energy_tolerance for it; ≥ 0):
+  /// 1e-8 is an RMS strain of about 1e-4, far below the alignment's
+  /// residual. A nearly flat thin-plate whose projection is within it needs
+  /// no factorization and no iteration (docs/fitting.md).
+  double patch_energy_tolerance = 1e-8;
   AlignMethod align_method = AlignMethod::Procrustes;
   solvers::AlignOptions align{};
   MapOptions map{};

@@ -178,7 +178,7 @@ BLEND_DEFINE_OPTIONS(ParameterizeOptions, arap, what, planar_tolerance)
 BLEND_DEFINE_OPTIONS(MapOptions, tolerance)
 BLEND_DEFINE_OPTIONS(FitOptions, auto_references, region, geodesic_margin, footprint_region,
                      footprint_margin, max_growths, grow_factor, project_outside, parameterize,
-                     patch_init,
+                     patch_init, patch_energy_tolerance,
                      align_method, align, map)
 BLEND_DEFINE_OPTIONS(LatticeOptions, priority, ratio, min_vertices, keep_boundary,
                      max_normal_deviation_deg, min_aspect_ratio, arap, snap_smooth, snap_solver,

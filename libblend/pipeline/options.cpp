@@ -102,6 +102,7 @@ void check(const Check& c, const FitOptions& o) {
     c.fail("grow_factor", "must be finite and > 1, got " + fmt(o.grow_factor));
   check(c.sub("parameterize.arap"), o.parameterize.arap);
   c.non_negative("parameterize.planar_tolerance", o.parameterize.planar_tolerance);
+  c.non_negative("patch_energy_tolerance", o.patch_energy_tolerance);
   check(c.sub("align"), o.align);
   if (o.align_method == AlignMethod::Procrustes && o.align.model != solvers::AlignModel::rigid)
     c.fail("align.model", "'" + solvers::to_string(o.align.model) +

@@ -312,10 +312,18 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
   LinearSolverOptions lo = options.solver_options;
   lo.many_solves = true;  // one factor, a 2-column solve per iteration
   auto solver = make_linear_solver(options.backend, lo);
-  try {
-    solver->compute(Kff);
-  } catch (const SolverError& e) {
-    fail(std::string("global system factorization failed: ") + e.what());
+  if (options.init == ArapInit::plane) {
+    // The projection needs no factorization, and a nearly developable mesh
+    // starts within energy_tolerance: solve() factors on its first global
+    // step.
+    im->pending_Kff = Kff;
+  } else {
+    try {
+      solver->compute(Kff);
+    } catch (const SolverError& e) {
+      fail(std::string("global system factorization failed: ") + e.what());
+    }
+    im->factored = true;
   }
 
   im->rot.assign(static_cast<std::size_t>(2 * m), 0.0);
@@ -390,6 +398,18 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   if (E <= im.opt.energy_tolerance) {
     rep.converged = true;
     rep.stop = ArapStop::energy_tolerance;
+  }
+  if (!rep.converged && im.opt.max_iterations > 0 && !im.factored) {
+    const Timer tf;
+    try {
+      im.solver->compute(im.pending_Kff);
+    } catch (const SolverError& e) {
+      fail(std::string("global system factorization failed: ") + e.what());
+    }
+    im.factored = true;
+    im.pending_Kff = SpMat();
+    im.precompute_seconds += tf.seconds();
+    rep.precompute_seconds = im.precompute_seconds;
   }
   constexpr int kBlockedIterations = 5;
   int blocked_in_a_row = 0;

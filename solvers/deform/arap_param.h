@@ -32,7 +32,9 @@
 //            as null space. The energy is translation invariant, so pinning
 //            one vertex (vertex 0 keeps its initial position) removes the
 //            null space without changing the minimiser up to translation:
-//            K_ff (n−1)×(n−1) is SPD and is factored ONCE in precompute();
+//            K_ff (n−1)×(n−1) is SPD and is factored ONCE, in precompute()
+//            (in the first solve() that iterates, for the plane start:
+//            a start within energy_tolerance then needs no factorization);
 //            each iteration is one 2-column back-substitution.
 //   line     u ← u + τ (u_global − u) with τ the largest step in (0, 1] that
 //   search   keeps every triangle's signed area positive: for each triangle
@@ -266,8 +268,9 @@ class ArapParameterizer {
 
   /// Validates V (n×3) and F (m×3) (see the error list above), builds the
   /// per-triangle frames and the stiffness matrix, and factors the pinned
-  /// global system. O(n + m) plus the factorization. A failed precompute()
-  /// leaves the object not ready().
+  /// global system (the plane start: the first solve() that iterates
+  /// factors it, and reports a failure). O(n + m) plus the factorization. A
+  /// failed precompute() leaves the object not ready().
   void precompute(const Eigen::Ref<const MatX3d>& V, const Eigen::Ref<const MatX3int>& F,
                   const ArapParamOptions& options = {});
 

@@ -71,6 +71,10 @@ struct ArapParameterizer::Impl {
   SpMat K;  // full stiffness (n×n)
   std::vector<std::pair<int, double>> pin_col;  // (vertex ≥ 1, K(v, 0))
   std::unique_ptr<LinearSolver> solver;
+  /// The pinned global matrix while its factorization waits for the first
+  /// global step (the plane start, which may already be within tolerance).
+  SpMat pending_Kff;
+  bool factored = false;
   double precompute_seconds = 0.0;
   // From the last initialize().
   ArapInit init_used = ArapInit::tutte;

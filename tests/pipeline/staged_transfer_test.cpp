@@ -108,7 +108,10 @@ TEST(StagedTransfer, ABackendRegisteredFromOutsideRunsEveryStage) {
   // Segmentation, its refinement, the thin-plate, two parameterizations and
   // the reconstruction each make at least one solver.
   EXPECT_GE(calls.created, 5);
-  EXPECT_GE(calls.factorizations, calls.created);
+  // Each factors its system, except the thin-plate's flattening when its
+  // plane start is already within FitOptions::patch_energy_tolerance.
+  const bool patch_iterated = a.fit.patch_uv.report.iterations > 0;
+  EXPECT_GE(calls.factorizations, calls.created - (patch_iterated ? 0 : 1));
   EXPECT_GT(calls.solves, calls.created);
   const TransferResult b = transfer(c.patch.mesh, c.base, {}, plain);
   EXPECT_TRUE(same_points(a.blended, b.blended));

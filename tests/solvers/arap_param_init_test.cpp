@@ -65,3 +65,75 @@ TEST(ArapParamInit, AnUnconvergedLscmSolveFallsBackToTutte) {
   EXPECT_EQ(r.report.flipped, 0);
   EXPECT_TRUE(unregister_linear_solver("test-unconverged"));
 }
+
+namespace plane_start_test {
+
+// ldlt, counting the numeric factorizations of every solver it makes.
+class CountingFactor : public LinearSolver {
+ public:
+  CountingFactor(int* count, const LinearSolverOptions& o)
+      : count_(count), inner_(make_linear_solver("ldlt", o)) {}
+  std::string name() const override { return "test-counting"; }
+  void analyze(const SpMat& A) override {
+    inner_->analyze(A);
+    n_ = inner_->size();
+  }
+  void factor(const SpMat& A) override {
+    ++*count_;
+    inner_->factor(A);
+    n_ = inner_->size();
+  }
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B) override {
+    Eigen::MatrixXd X = inner_->solve(B);
+    report_ = inner_->last_report();
+    return X;
+  }
+
+ private:
+  int* count_;
+  std::unique_ptr<LinearSolver> inner_;
+};
+
+}  // namespace plane_start_test
+
+TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
+  blend::synth::BumpOptions o;
+  o.patch.resolution = 17;
+  o.count = 1;
+  const auto p = blend::synth::bump_patch(o);
+  const MatX3d V = blend::points(p.mesh);
+  const MatX3int F = blend::faces(p.mesh);
+  int factorizations = 0;
+  register_linear_solver("test-counting", [&factorizations](const LinearSolverOptions& lo) {
+    return std::make_unique<plane_start_test::CountingFactor>(&factorizations, lo);
+  });
+  // The bump makes the projection distort: its energy is the start's.
+  ArapParameterizer full;
+  full.precompute(V, F, {.init = ArapInit::plane, .energy_tolerance = 0.0,
+                         .backend = "test-counting"});
+  EXPECT_EQ(factorizations, 0);  // the projection solves nothing
+  MatX2 uv = full.initialize();
+  const MatX2 start = uv;
+  const ArapParamReport iterated = full.solve(uv);
+  EXPECT_EQ(factorizations, 1);
+  ASSERT_GT(iterated.initial_energy, 0.0);
+  EXPECT_GT(iterated.iterations, 0);
+  EXPECT_LT(iterated.energy, iterated.initial_energy);
+
+  // A tolerance above the start's energy: the start is the answer, and the
+  // global system is never factored.
+  factorizations = 0;
+  ArapParameterizer quick;
+  quick.precompute(V, F, {.init = ArapInit::plane,
+                          .energy_tolerance = 2.0 * iterated.initial_energy,
+                          .backend = "test-counting"});
+  MatX2 uv2 = quick.initialize();
+  const ArapParamReport r = quick.solve(uv2);
+  EXPECT_EQ(factorizations, 0);
+  EXPECT_TRUE(r.converged);
+  EXPECT_EQ(r.stop, ArapStop::energy_tolerance);
+  EXPECT_EQ(r.iterations, 0);
+  EXPECT_EQ(uv2, start);
+  EXPECT_DOUBLE_EQ(r.initial_energy, iterated.initial_energy);
+  EXPECT_TRUE(unregister_linear_solver("test-counting"));
+}
