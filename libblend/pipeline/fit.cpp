@@ -10,6 +10,7 @@
 #include "libblend/core/spatial.h"
 #include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
+#include "solvers/common/parallel.h"
 #include "solvers/common/timer.h"
 
 namespace blend {
@@ -165,8 +166,18 @@ FitResult fit_thin_plate(const Mesh& thin_plate, const Mesh& base, std::vector<R
   if (ro.method == RegionMethod::Geodesic && options.footprint_region) {
     const PointTree tree(points(base));
     const auto P = points(plate);
-    for (Eigen::Index i = 0; i < P.rows(); ++i)
-      region_seeds.push_back(tree.nearest(P.row(i).transpose()).index);
+    // Independent queries, in fixed blocks on all threads.
+    std::vector<int> nearest(static_cast<size_t>(P.rows()));
+    constexpr Eigen::Index kBlock = 4096;
+    solvers::parallel_blocks(solvers::resolve_threads(0),
+                             static_cast<size_t>((P.rows() + kBlock - 1) / kBlock), [&](size_t b) {
+                               const Eigen::Index i0 = static_cast<Eigen::Index>(b) * kBlock;
+                               const Eigen::Index i1 = std::min(P.rows(), i0 + kBlock);
+                               for (Eigen::Index i = i0; i < i1; ++i)
+                                 nearest[static_cast<size_t>(i)] =
+                                     static_cast<int>(tree.nearest(P.row(i).transpose()).index);
+                             });
+    region_seeds.insert(region_seeds.end(), nearest.begin(), nearest.end());
     std::sort(region_seeds.begin(), region_seeds.end());
     region_seeds.erase(std::unique(region_seeds.begin(), region_seeds.end()), region_seeds.end());
     ro.radius = options.footprint_margin * bounding_box_diagonal(plate);

@@ -1,6 +1,7 @@
 #include "libblend/pipeline/placement.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -10,6 +11,7 @@
 #include "libblend/core/geometry.h"
 #include "libblend/core/spatial.h"
 #include "libblend/core/surface_tree.h"
+#include "solvers/common/parallel.h"
 
 namespace blend {
 
@@ -49,7 +51,34 @@ std::vector<Reference> closest_vertex_pairs(const Mesh& patch, const Mesh& base,
   return refs;
 }
 
+// Surface distances of the patch vertices in `which`, on all threads (each
+// query is independent, so the values do not depend on the thread count).
+void surface_distances(const SurfaceTree& tree, const ConstPointsMap& P,
+                       const std::vector<int>& which, std::vector<double>& d) {
+  constexpr std::size_t kBlock = 2048;
+  const std::size_t nb = (which.size() + kBlock - 1) / kBlock;
+  solvers::parallel_blocks(solvers::resolve_threads(0), nb, [&](std::size_t b) {
+    const std::size_t i1 = std::min(which.size(), (b + 1) * kBlock);
+    for (std::size_t i = b * kBlock; i < i1; ++i) {
+      const int v = which[i];
+      d[static_cast<size_t>(v)] =
+          std::sqrt(tree.squared_distance(P.row(v).transpose()));
+    }
+  });
+}
+
 // Surface references spread over the contact footprint.
+//
+// Only the surface distances that decide something are computed. The
+// distance to a surface is 1-Lipschitz, so a vertex v within r of a vertex
+// s whose distance d(s) is known has d(v) ∈ [d(s) − r, d(s) + r]. The patch
+// vertices are binned into cubes of 4 mean edge lengths; the lowest-indexed
+// vertex of each cube is evaluated, which bounds every other vertex of it.
+// Exactly evaluated are then: the vertices whose lower bound is below the
+// smallest known distance (the closest vertex is among them), and those whose
+// bounds straddle the band's upper end (membership undecided). The band's
+// members are the same as with every distance computed; they are taken in
+// vertex order.
 std::vector<Reference> spread_surface_points(const Mesh& patch, const Mesh& base,
                                              const AutoReferenceOptions& options) {
   const auto P = points(patch);
@@ -69,34 +98,86 @@ std::vector<Reference> spread_surface_points(const Mesh& patch, const Mesh& base
                        "base or give references explicitly");
   }
   const auto n = static_cast<size_t>(P.rows());
-  std::vector<SurfaceTree::Hit> hit(n);
-  std::vector<double> d(n);
+  constexpr double kUnknown = -1.0;
+  std::vector<double> d(n, kUnknown);
+  // Cubes of the patch's vertices and their representatives.
+  const double cell = 4.0 * mean_edge_length(patch);
+  const Eigen::RowVector3d pmin = P.colwise().minCoeff();
+  std::vector<std::pair<std::uint64_t, int>> key(n);
   for (size_t i = 0; i < n; ++i) {
-    hit[i] = tree->closest(P.row(static_cast<Eigen::Index>(i)).transpose());
-    d[i] = std::sqrt(hit[i].squared_distance);
+    std::uint64_t k = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double x = cell > 0 ? (P(static_cast<Eigen::Index>(i), c) - pmin[c]) / cell : 0.0;
+      k = (k << 21) | (static_cast<std::uint64_t>(std::min(x, 2097151.0)) & 0x1FFFFF);
+    }
+    key[i] = {k, static_cast<int>(i)};
   }
-  std::vector<int> order(n);
-  for (size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return d[a] < d[b]; });
-  refuse_far(d[order[0]], size, options);
+  std::sort(key.begin(), key.end());
+  std::vector<int> rep(n), reps;
+  for (size_t i = 0; i < n; ++i) {
+    if (i == 0 || key[i].first != key[i - 1].first) reps.push_back(key[i].second);
+    rep[static_cast<size_t>(key[i].second)] = reps.back();
+  }
+  key.clear();
+  key.shrink_to_fit();
+  surface_distances(*tree, P, reps, d);
+  std::vector<double> radius(n);
+  for (size_t i = 0; i < n; ++i)
+    radius[i] = (P.row(static_cast<Eigen::Index>(i)) - P.row(rep[i])).norm();
+  // Round-off allowance of the bounds.
+  const double slack = 1e-12 * std::max(size, 1.0);
+  auto lower = [&](size_t i) { return d[static_cast<size_t>(rep[i])] - radius[i] - slack; };
+  auto upper = [&](size_t i) { return d[static_cast<size_t>(rep[i])] + radius[i] + slack; };
+  double best = std::numeric_limits<double>::infinity();
+  for (int v : reps) best = std::min(best, d[static_cast<size_t>(v)]);
+  std::vector<int> todo;
+  for (size_t i = 0; i < n; ++i)
+    if (d[i] == kUnknown && lower(i) <= best) todo.push_back(static_cast<int>(i));
+  surface_distances(*tree, P, todo, d);
+  // The closest vertex (lowest index among equals): every vertex not
+  // evaluated has a lower bound above an evaluated distance.
+  size_t closest = n;
+  for (size_t i = 0; i < n; ++i)
+    if (d[i] != kUnknown && (closest == n || d[i] < d[closest])) closest = i;
+  refuse_far(d[closest], size, options);
+  const double top = d[closest] + options.band * size;
+  todo.clear();
+  for (size_t i = 0; i < n; ++i)
+    if (d[i] == kUnknown && lower(i) <= top && upper(i) > top) todo.push_back(static_cast<int>(i));
+  surface_distances(*tree, P, todo, d);
+  std::vector<int> band;  // vertex order
+  for (size_t i = 0; i < n; ++i) {
+    const bool in = d[i] != kUnknown ? d[i] <= top : upper(i) <= top;
+    if (in) band.push_back(static_cast<int>(i));
+  }
   const auto k = std::min<size_t>(static_cast<size_t>(options.k), n);
-  size_t m = 0;  // candidates: order[0, m)
-  while (m < n && d[order[m]] <= d[order[0]] + options.band * size) ++m;
-  m = std::max(m, k);
-  // Farthest-point sampling among the candidates, from the closest pair.
+  if (band.size() < k) {
+    // Fewer than k in the band: the k closest vertices are the candidates.
+    std::vector<int> rest;
+    for (size_t i = 0; i < n; ++i)
+      if (d[i] == kUnknown) rest.push_back(static_cast<int>(i));
+    surface_distances(*tree, P, rest, d);
+    std::vector<int> order(n);
+    for (size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return d[a] < d[b]; });
+    band.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k));
+    std::sort(band.begin(), band.end());
+  }
+  // Farthest-point sampling among the candidates, from the closest vertex.
+  const size_t m = band.size();
   std::vector<double> gap(m, std::numeric_limits<double>::infinity());
   std::vector<Reference> refs;
-  size_t next = 0;
+  int v = static_cast<int>(closest);
   for (size_t r = 0; r < k; ++r) {
-    const int v = order[next];
-    refs.push_back({v, -1, hit[v].face, hit[v].bary});
+    const auto hit = tree->closest(P.row(v).transpose());
+    refs.push_back({v, -1, hit.face, hit.bary});
     const Eigen::RowVector3d pv = P.row(v);
     size_t far = 0;
     for (size_t c = 0; c < m; ++c) {
-      gap[c] = std::min(gap[c], (P.row(order[c]) - pv).squaredNorm());
+      gap[c] = std::min(gap[c], (P.row(band[c]) - pv).squaredNorm());
       if (gap[c] > gap[far]) far = c;
     }
-    next = far;
+    v = band[far];
   }
   return refs;
 }

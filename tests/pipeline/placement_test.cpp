@@ -4,12 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
 #include <fstream>
 
 #include "io/references.h"
 #include "libblend/core/errors.h"
+#include "libblend/core/geometry.h"
+#include "libblend/core/surface_tree.h"
+#include "libblend/synth/synth.h"
 #include "libblend/pipeline/align.h"
 #include "tests/test_support.h"
 
@@ -182,4 +187,78 @@ TEST(Placement, ReferenceFilesRoundTripAndBadFilesAreIoErrors) {
   EXPECT_THROW(io::read_references(dir / "bad.json"), IoError);
   EXPECT_THROW(io::read_references(dir / "missing.json"), IoError);
   std::filesystem::remove_all(dir);
+}
+
+namespace spread_peer {
+
+// The spread strategy's definition, with every surface distance computed:
+// the band of the closest distance (vertex order; the k closest by distance
+// when fewer), then farthest-point sampling from the closest vertex.
+std::vector<int> brute_force_spread(const Mesh& patch, const Mesh& base,
+                                    const AutoReferenceOptions& o) {
+  const SurfaceTree tree(base);
+  const auto P = points(patch);
+  const auto n = static_cast<std::size_t>(P.rows());
+  std::vector<double> d(n);
+  for (std::size_t i = 0; i < n; ++i)
+    d[i] = std::sqrt(tree.squared_distance(P.row(static_cast<Eigen::Index>(i)).transpose()));
+  std::size_t closest = 0;
+  for (std::size_t i = 1; i < n; ++i)
+    if (d[i] < d[closest]) closest = i;
+  const double top = d[closest] + o.band * bounding_box_diagonal(patch);
+  std::vector<int> band;
+  for (std::size_t i = 0; i < n; ++i)
+    if (d[i] <= top) band.push_back(static_cast<int>(i));
+  const auto k = static_cast<std::size_t>(o.k);
+  if (band.size() < k) {
+    std::vector<int> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return d[a] < d[b]; });
+    band.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k));
+    std::sort(band.begin(), band.end());
+  }
+  std::vector<double> gap(band.size(), std::numeric_limits<double>::infinity());
+  std::vector<int> picked;
+  int v = static_cast<int>(closest);
+  for (std::size_t r = 0; r < k; ++r) {
+    picked.push_back(v);
+    std::size_t far = 0;
+    for (std::size_t c = 0; c < band.size(); ++c) {
+      gap[c] = std::min(gap[c], (P.row(band[c]) - P.row(v)).squaredNorm());
+      if (gap[c] > gap[far]) far = c;
+    }
+    v = band[far];
+  }
+  return picked;
+}
+
+}  // namespace spread_peer
+
+TEST(Placement, SpreadReferencesEqualTheSearchOverEveryDistance) {
+  // A bumpy patch over a cylinder: distances vary smoothly and the band
+  // covers part of the patch, so the bounds decide most vertices unseen.
+  synth::BumpOptions bo;
+  bo.patch.resolution = 61;
+  bo.count = 4;
+  Mesh patch = synth::bump_patch(bo).mesh;
+  auto P = points(patch);
+  const Eigen::RowVector3d c = P.colwise().mean();
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const double u = P(i, 0) - c.x(), v = P(i, 1) - c.y(), h = P(i, 2);
+    P.row(i) << 1.02 + h, u, v + 1.5;  // tangent to the cylinder of radius 1 at x = 1
+  }
+  synth::CylinderOptions co;
+  co.radius = 1.0;
+  co.height = 3.0;
+  co.n_around = 200;
+  co.n_along = 120;
+  const Mesh base = synth::cylinder(co);
+  for (double band : {0.05, 0.01, 1e-6}) {
+    const AutoReferenceOptions o{.k = 20, .band = band};
+    const auto refs = auto_references(patch, base, o);
+    const auto expected = spread_peer::brute_force_spread(patch, base, o);
+    ASSERT_EQ(refs.size(), expected.size()) << "band " << band;
+    for (std::size_t r = 0; r < refs.size(); ++r)
+      EXPECT_EQ(refs[r].patch_vertex, expected[r]) << "band " << band << ", reference " << r;
+  }
 }
