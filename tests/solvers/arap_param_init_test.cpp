@@ -15,17 +15,19 @@ namespace {
 
 // A backend that solves exactly (ldlt) but reports every solve of a system
 // with more than `max_ok` unknowns as not converged, as an iterative backend
-// that ran out of iterations would.
+// that ran out of iterations would; it counts its numeric factorizations in
+// `*count` when given one.
 class UnconvergedAbove : public LinearSolver {
  public:
-  UnconvergedAbove(Eigen::Index max_ok, const LinearSolverOptions& o)
-      : max_ok_(max_ok), inner_(make_linear_solver("ldlt", o)) {}
+  UnconvergedAbove(Eigen::Index max_ok, const LinearSolverOptions& o, int* count = nullptr)
+      : max_ok_(max_ok), count_(count), inner_(make_linear_solver("ldlt", o)) {}
   std::string name() const override { return "test-unconverged"; }
   void analyze(const SpMat& A) override {
     inner_->analyze(A);
     n_ = inner_->size();
   }
   void factor(const SpMat& A) override {
+    if (count_) ++*count_;
     inner_->factor(A);
     n_ = inner_->size();
   }
@@ -38,6 +40,7 @@ class UnconvergedAbove : public LinearSolver {
 
  private:
   Eigen::Index max_ok_;
+  int* count_;
   std::unique_ptr<LinearSolver> inner_;
 };
 
@@ -66,36 +69,6 @@ TEST(ArapParamInit, AnUnconvergedLscmSolveFallsBackToTutte) {
   EXPECT_TRUE(unregister_linear_solver("test-unconverged"));
 }
 
-namespace plane_start_test {
-
-// ldlt, counting the numeric factorizations of every solver it makes.
-class CountingFactor : public LinearSolver {
- public:
-  CountingFactor(int* count, const LinearSolverOptions& o)
-      : count_(count), inner_(make_linear_solver("ldlt", o)) {}
-  std::string name() const override { return "test-counting"; }
-  void analyze(const SpMat& A) override {
-    inner_->analyze(A);
-    n_ = inner_->size();
-  }
-  void factor(const SpMat& A) override {
-    ++*count_;
-    inner_->factor(A);
-    n_ = inner_->size();
-  }
-  Eigen::MatrixXd solve(const Eigen::MatrixXd& B) override {
-    Eigen::MatrixXd X = inner_->solve(B);
-    report_ = inner_->last_report();
-    return X;
-  }
-
- private:
-  int* count_;
-  std::unique_ptr<LinearSolver> inner_;
-};
-
-}  // namespace plane_start_test
-
 TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
   blend::synth::BumpOptions o;
   o.patch.resolution = 17;
@@ -104,8 +77,9 @@ TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
   const MatX3d V = blend::points(p.mesh);
   const MatX3int F = blend::faces(p.mesh);
   int factorizations = 0;
-  register_linear_solver("test-counting", [&factorizations](const LinearSolverOptions& lo) {
-    return std::make_unique<plane_start_test::CountingFactor>(&factorizations, lo);
+  register_linear_solver("test-counting", [&](const LinearSolverOptions& lo) {
+    // A bound above every system here: every solve converges.
+    return std::make_unique<UnconvergedAbove>(V.rows() * 4, lo, &factorizations);
   });
   // The bump makes the projection distort: its energy is the start's.
   ArapParameterizer full;
