@@ -1,15 +1,22 @@
 """The study's tables and manifest from every case record.
 
-    collect.py --study STUDY.yaml --out DIR --blend BLEND --root REPO RECORD.json...
+    collect.py --study STUDY.yaml --out DIR --blend BLEND --root REPO \
+               --name NAME --metrics M1,M2 --snakemake-version V (RECORD.json... | --records LIST)
 
-Writes, each atomically:
+The workflow's collect rule runs it as a Snakemake script (the records are
+its inputs, the rest its params); the command line above is for running it
+by hand (LIST: a file with one record path a line). Writes, each atomically:
   DIR/results.csv  the columns of `blend figures`' results table, then the
                    case columns that vary in the study (placement, then one
                    per option of the grid); one row per case, in study order;
                    no timing, so the same study gives the same bytes
   DIR/results.md   the main columns as a Markdown table, and the success rate
   DIR/cases.csv    per case: id, exit code, seconds, message (the run log)
-  DIR/manifest.json  versions, commit, the study, inputs with SHA-256, every
+  DIR/timings.csv  per case: base, patch, method, placement, status (ok or
+                   failed), the blend command's seconds and the report's
+                   per-stage seconds
+  DIR/manifest.json  versions, commit, the study, inputs with SHA-256 (an
+                   input that could not be made: "missing": true), every
                    case's options, command and outcome
 """
 
@@ -19,16 +26,12 @@ import os
 import platform
 import subprocess
 import sys
+import types
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study as st  # noqa: E402
 
 MARKDOWN = [("base", "base"), ("patch", "patch"), ("method", "method"), ("split", "split")]
-LABELS = {"tilt_change_max_deg": "tilt max (°)", "tilt_change_mean_deg": "tilt mean (°)",
-          "shape_rms": "shape RMS", "shape_max": "shape max", "rigid_residual_max":
-          "rigid res. max", "base_distance_max_rel": "dist. to base (max/diag)",
-          "flipped_faces": "flipped", "height_error_max": "height err. max",
-          "arap_energy_per_area": "ARAP energy / area"}
 
 
 def csv_field(s):
@@ -55,15 +58,19 @@ def extra_columns(records):
     return cols + list(specs[0]["option_columns"])
 
 
-def row_of(record, extra):
-    spec, row = record["spec"], dict(record["row"])
+def placement_cell(spec):
+    """The placement column: its name, and the position index of a random one."""
     pos = spec["position"]
-    row["placement"] = spec["placement"] + ("" if pos is None else f"-{pos}")
+    return spec["placement"] + ("" if pos is None else f"-{pos}")
+
+
+def row_of(record, extra):
+    row = dict(record["row"], placement=placement_cell(record["spec"]))
     return [row.get(c, "") for c in st.TABLE_COLUMNS + extra]
 
 
 def markdown(study_name, records, extra, metrics):
-    header = [h for h, _ in MARKDOWN] + extra + [LABELS.get(m, m) for m in metrics] + \
+    header = [h for h, _ in MARKDOWN] + extra + [st.METRIC_LABELS.get(m, m) for m in metrics] + \
         ["status"]
     lines = [f"# Study {study_name}: results\n",
              "Every column is in results.csv; exit codes and seconds in cases.csv; "
@@ -73,9 +80,7 @@ def markdown(study_name, records, extra, metrics):
                             for i in range(len(header) - 1)) + "|---|"]
     ok = 0
     for r in records:
-        row = dict(r["row"])
-        row["placement"] = r["spec"]["placement"] + \
-            ("" if r["spec"]["position"] is None else f"-{r['spec']['position']}")
+        row = dict(r["row"], placement=placement_cell(r["spec"]))
         good = row["status"].startswith("ok")
         ok += good
         cells = [row[c] for _, c in MARKDOWN] + [row.get(c, "") for c in extra]
@@ -107,16 +112,19 @@ def git_state(root):
 
 
 def file_entry(path, root):
-    return {"path": os.path.relpath(path, root) if path.startswith(root) else path,
-            "sha256": st.sha256(path), "bytes": os.path.getsize(path)}
+    """An input with its SHA-256 and size; one that is not there (an input
+    whose preparation failed, a scene's missing data file) as missing."""
+    entry = {"path": os.path.relpath(path, root) if path.startswith(root) else path}
+    if not os.path.isfile(path):
+        return dict(entry, missing=True)
+    return dict(entry, sha256=st.sha256(path), bytes=os.path.getsize(path))
 
 
 def manifest(args, records, study_text):
     root = os.path.abspath(args.root)
     inputs = {}
     for r in records:
-        for role in ("patch", "base", "refs", "source_patch", "source_base"):
-            p = r["spec"].get("files", {}).get(role)
+        for _, p in sorted(r["spec"].get("files", {}).items()):
             if p and p not in inputs:
                 inputs[p] = file_entry(p, root)
     return {
@@ -136,7 +144,31 @@ def manifest(args, records, study_text):
     }
 
 
-def main():
+def timings(records, extra):
+    """timings.csv: the seconds of every case and of its report's stages."""
+    found = []
+    for r in records:
+        for k in r.get("stage_seconds", {}):
+            if k not in found:
+                found.append(k)
+    # The stages that add up to the total first, then the total, then the
+    # rest (prepare, the fit's own stages, ...).
+    first = [k for k in st.STAGES + ["total"] if k in found]
+    stages = first + [k for k in found if k not in first]
+    header = ["base", "patch", "method"] + (["placement"] if "placement" in extra else []) + \
+        ["status", "seconds"] + stages
+    rows = []
+    for r in records:
+        spec, stage = r["spec"], r.get("stage_seconds", {})
+        rows.append([spec["base"], spec["patch"], spec["method"]] +
+                    ([placement_cell(spec)] if "placement" in extra else []) +
+                    ["ok" if r["row"]["status"].startswith("ok") else "failed",
+                     "%.3f" % r["seconds"]] +
+                    ["%.4f" % stage[k] if k in stage else "" for k in stages])
+    return csv_text(header, rows)
+
+
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--study", required=True)
     ap.add_argument("--out", required=True)
@@ -145,10 +177,28 @@ def main():
     ap.add_argument("--name", required=True)
     ap.add_argument("--metrics", required=True, help="comma-separated")
     ap.add_argument("--snakemake-version", required=True)
-    ap.add_argument("records", nargs="+")
+    ap.add_argument("--records", help="a file with one record path a line")
+    ap.add_argument("record", nargs="*")
     args = ap.parse_args()
+    if args.records:
+        with open(args.records) as f:
+            args.record += [line.strip() for line in f if line.strip()]
+    if not args.record:
+        ap.error("no case records")
+    return args
+
+
+def args_of(job):
+    """The arguments from the collect rule's Snakemake script object."""
+    p = job.params
+    return types.SimpleNamespace(study=p.study, out=p.out, blend=p.blend, root=p.root,
+                                 name=p.name, metrics=p.metrics,
+                                 snakemake_version=p.snakemake_version, record=list(job.input))
+
+
+def main(args):
     records = []
-    for path in args.records:
+    for path in args.record:
         with open(path) as f:
             records.append(json.load(f))
     extra = extra_columns(records)
@@ -162,6 +212,7 @@ def main():
                     csv_text(["id", "exit_code", "seconds", "message"],
                              [[r["id"], str(r["exit_code"]), "%.3f" % r["seconds"], r["message"]]
                               for r in records]))
+    st.write_atomic(os.path.join(args.out, "timings.csv"), timings(records, extra))
     with open(args.study) as f:
         study_text = f.read()
     st.write_atomic(os.path.join(args.out, "manifest.json"),
@@ -170,4 +221,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    main(args_of(snakemake) if "snakemake" in globals() else parse_args())  # noqa: F821

@@ -1,8 +1,9 @@
 """A study file (YAML, docs/studies.md): validation and expansion into cases.
 
 load_study(config, root) checks every key of the study (unknown keys, types,
-names, references between sections, option names against the blend
-program's own validation) and raises StudyError naming the key at fault
+names, references between sections, keys that would have no effect, option
+and method names against the blend program's own validation) and raises
+StudyError naming the key at fault
 before any job runs; it returns a Study whose `cases` list is the product
 bases x patches x placements (x positions) x option combinations x methods,
 in that order, with a stable id per case.
@@ -31,10 +32,37 @@ METRICS = TABLE_COLUMNS[5:]
 DEFAULT_METRICS = ["tilt_change_max_deg", "shape_rms", "rigid_residual_max",
                    "base_distance_max_rel", "flipped_faces"]
 
+# Readable names of the metrics, with their units (docs/metrics.md): the
+# headers of results.md and the y axes of the plots.
+METRIC_LABELS = {
+    "patch_vertices": "patch vertices", "base_vertices": "base vertices",
+    "feature_vertices": "feature vertices", "feature_components": "features",
+    "tilt_change_max_deg": "tilt change, max (°)", "tilt_change_mean_deg": "tilt change, mean (°)",
+    "shape_rms": "shape error, RMS (× feature height)",
+    "shape_max": "shape error, max (× feature height)",
+    "rigid_residual_max": "rigid residual, max (× feature diameter)",
+    "rigid_residual_mean": "rigid residual, mean (× feature diameter)",
+    "edge_ratio_p05": "edge length ratio, 5th percentile", "edge_ratio_p95":
+    "edge length ratio, 95th percentile", "area_ratio_p05": "face area ratio, 5th percentile",
+    "area_ratio_p95": "face area ratio, 95th percentile",
+    "support_flipped_faces": "flipped support faces", "arap_energy_per_area": "ARAP energy / area",
+    "base_distance_rms_rel": "distance to base, RMS (× result diagonal)",
+    "base_distance_max_rel": "distance to base, max (× result diagonal)",
+    "flipped_faces": "flipped faces", "iterations": "iterations", "converged": "converged (1: yes)",
+    "height_error_max": "height error, max (× feature amplitude)",
+    "height_error_mean": "height error, mean (× feature amplitude)"}
+
 # `blend figures`' scenes: names of its patches and bases.
 SCENE_PATCHES = ["bumps", "scratches", "cages", "noise"]
 SCENE_BASES = ["plane", "cylinder", "blade", "fandisk"]
 SCENE_METHODS = ["arap", "biharmonic", "lattice"]
+# Scene bases that `blend figures` reads from its data directory (the
+# study's data_root); without the file their rows are "skipped: ...".
+SCENE_DATA = {"fandisk": "fandisk.obj"}
+
+# The stages of a transfer whose seconds (its report's "seconds") add up to
+# its total, in pipeline order.
+STAGES = ["validate", "segment", "thin_plate", "fit", "reconstruct"]
 
 PATCH_KINDS = ["bump", "scratch", "cage", "noise"]
 BASE_KINDS = ["blade", "cylinder", "sphere", "plane"]
@@ -114,6 +142,7 @@ class Study:
         self.metrics = []
         self.resources = {}
         self.cases = []       # list of dicts, in table order
+        self.warnings = []    # lines to print before the jobs run
 
 
 def _input_entry(key, e, role, data_root):
@@ -129,6 +158,9 @@ def _input_entry(key, e, role, data_root):
         raise StudyError(key, "needs exactly one of generate, file, disk or scene, got "
                               + (", ".join(hows) or "none"))
     how = hows[0]
+    if "repair" in e and how not in ("file", "disk"):
+        raise StudyError(f"{key}.repair", f"has no effect on a {how} entry (it repairs the mesh "
+                                          "file of a file or disk entry)")
     entry = {"name": name, "how": how, "repair": _get(key, e, "repair", bool, False)}
     if how == "generate":
         g = e["generate"]
@@ -146,6 +178,9 @@ def _input_entry(key, e, role, data_root):
         entry["file"] = _resolve_file(f"{key}.file", e["file"], data_root)
     elif how == "disk":
         d = e["disk"]
+        if isinstance(d, dict) and "repair" in d:
+            raise StudyError(f"{key}.disk.repair", "belongs beside disk, on the entry "
+                                                   "(repair: true next to name and disk)")
         _check_keys(f"{key}.disk", d, ["file", "center", "rings", "radius", "seed"], ["file"])
         entry["file"] = _resolve_file(f"{key}.disk.file", d["file"], data_root)
         center = d.get("center", "relief")
@@ -254,11 +289,37 @@ def option_patch(options):
     return patch
 
 
+def _option_error(blend, tmp, combo):
+    """None when `blend transfer --options` accepts the options, else its
+    error message. The inputs do not exist: the program validates every
+    option before it reads a file, so exit 5 (file error) means the options
+    are valid and exit 3 names the bad option."""
+    opts = os.path.join(tmp, "options.json")
+    with open(opts, "w") as f:
+        f.write(json.dumps(option_patch(combo), sort_keys=True))
+    missing = os.path.join(tmp, "missing.ply")
+    r = subprocess.run([blend, "--quiet", "transfer", "--patch", missing, "--base", missing,
+                        "--out", os.path.join(tmp, "out.ply"), "--options", opts],
+                       capture_output=True, text=True)
+    if r.returncode == 5:
+        return None
+    return (r.stderr.strip().splitlines() or ["exit code " + str(r.returncode)])[-1]
+
+
+def check_methods(blend, methods):
+    """Each method as reconstruct.method through the blend program's option
+    validation (registered methods only). Raises StudyError naming
+    methods[i] for the first unknown one."""
+    with tempfile.TemporaryDirectory(prefix="blend-study-") as tmp:
+        for i, method in enumerate(methods):
+            message = _option_error(blend, tmp, {"reconstruct.method": method})
+            if message is not None:
+                raise StudyError(f"methods[{i}]", message.replace("blend: ", ""))
+
+
 def check_options(blend, combos):
-    """Each option combination through `blend transfer --options` with
-    inputs that do not exist: the program validates every option before it
-    reads a file, so exit 5 (file error) means the options are valid and
-    exit 3 names the bad option. Raises StudyError for the first bad one."""
+    """Each option combination through the blend program's option validation
+    (_option_error). Raises StudyError for the first bad one."""
     seen = set()
     with tempfile.TemporaryDirectory(prefix="blend-study-") as tmp:
         for key, combo in combos:
@@ -266,16 +327,9 @@ def check_options(blend, combos):
             if text in seen:
                 continue
             seen.add(text)
-            opts = os.path.join(tmp, "options.json")
-            with open(opts, "w") as f:
-                f.write(text)
-            missing = os.path.join(tmp, "missing.ply")
-            r = subprocess.run([blend, "--quiet", "transfer", "--patch", missing, "--base", missing,
-                                "--out", os.path.join(tmp, "out.ply"), "--options", opts],
-                               capture_output=True, text=True)
-            if r.returncode == 5:
+            message = _option_error(blend, tmp, combo)
+            if message is None:
                 continue
-            message = (r.stderr.strip().splitlines() or ["exit code " + str(r.returncode)])[-1]
             m = re.search(r"option ([A-Za-z0-9_.]+)|\(([a-z_0-9.]+)\)", message)
             bad = (m.group(1) or m.group(2)) if m else ""
             where = next((k for k in combo if bad and (k == bad or k.startswith(bad + ".")
@@ -365,7 +419,8 @@ def load_study(config, root, study_dir=None, blend=None, check=True):
             raise StudyError(f"metrics[{i}]", f"'{m}' is no column of the results table (known: "
                              + ", ".join(METRICS) + ")")
     res = config.get("resources", {}) or {}
-    _check_keys("resources", res, ["threads", "mem_mb", "mem_mb_per_kvertex", "runtime"])
+    _check_keys("resources", res, ["threads", "mem_mb", "mem_mb_per_kvertex", "runtime",
+                                   "timeout_s"])
     s.resources = {"threads": _positive("resources.threads",
                                         _get("resources", res, "threads", int, 1)),
                    "mem_mb": _positive("resources.mem_mb",
@@ -375,6 +430,9 @@ def load_study(config, root, study_dir=None, blend=None, check=True):
                                                         float, 4.0)),
                    "runtime": _positive("resources.runtime",
                                         _get("resources", res, "runtime", int, 30))}
+    if "timeout_s" in res:
+        s.resources["timeout_s"] = _positive("resources.timeout_s",
+                                             _get("resources", res, "timeout_s", float, 0.0))
 
     _check_scenes(s)
     combos = [dict(zip(s.grid, values)) for values in itertools.product(*s.grid.values())]
@@ -382,10 +440,40 @@ def load_study(config, root, study_dir=None, blend=None, check=True):
         if not os.access(s.blend, os.X_OK):
             raise StudyError("blend", f"no blend program at {s.blend} (build it, or set "
                                       "'blend:' in the study or $BLEND)")
+        check_methods(s.blend, s.methods)
         check_options(s.blend, [("set", s.fixed)] +
                       [("options", {**s.fixed, **c}) for c in combos])
     _expand(s, combos)
+    for base in s.bases.values():
+        path = scene_data_file(s, base)
+        if path and not os.path.isfile(path):
+            n = sum(c["base"] == base["name"] for c in s.cases)
+            s.warnings.append(f"study {s.name}: no {path}: scene {base['scene']}'s cases ({n}) "
+                              f"are rows 'skipped: {SCENE_DATA[base['scene']]} not found' (set "
+                              "data_root or $BLEND_DATA)")
     return s
+
+
+def scene_data_file(study, entry):
+    """The data file `blend figures` reads for a scene base, or None."""
+    if entry["how"] != "scene" or entry["scene"] not in SCENE_DATA:
+        return None
+    return os.path.join(study.data_root, SCENE_DATA[entry["scene"]])
+
+
+def job_timeout(runtime_minutes):
+    """Seconds a job's blend command may run: 90% of the job's runtime
+    (minutes), which leaves the rest of the scheduler's time limit for
+    writing the job's record."""
+    return 0.9 * 60.0 * float(runtime_minutes)
+
+
+def case_timeout(resources, runtime_minutes):
+    """Seconds a case's blend command may run: the study's
+    resources.timeout_s, else job_timeout."""
+    if resources.get("timeout_s"):
+        return float(resources["timeout_s"])
+    return job_timeout(runtime_minutes)
 
 
 def _check_scenes(s):
@@ -449,14 +537,38 @@ def option_columns(study):
     return [k for k in study.grid if k != "segment.split"]
 
 
+def generated_vertices(kind, params):
+    """Vertex count of `blend generate KIND` with these flags: the
+    generators' meshing (libblend/synth/synth.h) under the program's
+    defaults and flag mapping (experiments/synth_cli.cpp)."""
+    r = params.get("resolution")
+    if kind in PATCH_KINDS:
+        r = r or 65
+        if params.get("shape", "square") == "disk":
+            k = r // 2  # concentric rings of 6k vertices around a centre
+            return 1 + 3 * k * (k + 1)
+        return r * r
+    if kind == "plane":
+        return (r or 33) ** 2
+    if kind == "sphere":
+        s = params.get("subdivisions", 3)
+        return 10 * 4 ** s + 2
+    if kind == "cylinder":
+        around, along = (r, max(2, r // 2)) if r else (64, 32)
+        return around * along + (2 if params.get("capped") else 0)
+    if kind == "blade":
+        return (2 * ((r + 1) // 2)) * max(2, r // 2) if r else 96 * 48
+    raise ValueError(f"unknown kind {kind}")
+
+
 def estimate_vertices(entry):
-    """Vertex count of an input before it is made, for memory estimates."""
+    """Vertex count of an input before it is made, for memory estimates: the
+    generator's count, the file's, or a scene's (20000, about the largest)."""
     how = entry["how"]
     if how == "scene":
         return 20000
     if how == "generate":
-        r = entry["params"].get("resolution", 65)
-        return r * r if entry["kind"] in PATCH_KINDS + ["plane"] else r * max(r // 2, 2)
+        return generated_vertices(entry["kind"], entry["params"])
     return count_vertices(entry["file"])
 
 

@@ -1,14 +1,22 @@
 """The study workflow (experiments/workflow/Snakefile, docs/studies.md) run by
-Snakemake on tiny studies: failure rows and identical tables, a malformed
-study stopped before any job, a resumed study running only what is missing,
-the generic cluster submission through a stand-in submit script, and rows
-of `blend figures`' results table reproduced byte for byte.
+Snakemake on tiny studies: failure rows (failed transfers, failed inputs,
+timeouts) and identical tables, a malformed study stopped before any job, a
+resumed study running only what is missing, the shipped slurm-sbatch profile
+through local stand-ins for sbatch, sacct and scancel, and rows of `blend
+figures`' results table reproduced byte for byte.
 
-Needs snakemake and the blend program ($BLEND_CLI)."""
+Needs snakemake and the blend program ($BLEND_CLI). A test that lacks its
+data skips; with $WORKFLOW_SKIP_RETURN_CODE set (ctest's SKIP_RETURN_CODE)
+it ends the session with that exit code instead, so that ctest reports the
+test as skipped."""
 
 import base64
 import collections
+import csv
+import json
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,6 +29,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 SNAKEFILE = os.path.join(ROOT, "experiments", "workflow", "Snakefile")
 TINY = os.path.join(HERE, "tiny.yaml")
+PROFILE = os.path.join(ROOT, "experiments", "workflow", "profiles", "slurm-sbatch")
+STAND_INS = os.path.join(HERE, "slurm")  # sbatch, sacct, scancel
 BLEND = os.environ.get("BLEND_CLI", os.path.join(ROOT, "build", "experiments", "blend"))
 sys.path.insert(0, os.path.join(ROOT, "experiments", "workflow"))
 import study as st  # noqa: E402
@@ -68,6 +78,13 @@ def out_dir(cwd, name):
     return os.path.join(cwd, "out", "studies", name)
 
 
+def skip(reason):
+    code = os.environ.get("WORKFLOW_SKIP_RETURN_CODE")
+    if code:
+        pytest.exit(reason, returncode=int(code))
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="module")
 def tiny_reference(tmp_path_factory):
     """The tiny study run once, uninterrupted."""
@@ -80,40 +97,63 @@ def test_failed_cases_are_rows_and_tables_repeat(tiny_reference, tmp_path):
     lines = read(os.path.join(tiny_reference, "results.csv")).decode().splitlines()
     assert lines[0] == ",".join(st.TABLE_COLUMNS + ["segment.threshold"])
     rows = lines[1:]
-    assert len(rows) == 8
+    assert len(rows) == 12
     failed = [r for r in rows if "too-large" in r]
     assert len(failed) == 4 and all("failed (exit 4)" in r and "does not fit" in r for r in failed)
-    assert all(",ok," in r for r in rows if "too-large" not in r)
+    # The input that could not be made: its cases are rows, the study went on.
+    unmade = [r for r in rows if "too-curved" in r]
+    assert len(unmade) == 4 and all("failed (exit 3): preparing too-curved.ply: " in r
+                                    for r in unmade), unmade
+    assert all(",ok," in r for r in rows if "too-large" not in r and "too-curved" not in r)
     cases = read(os.path.join(tiny_reference, "cases.csv")).decode()
-    assert cases.count(",4,") == 4
-    for name in ("results.md", "manifest.json", "plots/shape_rms.png", "plots/success.png"):
+    assert cases.count(",4,") == 4 and cases.count(",3,") == 4
+    for name in ("results.md", "manifest.json", "timings.csv", "plots/shape_rms.png",
+                 "plots/success.png", "plots/timings.png"):
         assert os.path.getsize(os.path.join(tiny_reference, name)) > 0
+    timings = read(os.path.join(tiny_reference, "timings.csv")).decode().splitlines()
+    assert timings[0].startswith("base,patch,method,status,seconds,") and "fit" in timings[0]
+    assert len(timings) == 13
     # The same study again, elsewhere: the same table, byte for byte.
     snakemake(str(tmp_path), TINY)
     assert read(os.path.join(out_dir(str(tmp_path), "tiny"), "results.csv")) == \
         read(os.path.join(tiny_reference, "results.csv"))
-    import json
     m = json.loads(read(os.path.join(tiny_reference, "manifest.json")))
     assert m["versions"]["blend"] and m["versions"]["snakemake"] and m["versions"]["python"]
     assert m["git"]["commit"]
-    assert all(len(i["sha256"]) == 64 for i in m["inputs"]) and len(m["inputs"]) == 3
+    made = [i for i in m["inputs"] if not i.get("missing")]
+    assert len(made) == 3 and all(len(i["sha256"]) == 64 for i in made)
+    assert [i["path"] for i in m["inputs"] if i.get("missing")] == \
+        ["out/studies/tiny/inputs/patches/too-curved.ply"]
     assert [c["options"] for c in m["cases"][:2]] == [{"segment.threshold": 0.3}] * 2
+    assert m["succeeded"] == 4 and m["cases_total"] == 12
 
 
-@pytest.mark.parametrize("edit,key", [
-    ("methodz: [arap]\n", "'methodz'"),
-    ("", "patches[0].generate.resolutoin"),
-    ("", "options.segment.thresholdx"),
+def test_failed_cases_at_their_timeout(tmp_path):
+    # A timeout no transfer can meet: every case is a timeout row, exit 0.
+    study = write(tmp_path / "slow.yaml", SMALL + "resources: {timeout_s: 0.01}\n")
+    snakemake(str(tmp_path), study)
+    out = out_dir(str(tmp_path), "small")
+    rows = read(os.path.join(out, "results.csv")).decode().splitlines()[1:]
+    assert len(rows) == 2 and all(",failed (timeout after 0.01 s)," in r for r in rows), rows
+    cases = read(os.path.join(out, "cases.csv")).decode().splitlines()[1:]
+    assert all(",124," in c and c.endswith(",timeout after 0.01 s") for c in cases), cases
+
+
+@pytest.mark.parametrize("old,new,key", [
+    ("metrics:", "methodz: [arap]\nmetrics:", "'methodz'"),
+    ("resolution: 17", "resolutoin: 17", "'patches[0].generate.resolutoin'"),
+    ("metrics:", "options:\n  segment.thresholdx: [0.3]\nmetrics:", "'options.segment.thresholdx'"),
+    ("[arap, biharmonic]", "[arap, arapp]", "'methods[1]'"),
+    ("size: 0.5}", "size: 0.5}\n    repair: true", "'patches[0].repair'"),
 ])
-def test_malformed_study_fails_before_any_job(tmp_path, edit, key):
-    text = SMALL + edit
-    if key.startswith("patches"):
-        text = text.replace("resolution: 17", "resolutoin: 17")
-    if key.startswith("options"):
-        text += "options:\n  segment.thresholdx: [0.3]\n"
-    r = snakemake(str(tmp_path), write(tmp_path / "bad.yaml", text), check=False)
-    assert r.returncode != 0
-    assert key in r.stderr + r.stdout
+def test_malformed_study_fails_before_any_job(tmp_path, old, new, key):
+    assert old in SMALL
+    r = snakemake(str(tmp_path), write(tmp_path / "bad.yaml", SMALL.replace(old, new, 1)),
+                  check=False)
+    # One line naming the key, exit code 3, nothing run.
+    assert r.returncode == 3, r.stderr
+    lines = (r.stdout + r.stderr).strip().splitlines()
+    assert len(lines) == 1 and f"study key {key}: " in lines[0], lines
     assert not os.path.exists(tmp_path / "out")
 
 
@@ -138,7 +178,8 @@ def incomplete_outputs(cwd):
     return found
 
 
-def test_resume_runs_only_missing_cases(tiny_reference, tmp_path):
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGINT"])
+def test_resume_runs_only_missing_cases(tiny_reference, tmp_path, sig):
     cwd = str(tmp_path)
     cases = os.path.join(out_dir(cwd, "tiny"), "cases")
     cmd = ["snakemake", "-s", SNAKEFILE, "--configfile", TINY, "--cores", "1", "-q"]
@@ -154,38 +195,53 @@ def test_resume_runs_only_missing_cases(tiny_reference, tmp_path):
     deadline = time.monotonic() + 120
     while len(done()) < 3 and p.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGKILL)  # the study dies half-way, as on a crash
-    p.wait()
+    # SIGKILL: the study dies half-way, as on a crash; SIGINT: Ctrl-C in its
+    # terminal (the signal reaches Snakemake and its jobs).
+    os.killpg(p.pid, getattr(signal, sig))
+    p.wait(timeout=60)
     # Cases whose job was still running (its record written, Snakemake not
     # yet told) are incomplete and run again; the finished ones must not.
     running = incomplete_outputs(cwd)
     before = {c: t for c, t in done().items()
               if os.path.join(out_dir(cwd, "tiny"), "cases", c, "case.json") not in running}
-    assert 2 <= len(before) < 8, f"killed after {len(before)} of 8 cases"
-    # A killed Snakemake leaves its lock: unlock, then start the study again.
-    snakemake(cwd, TINY, "--unlock")
-    snakemake(cwd, TINY, "--rerun-incomplete")
+    assert 2 <= len(before) < 12, f"killed after {len(before)} of 12 cases"
+    if sig == "SIGKILL":
+        # A killed Snakemake leaves its lock: unlock, then start the study again.
+        snakemake(cwd, TINY, "--unlock")
+        snakemake(cwd, TINY, "--rerun-incomplete")
+    else:
+        # After Ctrl-C Snakemake has removed its lock: the command again.
+        snakemake(cwd, TINY, "--rerun-incomplete")
     after = done()
-    assert len(after) == 8
+    assert len(after) == 12
     assert {c: after[c] for c in before} == before  # finished cases did not run again
-    assert len([c for c in after if c not in before]) == 8 - len(before)
+    assert len([c for c in after if c not in before]) == 12 - len(before)
     assert read(os.path.join(out_dir(cwd, "tiny"), "results.csv")) == \
         read(os.path.join(tiny_reference, "results.csv"))
 
 
-def test_cluster_submission_through_a_stand_in(tmp_path):
+def test_cluster_submission_through_the_shipped_profile(tmp_path):
     cwd = str(tmp_path)
-    log = str(tmp_path / "submitted.log")
+    slurm = str(tmp_path / "slurm")
     study = write(tmp_path / "small.yaml", SMALL)
-    submit = os.path.join(HERE, "stand_in_submit.sh") + " " + log
-    # CI=true: Snakemake 7 polls cluster jobs every second instead of every 10.
-    snakemake(cwd, study, "--cluster", submit, "--jobs", "2", "--latency-wait", "30",
-              environment=env(CI="true"), timeout=240)
-    with open(log) as f:
-        rules = collections.Counter(line.split()[0] for line in f)
-    # Every job but the local 'all' went through the submitter: the two
-    # inputs, the two cases, the table and the plots.
-    assert rules == {"prepare_patch": 1, "prepare_base": 1, "case": 2, "collect": 1, "plot": 1}
+    # The profile as users run it, with the stand-ins first on PATH. CI=true:
+    # Snakemake 7 polls cluster jobs every second instead of every 10.
+    environment = env(CI="true", STAND_IN_SLURM=slurm,
+                      PATH=STAND_INS + os.pathsep + os.environ["PATH"])
+    snakemake(cwd, study, "--profile", PROFILE, "--jobs", "2", environment=environment,
+              timeout=240)
+    with open(os.path.join(slurm, "submitted.log")) as f:
+        submitted = [line.split(" ", 2) for line in f]
+    # Every job but the local 'all' went through sbatch: the two inputs, the
+    # two cases, the table and the plots, each with its rule's resources.
+    assert collections.Counter(rule for _, rule, _ in submitted) == \
+        {"prepare_patch": 1, "prepare_base": 1, "case": 2, "collect": 1, "plot": 1}
+    for job, rule, args in submitted:
+        assert re.search(rf"--job-name=blend-{rule} --cpus-per-task=1 --mem=\d+ --time=30 ", args)
+        assert os.path.isfile(os.path.join(cwd, "slurm-logs", f"{job}.out"))
+    # Their states came from the profile's sacct-based status command.
+    with open(os.path.join(slurm, "sacct.log")) as f:
+        assert {line.strip() for line in f} == {job for job, _, _ in submitted}
     lines = read(os.path.join(out_dir(cwd, "small"), "results.csv")).decode().splitlines()
     assert len(lines) == 3 and all(",ok," in l for l in lines[1:])
 
@@ -211,6 +267,33 @@ def test_figures_rows_byte_for_byte(tmp_path):
     assert read(os.path.join(out_dir(cwd, "rows"), "results.csv")) == expected
 
 
+def test_figures_rows_read_their_data_file(tmp_path):
+    # fandisk's scene cases read data_root/fandisk.obj: with the file it is
+    # an input of their jobs (a changed file reruns them); without it the
+    # study warns and its rows are blend figures' "skipped" rows. Dry runs:
+    # the jobs and their inputs only.
+    data = tmp_path / "data"
+    data.mkdir()
+    text = """\
+        study: rows
+        data_root: {data}
+        patches: [{{name: bumps, scene: bumps}}]
+        bases: [{{name: fandisk, scene: fandisk}}]
+        methods: [arap]
+        """
+    study = write(tmp_path / "rows.yaml", text.format(data=data))
+    r = snakemake(str(tmp_path), study, "-n")
+    assert f"warning: study rows: no {data}/fandisk.obj: scene fandisk's cases (1) are rows " \
+        "'skipped: fandisk.obj not found'" in r.stderr
+    (data / "fandisk.obj").write_text("v 0 0 0\n")
+    r = subprocess.run(["snakemake", "-s", SNAKEFILE, "--configfile", study, "-n", "--nocolor",
+                        "--cores", "1"], cwd=str(tmp_path), env=env(), capture_output=True,
+                       text=True, check=True)
+    assert "warning" not in r.stderr
+    assert re.search(r"rule case:\n\s+input: " + re.escape(f"{data}/fandisk.obj"), r.stdout), \
+        r.stdout
+
+
 def data_root():
     """$BLEND_DATA, else ../shared/data next to the checkout; None when absent."""
     for d in (os.environ.get("BLEND_DATA"), os.path.join(ROOT, "..", "shared", "data")):
@@ -231,6 +314,8 @@ def test_disks_at_random_positions(tmp_path):
             generate: {{kind: bump, resolution: 33, count: 2}}
           - name: disk
             disk: {{file: {source}, center: interior, rings: 6}}
+          - name: off-source
+            disk: {{file: {source}, center: 999999, rings: 6}}
         bases:
           - name: sphere
             generate: {{kind: sphere, subdivisions: 3}}
@@ -240,7 +325,7 @@ def test_disks_at_random_positions(tmp_path):
             patches: [disk]
           - name: at
             vertex: {{vertex: 7, size: 0.3}}
-            patches: [bumps]
+            patches: [bumps, off-source]
         methods: [arap]
         """)
     snakemake(cwd, study)
@@ -248,8 +333,11 @@ def test_disks_at_random_positions(tmp_path):
     lines = read(os.path.join(out, "results.csv")).decode().splitlines()
     assert lines[0].endswith(",placement")
     assert [l.split(",")[1] + "/" + l.split(",")[-1] for l in lines[1:]] == \
-        ["bumps/at", "disk/random-0", "disk/random-1"]
-    import json
+        ["bumps/at", "disk/random-0", "disk/random-1", "off-source/at"]
+    # A disk around a vertex the source does not have: the row of its failed
+    # input, through the cut and the placement.
+    assert f",failed (exit 3): preparing off-source.ply: invalid input: --center 999999 is not " \
+        f"a vertex of {source}," in lines[4]
     infos = [json.loads(read(os.path.join(out, "inputs", "placed", f"disk__sphere__random-{k}.ply"
                                           ".info.json"))) for k in (0, 1)]
     assert infos[0]["placement"]["base_vertex"] != infos[1]["placement"]["base_vertex"]
@@ -260,23 +348,43 @@ def test_disks_at_random_positions(tmp_path):
 def test_real_data_robustness_cases(tmp_path):
     root = data_root()
     if root is None:
-        pytest.skip("no beast.obj in $BLEND_DATA or ../shared/data")
+        skip("no beast.obj in $BLEND_DATA or ../shared/data")
     cwd = str(tmp_path)
+    # beast's relief disk succeeds at every position of the placement sweep
+    # (docs/performance.md); a disk of the flat alligator has no detail.
     study = write(tmp_path / "real.yaml", f"""\
         study: real
         data_root: {root}
         patches:
           - name: beast
             disk: {{file: beast.obj, center: relief, radius: 0.08}}
+          - name: alligator
+            disk: {{file: alligator.obj, center: interior, radius: 0.08}}
         bases:
           - {{name: fandisk, file: fandisk.obj}}
         placements:
           - name: random
             random: {{positions: 2, seed: 1, size: 0.2}}
+            patches: [beast]
+          - name: at
+            vertex: {{vertex: 100, size: 0.2}}
+            patches: [alligator]
         methods: [arap]
+        metrics: [shape_rms, rigid_residual_max, base_distance_max_rel]
         """)
     snakemake(cwd, study)
-    lines = read(os.path.join(out_dir(cwd, "real"), "results.csv")).decode().splitlines()
-    assert len(lines) == 3
-    # Every case is a row: a transfer or a failure with its exit code.
-    assert all(",ok," in l or "failed (exit " in l for l in lines[1:])
+    out = out_dir(cwd, "real")
+    with open(os.path.join(out, "results.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["patch"], r["placement"], r["status"][:2]) for r in rows] == \
+        [("beast", "random-0", "ok"), ("beast", "random-1", "ok"), ("alligator", "at", "fa")]
+    assert rows[2]["status"].startswith("failed (exit 3): invalid input: segment: ") and \
+        "no detail" in rows[2]["status"], rows[2]["status"]
+    for r in rows[:2]:
+        for m in ("shape_rms", "rigid_residual_max", "base_distance_max_rel"):
+            assert math.isfinite(float(r[m])), (m, r[m])
+        assert int(r["patch_vertices"]) > 100 and int(r["base_vertices"]) == 6475
+    m = json.loads(read(os.path.join(out, "manifest.json")))
+    assert m["succeeded"] == 2 and m["cases_total"] == 3
+    assert {os.path.basename(i["path"]) for i in m["inputs"] if i.get("sha256")} >= \
+        {"beast.obj", "alligator.obj", "fandisk.obj"}
