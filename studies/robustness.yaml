@@ -2,7 +2,12 @@
 # the real bases and a generated blade at 10 seeded random vertices each,
 # transferred with the defaults and no references (docs/sweep.md's placement
 # sweep as a study). Meshes come from data_root: $BLEND_DATA, else
-# ../shared/data next to the checkout.
+# ../shared/data next to the checkout. It tracks the success rate
+# (plots/success.png) and the timings (timings.csv, plots/timings.png: the
+# seconds per stage, per base). The metrics are those a transfer report
+# measures on these disks: their reliefs have no upright axis, so the tilt
+# columns are empty (docs/metrics.md, has_axis), and the distance to the
+# base is at round-off.
 #   snakemake --cores 2 -s experiments/workflow/Snakefile --configfile studies/robustness.yaml
 study: robustness
 patches:
@@ -23,4 +28,4 @@ placements:
   - name: random
     random: {positions: 10, seed: 1, size: 0.2, lift: 0.02}
 methods: [arap]
-metrics: [tilt_change_max_deg, shape_rms, base_distance_max_rel]
+metrics: [shape_rms, rigid_residual_max, area_ratio_p05, flipped_faces]

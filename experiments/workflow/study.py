@@ -48,7 +48,7 @@ METRIC_LABELS = {
     "support_flipped_faces": "flipped support faces", "arap_energy_per_area": "ARAP energy / area",
     "base_distance_rms_rel": "distance to base, RMS (× result diagonal)",
     "base_distance_max_rel": "distance to base, max (× result diagonal)",
-    "flipped_faces": "flipped faces", "iterations": "iterations", "converged": "converged (1: yes)",
+    "flipped_faces": "flipped faces", "iterations": "iterations", "converged": "converged",
     "height_error_max": "height error, max (× feature amplitude)",
     "height_error_mean": "height error, mean (× feature amplitude)"}
 
