@@ -3,9 +3,8 @@
     run_case.py --spec SPEC.json --blend BLEND --work DIR --out CASE.json
                 [--patch MESH --base MESH [--refs FILE]] [--threads N] [--timeout S]
 
-The workflow's case rule runs it as a Snakemake script (its spec and files
-in the rule's params); the command line above is for running one case by
-hand (SPEC.json: a spec, or a case record, whose "spec" it takes).
+SPEC.json: the case's spec (the workflow writes it to OUT/specs/ID.json),
+or a case record, whose "spec" it takes.
 
 A transfer case runs `blend transfer --report` and turns the report into a
 row of the results table; a scene case runs `blend figures --only
@@ -30,7 +29,6 @@ import signal
 import subprocess
 import sys
 import time
-import types
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study as st  # noqa: E402
@@ -220,15 +218,6 @@ def parse_args():
     return args
 
 
-def args_of(job):
-    """The arguments from the case rule's Snakemake script object."""
-    files = dict(job.params.files)
-    return types.SimpleNamespace(
-        spec=job.params.spec, blend=job.params.blend, work=job.params.work, out=job.output[0],
-        threads=job.threads, timeout=job.params.timeout, patch=files.get("patch"),
-        base=files.get("base"), refs=files.get("refs"), inputs=files.get("inputs", []))
-
-
 def main(args):
     spec = args.spec
     os.makedirs(args.work, exist_ok=True)
@@ -259,4 +248,4 @@ def main(args):
 
 
 if __name__ == "__main__":
-    main(args_of(snakemake) if "snakemake" in globals() else parse_args())  # noqa: F821
+    main(parse_args())

@@ -178,13 +178,10 @@ def incomplete_outputs(cwd):
     return found
 
 
-@pytest.mark.parametrize("sig", ["SIGKILL", "SIGINT"])
-def test_resume_runs_only_missing_cases(tiny_reference, tmp_path, sig):
+def test_resume_runs_only_missing_cases(tiny_reference, tmp_path):
     cwd = str(tmp_path)
     cases = os.path.join(out_dir(cwd, "tiny"), "cases")
     cmd = ["snakemake", "-s", SNAKEFILE, "--configfile", TINY, "--cores", "1", "-q"]
-    p = subprocess.Popen(cmd, cwd=cwd, env=env(), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
 
     def done():
         if not os.path.isdir(cases):
@@ -192,30 +189,35 @@ def test_resume_runs_only_missing_cases(tiny_reference, tmp_path, sig):
         return {c: os.stat(os.path.join(cases, c, "case.json")).st_mtime_ns
                 for c in os.listdir(cases) if os.path.exists(os.path.join(cases, c, "case.json"))}
 
-    deadline = time.monotonic() + 120
-    while len(done()) < 3 and p.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
-    # SIGKILL: the study dies half-way, as on a crash; SIGINT: Ctrl-C in its
-    # terminal (the signal reaches Snakemake and its jobs).
-    os.killpg(p.pid, getattr(signal, sig))
-    p.wait(timeout=60)
-    # Cases whose job was still running (its record written, Snakemake not
-    # yet told) are incomplete and run again; the finished ones must not.
-    running = incomplete_outputs(cwd)
-    before = {c: t for c, t in done().items()
-              if os.path.join(out_dir(cwd, "tiny"), "cases", c, "case.json") not in running}
-    assert 2 <= len(before) < 12, f"killed after {len(before)} of 12 cases"
-    if sig == "SIGKILL":
-        # A killed Snakemake leaves its lock: unlock, then start the study again.
-        snakemake(cwd, TINY, "--unlock")
-        snakemake(cwd, TINY, "--rerun-incomplete")
-    else:
-        # After Ctrl-C Snakemake has removed its lock: the command again.
-        snakemake(cwd, TINY, "--rerun-incomplete")
+    def stop(extra, count, sig):
+        """Runs the study until `count` cases have records, then sends sig
+        to Snakemake and its jobs; the cases that finished (records of jobs
+        that were still running, Snakemake not yet told, are incomplete and
+        run again)."""
+        p = subprocess.Popen(cmd + extra, cwd=cwd, env=env(), stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL, start_new_session=True)
+        deadline = time.monotonic() + 120
+        while len(done()) < count and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.killpg(p.pid, sig)
+        p.wait(timeout=60)
+        running = incomplete_outputs(cwd)
+        return {c: t for c, t in done().items() if os.path.join(cases, c, "case.json") not in running}
+
+    # Ctrl-C in the study's terminal (SIGINT to Snakemake and its jobs):
+    # Snakemake stops and removes its lock.
+    first = stop([], 3, signal.SIGINT)
+    assert 2 <= len(first) < 12, f"stopped after {len(first)} of 12 cases"
+    # The command again, then a crash (SIGKILL) a few cases later.
+    second = stop(["--rerun-incomplete"], len(first) + 3, signal.SIGKILL)
+    assert {c: second[c] for c in first} == first  # finished cases did not run again
+    assert len(first) < len(second) < 12, f"killed after {len(second)} of 12 cases"
+    # A killed Snakemake leaves its lock: unlock, then start the study again.
+    snakemake(cwd, TINY, "--unlock")
+    snakemake(cwd, TINY, "--rerun-incomplete")
     after = done()
     assert len(after) == 12
-    assert {c: after[c] for c in before} == before  # finished cases did not run again
-    assert len([c for c in after if c not in before]) == 12 - len(before)
+    assert {c: after[c] for c in second} == second
     assert read(os.path.join(out_dir(cwd, "tiny"), "results.csv")) == \
         read(os.path.join(tiny_reference, "results.csv"))
 
@@ -290,8 +292,8 @@ def test_figures_rows_read_their_data_file(tmp_path):
                         "--cores", "1"], cwd=str(tmp_path), env=env(), capture_output=True,
                        text=True, check=True)
     assert "warning" not in r.stderr
-    assert re.search(r"rule case:\n\s+input: " + re.escape(f"{data}/fandisk.obj"), r.stdout), \
-        r.stdout
+    assert re.search(r"rule case:\n\s+input: [^\n]*" + re.escape(f"{data}/fandisk.obj"),
+                     r.stdout), r.stdout
 
 
 def data_root():
