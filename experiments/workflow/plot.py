@@ -80,7 +80,7 @@ def pad_y(ax, values, log):
     markers are whole."""
     lo, hi = min(values), max(values)
     if log:
-        ax.set_ylim(bottom=-0.05 * ax.yaxis.get_transform().linthresh, top=hi * 1.8)
+        ax.set_ylim(bottom=-0.3 * ax.yaxis.get_transform().linthresh, top=hi * 1.8)
         return
     span = hi - lo or abs(hi) or 1.0
     ax.set_ylim(lo - 0.08 * span, hi + 0.08 * span)
@@ -154,7 +154,9 @@ def metric_plot(rows, metric, name, path):
         # Below the panels, as many entries a row as the figure's width holds
         # (bbox_inches="tight" keeps it in the picture).
         longest = max(len(l) for l in labels)
-        ncol = max(1, min(len(labels), int(fig.get_figwidth() * 72 / (6.0 * longest + 30))))
+        fits = max(1, min(len(labels), int(fig.get_figwidth() * 72 / (6.0 * longest + 30))))
+        rows_needed = math.ceil(len(labels) / fits)
+        ncol = math.ceil(len(labels) / rows_needed)  # rows as full as each other
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=ncol,
                    fontsize=8, frameon=False)
     save(fig, path)

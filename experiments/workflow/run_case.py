@@ -21,7 +21,6 @@ code 124.
 
 import argparse
 import csv
-import io
 import json
 import math
 import os

@@ -42,9 +42,10 @@ METRIC_LABELS = {
     "shape_max": "shape error, max (× feature height)",
     "rigid_residual_max": "rigid residual, max (× feature diameter)",
     "rigid_residual_mean": "rigid residual, mean (× feature diameter)",
-    "edge_ratio_p05": "edge length ratio, 5th percentile", "edge_ratio_p95":
-    "edge length ratio, 95th percentile", "area_ratio_p05": "face area ratio, 5th percentile",
-    "area_ratio_p95": "face area ratio, 95th percentile",
+    "edge_ratio_p05": "edge length ratio (after / before), 5th percentile", "edge_ratio_p95":
+    "edge length ratio (after / before), 95th percentile",
+    "area_ratio_p05": "face area ratio (after / before), 5th percentile",
+    "area_ratio_p95": "face area ratio (after / before), 95th percentile",
     "support_flipped_faces": "flipped support faces", "arap_energy_per_area": "ARAP energy / area",
     "base_distance_rms_rel": "distance to base, RMS (× result diagonal)",
     "base_distance_max_rel": "distance to base, max (× result diagonal)",
