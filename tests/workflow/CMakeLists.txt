@@ -11,7 +11,7 @@ if(NOT BLEND_SNAKEMAKE)
 endif()
 file(STRINGS ${BLEND_SNAKEMAKE} blend_snakemake_shebang LIMIT_COUNT 1)
 string(REGEX REPLACE "^#! *([^ ]+).*$" "\\1" BLEND_WORKFLOW_PYTHON "${blend_snakemake_shebang}")
-foreach(group failed_cases malformed resume cluster figures_rows disks real_data)
+foreach(group failed_cases malformed estimates resume cluster figures_rows disks real_data)
   add_test(NAME workflow_${group}
            COMMAND ${CMAKE_COMMAND} -E env BLEND_CLI=$<TARGET_FILE:blend> PYTHONDONTWRITEBYTECODE=1
                    WORKFLOW_SKIP_RETURN_CODE=77

@@ -1,7 +1,7 @@
 """The study workflow (experiments/workflow/Snakefile, docs/studies.md) run by
 Snakemake on tiny studies: failure rows (failed transfers, failed inputs,
-timeouts) and identical tables, a malformed study stopped before any job, a
-resumed study running only what is missing, the shipped slurm-sbatch profile
+timeouts) and identical tables, a malformed study stopped before any job, the
+memory estimates' vertex counts against generated meshes, a resumed study running only what is missing, the shipped slurm-sbatch profile
 through local stand-ins for sbatch, sacct and scancel, and rows of `blend
 figures`' results table reproduced byte for byte.
 
@@ -155,6 +155,21 @@ def test_malformed_study_fails_before_any_job(tmp_path, old, new, key):
     lines = (r.stdout + r.stderr).strip().splitlines()
     assert len(lines) == 1 and f"study key {key}: " in lines[0], lines
     assert not os.path.exists(tmp_path / "out")
+
+
+@pytest.mark.parametrize("kind,params", [
+    ("sphere", {"subdivisions": 6}), ("sphere", {}), ("blade", {}), ("blade", {"resolution": 33}),
+    ("cylinder", {}), ("cylinder", {"resolution": 20, "capped": True}), ("plane", {}),
+    ("bump", {}), ("noise", {"resolution": 17, "shape": "disk"}),
+])
+def test_estimates_match_generated_meshes(tmp_path, kind, params):
+    # The memory estimates' vertex counts are the generators' own.
+    out = str(tmp_path / "mesh.ply")
+    cmd = [BLEND, "--quiet", "generate", kind, "--out", out]
+    for k, v in params.items():
+        cmd += ["--" + k] + ([] if v is True else [str(v)])
+    subprocess.run(cmd, check=True)
+    assert st.count_vertices(out) == st.generated_vertices(kind, params)
 
 
 def incomplete_outputs(cwd):
