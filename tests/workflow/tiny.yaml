@@ -8,7 +8,7 @@ patches:
   - name: bump
     generate: {kind: bump, resolution: 17, count: 1, size: 0.5}
   - name: too-large
-    generate: {kind: bump, resolution: 17, count: 1, size: 1.0}
+    generate: {kind: bump, resolution: 17, count: 1, size: 1.5}
   - name: too-curved
     generate: {kind: bump, resolution: 17, count: 1, size: 0.5, support: sphere, support_radius: 0.1}
 bases:
