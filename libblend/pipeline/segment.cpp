@@ -164,12 +164,11 @@ bool plate_heights(const Mesh& patch, const ConstPointsMap& P,
   return true;
 }
 
-/// Whether every vertex a pass may add (within `rings` of the set, off the
-/// boundary) lies in the plate's region, where the heights are defined.
-bool plate_covers_reach(const Mesh& patch, const PlateHeights& plate,
-                        const std::vector<std::uint8_t>& on_boundary,
-                        const std::vector<std::uint8_t>& mask, int rings) {
-  const auto reach = ring_distance(patch, indices_of(mask, 1), rings);
+/// Whether every vertex a pass may add (`reach` ≥ 0: within refine_rings of
+/// the set, off the boundary) lies in the plate's region, where the heights
+/// are defined.
+bool plate_covers_reach(const PlateHeights& plate, const std::vector<std::uint8_t>& on_boundary,
+                        const std::vector<int>& reach) {
   for (std::size_t v = 0; v < reach.size(); ++v)
     if (reach[v] >= 0 && !plate.region[v] && !on_boundary[v]) return false;
   return true;
@@ -177,19 +176,19 @@ bool plate_covers_reach(const Mesh& patch, const PlateHeights& plate,
 
 /// One pass of the height selection (step 6 of the header): the feature set
 /// becomes the vertices of D that stand off the plate by more than
-/// `fraction` of their part's peak, within refine_rings of `mask` (and of
-/// `limit`, when given), plus the feet of walls. Returns whether the set
-/// changed.
+/// `fraction` of their part's peak, within refine_rings of `mask` (`reach`,
+/// the ring distance from the set up to refine_rings) and of `limit`, when
+/// given, plus the feet of walls. Returns whether the set changed.
 bool select_by_height(const Mesh& patch, const MatX3& patch_face_normals, const SegmentOptions& o,
                       double fraction, const std::vector<int>* limit, const PlateHeights& plate,
-                      std::vector<std::uint8_t>& mask, SegmentDiagnostics& diag) {
+                      const std::vector<int>& reach, std::vector<std::uint8_t>& mask,
+                      SegmentDiagnostics& diag) {
   const int n = static_cast<int>(mask.size());
   const auto& height = plate.height;
   const auto& region = plate.region;
   // Additions stay within refine_rings of the score set (the plate's region
   // may reach farther, to clear a tail): on a surface that is not plate-like
   // at the region's scale the height never spreads the set far.
-  const auto reach = ring_distance(patch, indices_of(mask, 1), o.refine_rings);
   std::vector<std::uint8_t> out(static_cast<std::size_t>(n), 0);
   for (int v : plate.free) {
     if (reach[static_cast<std::size_t>(v)] < 0) continue;
@@ -486,7 +485,10 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
     if (diag.refined) {
       const MatX3 fP = face_normals(patch);
       int factorizations = 1;
-      select_by_height(patch, fP, options, fraction, nullptr, plate, mask, diag);
+      const auto reach_of = [&] {
+        return ring_distance(patch, indices_of(mask, 1), options.refine_rings);
+      };
+      select_by_height(patch, fP, options, fraction, nullptr, plate, reach_of(), mask, diag);
       if (whole && options.capture_rings > 0) {
         // Each pass may add refine_rings rings; within capture_rings of the
         // first pass's set. A pass reuses the last plate while the vertices
@@ -499,13 +501,15 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
             (options.capture_rings + options.refine_rings - 1) / options.refine_rings;
         bool stopped = false;
         for (int pass = 0; pass < passes && !stopped; ++pass) {
-          if (!plate_covers_reach(patch, plate, on_boundary, mask, options.refine_rings)) {
+          const auto reach = reach_of();
+          if (!plate_covers_reach(plate, on_boundary, reach)) {
             if (!plate_heights(patch, P, on_boundary, options, mask, plate, diag, res.warnings))
               break;
             ++factorizations;
           }
           ++diag.capture_passes;
-          stopped = !select_by_height(patch, fP, options, fraction, &limit, plate, mask, diag);
+          stopped =
+              !select_by_height(patch, fP, options, fraction, &limit, plate, reach, mask, diag);
         }
         diag.capture_added = count_set(mask) - first;
       }

@@ -16,7 +16,7 @@ namespace {
 // A backend that solves exactly (ldlt) but reports every solve of a system
 // with more than `max_ok` unknowns as not converged, as an iterative backend
 // that ran out of iterations would; it counts its numeric factorizations in
-// `*count` when given one.
+// `*count` when given one, and refuses every one when max_ok < 0.
 class UnconvergedAbove : public LinearSolver {
  public:
   UnconvergedAbove(Eigen::Index max_ok, const LinearSolverOptions& o, int* count = nullptr)
@@ -28,6 +28,7 @@ class UnconvergedAbove : public LinearSolver {
   }
   void factor(const SpMat& A) override {
     if (count_) ++*count_;
+    if (max_ok_ < 0) throw SolverError("test: refused to factor");
     inner_->factor(A);
     n_ = inner_->size();
   }
@@ -110,4 +111,27 @@ TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
   EXPECT_EQ(uv2, start);
   EXPECT_DOUBLE_EQ(r.initial_energy, iterated.initial_energy);
   EXPECT_TRUE(unregister_linear_solver("test-counting"));
+}
+
+TEST(ArapParamInit, APlaneStartsDeferredFactorizationFailsInSolve) {
+  blend::synth::BumpOptions o;
+  o.patch.resolution = 17;
+  o.count = 1;
+  const auto p = blend::synth::bump_patch(o);
+  register_linear_solver("test-refusing", [](const LinearSolverOptions& lo) {
+    return std::make_unique<UnconvergedAbove>(-1, lo);
+  });
+  ArapParameterizer a;
+  a.precompute(blend::points(p.mesh), blend::faces(p.mesh),
+               {.init = ArapInit::plane, .energy_tolerance = 0.0, .backend = "test-refusing"});
+  EXPECT_TRUE(a.ready());  // nothing factored yet
+  MatX2 uv = a.initialize();
+  try {
+    a.solve(uv);
+    FAIL() << "no SolverError";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("global system factorization failed"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_TRUE(unregister_linear_solver("test-refusing"));
 }
