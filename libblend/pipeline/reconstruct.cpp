@@ -153,10 +153,19 @@ class ArapMethod final : public ReconstructionMethod {
       case ArapInitialGuess::Fitted: guess = p.fitted; break;
       case ArapInitialGuess::Rest: guess = points(p.patch); break;
       case ArapInitialGuess::Detail: {
+        // Only the free rows matter: the solve replaces the held ones by
+        // their targets.
         const Timer t;
-        std::vector<int> all(static_cast<std::size_t>(p.patch.n_vertices()));
-        std::iota(all.begin(), all.end(), 0);
-        guess = transported_detail(p.patch, p.thin_plate, p.fitted, all);
+        std::vector<std::uint8_t> held_mask(static_cast<std::size_t>(p.patch.n_vertices()), 0);
+        for (int i : p.smooth) held_mask[static_cast<std::size_t>(i)] = 1;
+        for (int i : prepared_.anchors) held_mask[static_cast<std::size_t>(i)] = 1;
+        std::vector<int> free;
+        for (std::size_t i = 0; i < held_mask.size(); ++i)
+          if (!held_mask[i]) free.push_back(static_cast<int>(i));
+        guess = p.fitted;
+        const MatX3 detail = transported_detail(p.patch, p.thin_plate, p.fitted, free);
+        for (std::size_t k = 0; k < free.size(); ++k)
+          guess.row(free[k]) = detail.row(static_cast<Eigen::Index>(k));
         out.metrics["detail_guess_seconds"] = t.seconds();
         break;
       }

@@ -258,13 +258,22 @@ struct ArapDeformer::Impl {
   /// the internal numbering except `constrained` (the caller's).
   std::vector<int> order, rank;
   RowMatX3 V0;
+  RowMatX3i Fi;                       ///< the faces in the internal numbering
+  /// Cotangent half weights of Fi's corners (cotan_half_weights).
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> W;
+  std::vector<int> vf_begin, vf_faces;  ///< per vertex, its faces (CSR)
   double alpha = 3.0;                 ///< 3 (spokes and rims) or 2 (spokes)
+  /// Per vertex: its cell's data below is built. Only the cells the
+  /// iterations update (active_cells) are; the others have empty ranges.
+  std::vector<char> built;
   std::vector<int> cell_begin;          ///< n + 1 offsets into cell_edges
   std::vector<CellEdge> cell_edges;     ///< per cell, flat
   std::vector<int> cell_vbegin;         ///< n + 1 offsets into cell_vertices
   std::vector<CellVertex> cell_vertices;  ///< per cell, flat; the centre first
-  double weight_sum = 0.0;              ///< Σ |c| over all cell edges
-  double rest_energy_scale = 0.0;       ///< Σ |c| ‖e‖²
+  /// Σ |c| and Σ |c| ‖e‖² over the face terms of every cell (each face
+  /// edge counted once per cell it is in), for the energy's rounding floor.
+  double weight_sum = 0.0;
+  double rest_energy_scale = 0.0;
   SpMat K;                            ///< −L, full storage; its pattern indexes rhs_a
   std::vector<double> rhs_a;          ///< 3 per nonzero of K: a_iv / α for (row i, column v)
   Eigen::VectorXi component;          ///< component label per vertex
@@ -290,18 +299,21 @@ struct ArapDeformer::Impl {
   std::vector<double> block_energy;
   Eigen::MatrixXd rhs;
 
-  /// Cotangent half weights (returned), K = −L and the components;
-  /// validates V and F.
-  /// Also renumbers the vertices (order, rank, V0) and writes F in the
-  /// internal numbering to Fi.
-  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> build_operator(
-      const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F, RowMatX3i& Fi);
-  /// Per-cell rest data and the right-hand-side stencil (needs K's pattern;
-  /// independent of the constrained set, so it can run while K_ff is
-  /// factored).
-  void build_cells(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
-                   const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W);
+  /// Renumbers the vertices (order, rank, V0, Fi), then the cotangent half
+  /// weights W, K = −L, the vertex-face lists, the components and the
+  /// energy scales; validates V and F.
+  void build_operator(const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F);
+  /// Per-cell rest data of the cells in `cells` and their right-hand-side
+  /// stencil on K's pattern; marks them built. Independent of the factor,
+  /// so it can run while K_ff is factored.
+  void build_cells(const std::vector<int>& cells);
+  /// Splits K for the constrained set c, builds the cells it makes active
+  /// and factors K_ff.
   void factor_constrained(const std::vector<int>& c);
+  /// The energy of the frozen cells at P (their best rotations), evaluated
+  /// from their faces: these cells are constant during a solve, so they
+  /// need no cell data.
+  double frozen_energy(const RowMatX3& P, int threads) const;
   /// Fits the rotations of `cells` to P and returns their energy. `warm`:
   /// R holds these cells' rotations of an earlier step, the start of
   /// Newton's method (else the eigen-decomposition runs from scratch).
@@ -309,51 +321,74 @@ struct ArapDeformer::Impl {
   void assemble_rhs(const Eigen::MatrixXd& KfkY, int threads);
 };
 
-Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> ArapDeformer::Impl::build_operator(
-    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F, RowMatX3i& Fi) {
+void ArapDeformer::Impl::build_operator(const Eigen::Ref<const RowMatX3>& V,
+                                        const Eigen::Ref<const RowMatX3i>& F) {
   n = V.rows();
   alpha = options.energy == ArapEnergy::SpokesAndRims ? 3.0 : 2.0;
-  auto W = cotan_half_weights(V, F, options.cotan);  // validates V, F
+  W = cotan_half_weights(V, F, options.cotan);  // validates V, F
   order = breadth_first_order(n, F);
   rank.assign(static_cast<std::size_t>(n), 0);
   for (Eigen::Index k = 0; k < n; ++k) rank[order[k]] = static_cast<int>(k);
   V0.resize(n, 3);
   for (Eigen::Index k = 0; k < n; ++k) V0.row(k) = V.row(order[k]);
-  Fi.resize(F.rows(), 3);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
+  const Eigen::Index m = F.rows();
+  Fi.resize(m, 3);
+  for (Eigen::Index f = 0; f < m; ++f)
     for (int q = 0; q < 3; ++q) Fi(f, q) = rank[F(f, q)];
   K = -laplacian_from_half_weights(n, Fi, W);
   K.makeCompressed();
   component = vertex_components(n, Fi, num_components);
-  return W;
+
+  vf_begin.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (Eigen::Index f = 0; f < m; ++f)
+    for (int q = 0; q < 3; ++q) ++vf_begin[Fi(f, q) + 1];
+  for (Eigen::Index i = 0; i < n; ++i) vf_begin[i + 1] += vf_begin[i];
+  vf_faces.resize(static_cast<std::size_t>(vf_begin[n]));
+  std::vector<int> fill(vf_begin.begin(), vf_begin.end() - 1);
+  for (Eigen::Index f = 0; f < m; ++f)
+    for (int q = 0; q < 3; ++q) vf_faces[fill[Fi(f, q)]++] = static_cast<int>(f);
+
+  // Every face edge is in the cells of the face's 3 corners (spokes and
+  // rims) or of its 2 end points (spokes).
+  const double multiplicity = options.energy == ArapEnergy::SpokesAndRims ? 3.0 : 2.0;
+  weight_sum = 0.0;
+  rest_energy_scale = 0.0;
+  for (Eigen::Index f = 0; f < m; ++f) {
+    for (int q = 0; q < 3; ++q) {
+      const double c = std::abs(W(f, q));
+      const Eigen::RowVector3d e = V0.row(Fi(f, (q + 1) % 3)) - V0.row(Fi(f, (q + 2) % 3));
+      weight_sum += multiplicity * c;
+      rest_energy_scale += multiplicity * c * e.squaredNorm();
+    }
+  }
+  built.assign(static_cast<std::size_t>(n), 0);
+  cell_begin.assign(static_cast<std::size_t>(n) + 1, 0);
+  cell_vbegin.assign(static_cast<std::size_t>(n) + 1, 0);
 }
 
-void ArapDeformer::Impl::build_cells(
-    const Eigen::Ref<const RowMatX3>& V, const Eigen::Ref<const RowMatX3i>& F,
-    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>& W) {
-  // Cell edge tuples bucketed by cell (counting sort), then merged per cell.
-  const Eigen::Index m = F.rows();
+void ArapDeformer::Impl::build_cells(const std::vector<int>& cells) {
+  // Cell edge tuples of the wanted cells, gathered from each cell's faces,
+  // then merged per cell.
+  built.assign(static_cast<std::size_t>(n), 0);
+  for (int i : cells) built[i] = 1;
   struct Raw {
     int j, k;
     double c;
   };
-  std::vector<int> count(static_cast<std::size_t>(n) + 1, 0);
   const bool rims = options.energy == ArapEnergy::SpokesAndRims;
-  for (Eigen::Index f = 0; f < m; ++f)
-    for (int q = 0; q < 3; ++q) count[F(f, q) + 1] += rims ? 3 : 2;
-  for (Eigen::Index i = 0; i < n; ++i) count[i + 1] += count[i];
+  std::vector<int> count(static_cast<std::size_t>(n) + 1, 0);
+  for (Eigen::Index i = 0; i < n; ++i)
+    count[i + 1] = count[i] + (built[i] ? (rims ? 3 : 2) * (vf_begin[i + 1] - vf_begin[i]) : 0);
   std::vector<Raw> raw(static_cast<std::size_t>(count[n]));
-  std::vector<int> fill(count.begin(), count.end() - 1);
-  for (Eigen::Index f = 0; f < m; ++f) {
-    for (int q = 0; q < 3; ++q) {  // edge opposite corner q
-      const int a = F(f, (q + 1) % 3), b = F(f, (q + 2) % 3);
-      const double w = W(f, q);
-      const Raw r{std::min(a, b), std::max(a, b), w};
-      if (rims) {
-        for (int t = 0; t < 3; ++t) raw[fill[F(f, t)]++] = r;
-      } else {
-        raw[fill[a]++] = r;
-        raw[fill[b]++] = r;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!built[i]) continue;
+    int fill = count[i];
+    for (int p = vf_begin[i]; p < vf_begin[i + 1]; ++p) {
+      const int f = vf_faces[p];
+      for (int q = 0; q < 3; ++q) {  // edge opposite corner q
+        const int a = Fi(f, (q + 1) % 3), b = Fi(f, (q + 2) % 3);
+        if (!rims && a != i && b != i) continue;
+        raw[fill++] = Raw{std::min(a, b), std::max(a, b), W(f, q)};
       }
     }
   }
@@ -363,10 +398,14 @@ void ArapDeformer::Impl::build_cells(
   cell_edges.reserve(raw.size() * 2 / 3 + 16);
   cell_vertices.clear();
   cell_vertices.reserve(raw.size() / 2 + 16);
-  weight_sum = 0.0;
-  rest_energy_scale = 0.0;
+  const auto& V = V0;
   std::vector<int> local;  // the cell's vertices: the centre, then the others ascending
   for (Eigen::Index i = 0; i < n; ++i) {
+    if (!built[i]) {
+      cell_begin[i + 1] = cell_begin[i];
+      cell_vbegin[i + 1] = cell_vbegin[i];
+      continue;
+    }
     auto first = raw.begin() + count[i], last = raw.begin() + count[i + 1];
     std::sort(first, last, [](const Raw& x, const Raw& y) {
       return x.j != y.j ? x.j < y.j : x.k < y.k;
@@ -390,9 +429,6 @@ void ArapDeformer::Impl::build_cells(
       for (; it != last && it->j == gj && it->k == gk; ++it) e.c += it->c;
       if (e.c == 0.0) continue;
       for (int d = 0; d < 3; ++d) e.e[d] = V(gj, d) - V(gk, d);
-      const double sq = e.e[0] * e.e[0] + e.e[1] * e.e[1] + e.e[2] * e.e[2];
-      weight_sum += std::abs(e.c);
-      rest_energy_scale += std::abs(e.c) * sq;
       for (int d = 0; d < 3; ++d) {
         cell_vertices[v0 + e.j].a[d] += e.c * e.e[d];
         cell_vertices[v0 + e.k].a[d] -= e.c * e.e[d];
@@ -512,13 +548,32 @@ void ArapDeformer::Impl::factor_constrained(const std::vector<int>& c) {
       fail(e.what());
     }
   }
-  try {
-    s->factor(Kff);
-  } catch (const SolverError& e) {
-    fail("the constrained system K_ff (" + std::to_string(nf) + " free, " + std::to_string(nk) +
-         " constrained vertices) could not be factored; it is singular when a part of the mesh "
-         "is connected to the constraints only through zero-weight (degenerate) triangles: " +
-         e.what());
+  // The cells the iterations update need their data; with a second thread
+  // it is built while K_ff is factored (the results are the same either way).
+  const bool need_cells =
+      std::any_of(active.begin(), active.end(), [&](int i) { return !built[i]; });
+  auto factor = [&] {
+    try {
+      s->factor(Kff);
+    } catch (const SolverError& e) {
+      fail("the constrained system K_ff (" + std::to_string(nf) + " free, " + std::to_string(nk) +
+           " constrained vertices) could not be factored; it is singular when a part of the mesh "
+           "is connected to the constraints only through zero-weight (degenerate) triangles: " +
+           e.what());
+    }
+  };
+  if (need_cells && resolve_threads(options.num_threads) >= 2) {
+    auto pending = std::async(std::launch::async, [&] { build_cells(active); });
+    try {
+      factor();
+    } catch (...) {
+      pending.wait();
+      throw;
+    }
+    pending.get();
+  } else {
+    if (need_cells) build_cells(active);
+    factor();
   }
   ++factorizations;
   constrained = c;
@@ -588,6 +643,72 @@ double ArapDeformer::Impl::local_step(const RowMatX3& P, const std::vector<int>&
   return total;
 }
 
+double ArapDeformer::Impl::frozen_energy(const RowMatX3& P, int threads) const {
+  const std::size_t num_blocks = (frozen_cells.size() + kBlock - 1) / kBlock;
+  std::vector<double> energies(num_blocks, 0.0);
+  const bool rims = options.energy == ArapEnergy::SpokesAndRims;
+  const int* Fp = Fi.data();
+  const double* Wp = W.data();
+  const double* X0 = V0.data();
+  const double* X = P.data();
+  parallel_blocks(threads, num_blocks, [&](std::size_t b) {
+    const std::size_t end = std::min(frozen_cells.size(), (b + 1) * kBlock);
+    // The cell's terms: every edge of its faces (rims) or the two edges of
+    // each face that meet at i (spokes), each with its face's weight; per
+    // term its weight, rest edge and deformed edge.
+    constexpr int kTerm = 7;
+    double stack[kTerm * 3 * kStackCellVertices];
+    std::vector<double> heap;
+    double energy = 0.0;
+    for (std::size_t q = b * kBlock; q < end; ++q) {
+      const int i = frozen_cells[q];
+      const auto nfaces = static_cast<std::size_t>(vf_begin[i + 1] - vf_begin[i]);
+      double* terms = stack;
+      if (nfaces > kStackCellVertices) {
+        heap.resize(kTerm * 3 * nfaces);
+        terms = heap.data();
+      }
+      std::size_t nt = 0;
+      double C[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+      for (int p = vf_begin[i]; p < vf_begin[i + 1]; ++p) {
+        const int* tri = Fp + 3 * static_cast<std::size_t>(vf_faces[p]);
+        const double* w = Wp + 3 * static_cast<std::size_t>(vf_faces[p]);
+        for (int k = 0; k < 3; ++k) {
+          const int a = tri[(k + 1) % 3], c = tri[(k + 2) % 3];
+          if (!rims && a != i && c != i) continue;
+          double* t = terms + kTerm * nt++;
+          t[0] = w[k];
+          const double* ra = X0 + 3 * static_cast<std::size_t>(a);
+          const double* rc = X0 + 3 * static_cast<std::size_t>(c);
+          const double* pa = X + 3 * static_cast<std::size_t>(a);
+          const double* pc = X + 3 * static_cast<std::size_t>(c);
+          for (int r = 0; r < 3; ++r) {
+            t[1 + r] = ra[r] - rc[r];
+            t[4 + r] = pa[r] - pc[r];
+          }
+          for (int r = 0; r < 3; ++r)
+            for (int s = 0; s < 3; ++s) C[3 * r + s] += t[0] * t[4 + r] * t[1 + s];
+        }
+      }
+      double Rm[9];
+      closest_rotation_raw(C, Rm);
+      for (std::size_t k = 0; k < nt; ++k) {
+        const double* t = terms + kTerm * k;
+        double sq = 0.0;
+        for (int r = 0; r < 3; ++r) {
+          const double res = t[4 + r] - (Rm[3 * r] * t[1] + Rm[3 * r + 1] * t[2] + Rm[3 * r + 2] * t[3]);
+          sq += res * res;
+        }
+        energy += t[0] * sq;
+      }
+    }
+    energies[b] = energy;
+  });
+  double total = 0.0;
+  for (double e : energies) total += e;
+  return total;
+}
+
 void ArapDeformer::Impl::assemble_rhs(const Eigen::MatrixXd& KfkY, int threads) {
   const auto nf = free_vertices.size();
   const std::size_t num_blocks = (nf + kBlock - 1) / kBlock;
@@ -626,40 +747,15 @@ void ArapDeformer::precompute(const Eigen::Ref<const RowMatX3>& V0,
   if (V0.rows() == 0) fail("V0 has no vertices");
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> W;
-  RowMatX3i Fi;
   try {
-    W = impl->build_operator(V0, F, Fi);
+    impl->build_operator(V0, F);
   } catch (const SolverError& e) {
     const std::string what = e.what();
     if (what.rfind("ARAP: ", 0) == 0) throw;
     fail(what);  // cotan validation errors, re-prefixed
   }
-  const double operator_seconds = t0.seconds();
-  // The cell data does not depend on the constrained set: with a second
-  // thread it is built while K_ff is analysed and factored (the results are
-  // the same either way).
-  double cells_seconds = 0.0;
-  Impl& im = *impl;
-  auto cells = [&] {
-    const Timer tc;
-    im.build_cells(im.V0, Fi, W);
-    cells_seconds = tc.seconds();
-  };
-  if (resolve_threads(options.num_threads) >= 2) {
-    auto pending = std::async(std::launch::async, cells);
-    try {
-      impl->factor_constrained(constrained);
-    } catch (...) {
-      pending.wait();
-      throw;
-    }
-    pending.get();
-  } else {
-    cells();
-    impl->factor_constrained(constrained);
-  }
-  impl->mesh_seconds = operator_seconds + cells_seconds;
+  impl->mesh_seconds = t0.seconds();
+  impl->factor_constrained(constrained);
   impl->precompute_seconds = t0.seconds();
   impl_ = std::move(impl);
 }
@@ -739,7 +835,7 @@ ArapResult ArapDeformer::solve(const Eigen::Ref<const RowMatX3>& targets,
 
   // Cells with only constrained vertices keep their rotation and energy.
   Timer t_local;
-  const double frozen_energy = d.local_step(P, d.frozen_cells, threads, false);
+  const double frozen_energy = d.frozen_energy(P, threads);
   double energy = frozen_energy + d.local_step(P, d.active_cells, threads, false);
   result.local_step_seconds += t_local.seconds();
   result.energy.push_back(energy);

@@ -152,20 +152,25 @@ class ArapDeformer {
   ArapDeformer(const ArapDeformer&) = delete;
   ArapDeformer& operator=(const ArapDeformer&) = delete;
 
-  /// Builds the per-cell rest data (flat arrays of rest edges and weights)
-  /// and the cotangent system of V0 (#V by 3 rest positions) and F (#F by 3
-  /// triangles), then factors the system with `constrained` (vertex indices,
+  /// Builds the cotangent system of V0 (#V by 3 rest positions) and F (#F
+  /// by 3 triangles), then factors it with `constrained` (vertex indices,
   /// unique, in range, at least one per connected component; any order)
-  /// eliminated. O(#F) plus one sparse Cholesky of K_ff. Throws SolverError
-  /// on invalid input; on a throw the object is not ready().
+  /// eliminated. The per-cell rest data (flat arrays of rest edges and
+  /// weights) is built for the cells the iterations update, those with a
+  /// free vertex in their one-ring; a cell of constrained vertices only is
+  /// constant during a solve, and its energy is evaluated from its faces.
+  /// So a problem with few free vertices among many costs O(#F) in cheap
+  /// passes plus O(free) in cell data. Throws SolverError on invalid input;
+  /// on a throw the object is not ready().
   void precompute(const Eigen::Ref<const RowMatX3>& V0, const Eigen::Ref<const RowMatX3i>& F,
                   const std::vector<int>& constrained, const ArapOptions& options = {});
 
   /// Replaces the constrained set on the precomputed mesh. The same set in
   /// any order only renumbers the target rows (no refactorization); a
   /// different set refactors K_ff (re-using the symbolic analysis when the
-  /// pattern allows). Throws SolverError before precompute() or on invalid
-  /// indices; on a throw the object is not ready().
+  /// pattern allows) and builds the cells it makes active. Throws
+  /// SolverError before precompute() or on invalid indices; on a throw the
+  /// object is not ready().
   void set_constrained(const std::vector<int>& constrained);
 
   /// Runs the local-global iterations. `targets` is #constrained by 3 (row k

@@ -226,6 +226,37 @@ void check_options(const ArapParamOptions& options) {
     make_linear_solver(options.backend);  // throws, listing the known names
 }
 
+const SpMat& ArapParameterizer::Impl::stiffness() const {
+  if (has_stiffness) return K;
+  // K_ab = Σ_t A_t ∇φ_a · ∇φ_b over the triangles t of a and b.
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<std::size_t>(9 * m));
+  for (Eigen::Index t = 0; t < m; ++t) {
+    const double* g = &grad[6 * t];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        trip.emplace_back(F(t, a), F(t, b), area[t] * (g[2 * a] * g[2 * b] + g[2 * a + 1] * g[2 * b + 1]));
+  }
+  K.resize(n, n);
+  K.setFromTriplets(trip.begin(), trip.end());
+  pin_col.clear();
+  for (SpMat::InnerIterator it(K, 0); it; ++it) {
+    if (it.row() > 0) pin_col.emplace_back(static_cast<int>(it.row()), it.value());
+  }
+  has_stiffness = true;
+  return K;
+}
+
+void ArapParameterizer::Impl::factor_global() {
+  const SpMat Kff = stiffness().bottomRightCorner(n - 1, n - 1);
+  try {
+    solver->compute(Kff);
+  } catch (const SolverError& e) {
+    fail(std::string("global system factorization failed: ") + e.what());
+  }
+  factored = true;
+}
+
 void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
                                    const Eigen::Ref<const MatX3int>& F,
                                    const ArapParamOptions& options) {
@@ -251,11 +282,9 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
     im->boundary_len[k] = (V.row(j) - V.row(i)).norm();
   }
 
-  // Frames, gradients, stiffness.
+  // Frames and gradients.
   im->area.resize(static_cast<std::size_t>(m));
   im->grad.resize(static_cast<std::size_t>(6 * m));
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<std::size_t>(9 * m));
   for (Eigen::Index t = 0; t < m; ++t) {
     const int v[3] = {F(t, 0), F(t, 1), F(t, 2)};
     Frame fr;
@@ -267,15 +296,7 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
     im->area[t] = fr.area;
     im->total_area += fr.area;
     std::copy(fr.g, fr.g + 6, &im->grad[6 * t]);
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b)
-        trip.emplace_back(v[a], v[b], fr.area * (fr.g[2 * a] * fr.g[2 * b] +
-                                                 fr.g[2 * a + 1] * fr.g[2 * b + 1]));
   }
-  im->K.resize(n, n);
-  im->K.setFromTriplets(trip.begin(), trip.end());
-  trip.clear();
-  trip.shrink_to_fit();
 
   // Corner incidences by vertex, in triangle order.
   im->inc_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
@@ -296,6 +317,8 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
     }
   }
 
+  // Every start but the plane projection needs the stiffness.
+  if (options.init != ArapInit::plane) im->stiffness();
   // The initial map needs its own factorization (all but the plane start):
   // run it alongside the global system's when a second thread is allowed.
   // Same computation either way, so the result does not depend on threads.
@@ -304,27 +327,13 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
     im->pending_init = std::async(std::launch::async, [self] { return self->initial_map(); });
   }
 
-  // Pinned global system: vertex 0 fixed.
-  const SpMat Kff = im->K.bottomRightCorner(n - 1, n - 1);
-  for (SpMat::InnerIterator it(im->K, 0); it; ++it) {
-    if (it.row() > 0) im->pin_col.emplace_back(static_cast<int>(it.row()), it.value());
-  }
+  // Pinned global system: vertex 0 fixed. The projection needs no
+  // factorization, and a nearly developable mesh starts within
+  // energy_tolerance: with it, solve() factors on its first global step.
   LinearSolverOptions lo = options.solver_options;
   lo.many_solves = true;  // one factor, a 2-column solve per iteration
-  auto solver = make_linear_solver(options.backend, lo);
-  if (options.init == ArapInit::plane) {
-    // The projection needs no factorization, and a nearly developable mesh
-    // starts within energy_tolerance: solve() factors on its first global
-    // step.
-    im->pending_Kff = Kff;
-  } else {
-    try {
-      solver->compute(Kff);
-    } catch (const SolverError& e) {
-      fail(std::string("global system factorization failed: ") + e.what());
-    }
-    im->factored = true;
-  }
+  im->solver = make_linear_solver(options.backend, lo);
+  if (options.init != ArapInit::plane) im->factor_global();
 
   im->rot.assign(static_cast<std::size_t>(2 * m), 0.0);
   im->positive.assign(static_cast<std::size_t>(m), 0);
@@ -335,7 +344,6 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
   im->rhs.resize(n - 1, 2);
   im->u_prev.resize(n, 2);
   im->u_glob.resize(n, 2);
-  im->solver = std::move(solver);
   if (options.energy == ParamEnergy::arap_barrier) {
     im->barrier = true;
     im->bmat.assign(static_cast<std::size_t>(4 * m), 0.0);
@@ -401,13 +409,7 @@ ArapParamReport ArapParameterizer::solve(MatX2& uv) {
   }
   if (!rep.converged && im.opt.max_iterations > 0 && !im.factored) {
     const Timer tf;
-    try {
-      im.solver->compute(im.pending_Kff);
-    } catch (const SolverError& e) {
-      fail(std::string("global system factorization failed: ") + e.what());
-    }
-    im.factored = true;
-    im.pending_Kff = SpMat();
+    im.factor_global();
     im.precompute_seconds += tf.seconds();
     rep.precompute_seconds = im.precompute_seconds;
   }

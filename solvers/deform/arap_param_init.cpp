@@ -37,6 +37,7 @@ MatX2 ArapParameterizer::Impl::fixed_boundary_map(const SpMat& Q) const {
 }
 
 MatX2 ArapParameterizer::Impl::tutte() const {
+  const SpMat& K = stiffness();
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<std::size_t>(K.nonZeros()));
   std::vector<double> deg(static_cast<std::size_t>(n), 0.0);
@@ -67,6 +68,7 @@ MatX2 ArapParameterizer::Impl::lscm(bool* converged) const {
       p1 = v;
     }
   }
+  const SpMat& K = stiffness();
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<std::size_t>(2 * K.nonZeros() + 4 * boundary.size()));
   for (Eigen::Index c = 0; c < K.outerSize(); ++c) {
@@ -146,7 +148,7 @@ ArapParameterizer::Impl::InitialMap ArapParameterizer::Impl::initial_map() const
   bool solved = true;
   switch (want) {
     case ArapInit::tutte: r.uv = tutte(); break;
-    case ArapInit::harmonic: r.uv = fixed_boundary_map(K); break;
+    case ArapInit::harmonic: r.uv = fixed_boundary_map(stiffness()); break;
     case ArapInit::lscm: r.uv = lscm(&solved); break;
     case ArapInit::plane: r.uv = plane_projection(); break;
   }

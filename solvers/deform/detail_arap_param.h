@@ -68,12 +68,15 @@ struct ArapParameterizer::Impl {
   // (triangle t) with the weight vector A_t ∇φ_{t,k} in incw (2 per corner).
   std::vector<int> inc_ptr, inc_tri;
   std::vector<double> incw;
-  SpMat K;  // full stiffness (n×n)
-  std::vector<std::pair<int, double>> pin_col;  // (vertex ≥ 1, K(v, 0))
+  /// The full stiffness (n×n) and vertex 0's column, assembled by
+  /// stiffness() on first use: the plane start needs neither, and a nearly
+  /// developable mesh starts within energy_tolerance.
+  mutable SpMat K;
+  mutable std::vector<std::pair<int, double>> pin_col;  // (vertex ≥ 1, K(v, 0))
+  mutable bool has_stiffness = false;
   std::unique_ptr<LinearSolver> solver;
-  /// The pinned global matrix while its factorization waits for the first
-  /// global step (the plane start, which may already be within tolerance).
-  SpMat pending_Kff;
+  /// The global system is factored (at precompute, or with the plane start
+  /// at the first global step).
   bool factored = false;
   double precompute_seconds = 0.0;
   // From the last initialize().
@@ -223,6 +226,11 @@ struct ArapParameterizer::Impl {
   /// The requested initial map with its fallbacks: plane → LSCM → Tutte,
   /// harmonic or LSCM → Tutte.
   InitialMap initial_map() const;
+  /// K (and pin_col), assembled from area and grad on the first call. Not
+  /// thread-safe: precompute() calls it before any second thread starts.
+  const SpMat& stiffness() const;
+  /// Factors the pinned global system K_ff (vertex 0 fixed).
+  void factor_global();
 
   MatX3d V3;  // kept for LSCM pins
   /// With threads ≥ 2, precompute() computes the initial map on a second

@@ -2,6 +2,7 @@
 // untouched constraints leave the mesh unchanged, the energy never
 // increases, 1 and 2 threads give bit-identical results, the factorization
 // is reused for new targets and redone for a new constrained set, the
+// energy with few free vertices among many counts every cell, the
 // rotation fit handles reflections and flat cells, and bad input throws.
 #include <gtest/gtest.h>
 
@@ -15,6 +16,7 @@
 #include <numeric>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "io/mesh_io.h"
@@ -229,6 +231,69 @@ TEST_P(ArapEnergies, EnergyNeverIncreases) {
     EXPECT_EQ(r.positions.row(b.constrained[k]), b.targets.row(static_cast<Eigen::Index>(k)));
 }
 
+/// The ARAP energy of positions P over every cell of (V, F), evaluated
+/// here from the definition: per vertex i, the terms of the faces around i
+/// (all three edges: spokes and rims; the two edges at i: spokes), each with
+/// half the cotangent of the face's angle opposite the edge, and the best
+/// rotation of the cell from an SVD.
+double reference_energy(const RowMatX3& V, const RowMatX3i& F, const RowMatX3& P, ArapEnergy kind) {
+  double total = 0.0;
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    std::vector<std::tuple<double, Eigen::Vector3d, Eigen::Vector3d>> terms;  // w, e, e'
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      if (F(f, 0) != i && F(f, 1) != i && F(f, 2) != i) continue;
+      for (int q = 0; q < 3; ++q) {
+        const int o = F(f, q), a = F(f, (q + 1) % 3), c = F(f, (q + 2) % 3);
+        if (kind == ArapEnergy::Spokes && a != i && c != i) continue;
+        const Eigen::Vector3d u = (V.row(a) - V.row(o)).transpose(), v = (V.row(c) - V.row(o)).transpose();
+        const double w = 0.5 * u.dot(v) / u.cross(v).norm();
+        terms.emplace_back(w, (V.row(a) - V.row(c)).transpose(), (P.row(a) - P.row(c)).transpose());
+      }
+    }
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& [w, e, d] : terms) C += w * d * e.transpose();
+    const Eigen::Matrix3d R = reference_rotation(C);
+    for (const auto& [w, e, d] : terms) total += w * (d - R * e).squaredNorm();
+  }
+  return total;
+}
+
+// With few free vertices among many, most cells are constant during the
+// solve and are evaluated apart from those the iterations update; the
+// energies reported are still those of every cell.
+TEST_P(ArapEnergies, FewFreeVerticesReportTheWholeMeshsEnergy) {
+  const BentPatch b = bent_bump_patch(33, 0.5);
+  // Hold the smooth vertices and 3 of 4 feature vertices at the truth.
+  std::vector<char> held(static_cast<std::size_t>(b.mesh.V.rows()), 0);
+  for (int i : b.constrained) held[static_cast<std::size_t>(i)] = 1;
+  std::vector<int> constrained = b.constrained;
+  int feature = 0, free = 0;
+  for (Eigen::Index i = 0; i < b.mesh.V.rows(); ++i) {
+    if (held[static_cast<std::size_t>(i)]) continue;
+    if (feature++ % 4 != 0) {
+      constrained.push_back(static_cast<int>(i));
+    } else {
+      ++free;
+    }
+  }
+  ASSERT_GE(free, 20);
+  ASSERT_LE(20 * free, static_cast<int>(b.mesh.V.rows()));  // at most 5 %
+  ArapOptions o;
+  o.energy = GetParam();
+  o.tolerance = 0.0;
+  o.max_iterations = 15;
+  const RowMatX3 targets = gather(b.truth, constrained);
+  const ArapResult r = arap_deform(b.mesh.V, b.mesh.F, constrained, targets, RowMatX3(), o);
+  RowMatX3 start = b.mesh.V;
+  for (std::size_t k = 0; k < constrained.size(); ++k)
+    start.row(constrained[k]) = targets.row(static_cast<Eigen::Index>(k));
+  const double e0 = reference_energy(b.mesh.V, b.mesh.F, start, o.energy);
+  const double e1 = reference_energy(b.mesh.V, b.mesh.F, r.positions, o.energy);
+  EXPECT_NEAR(r.energy.front(), e0, 1e-10 * e0);
+  EXPECT_NEAR(r.energy.back(), e1, 1e-10 * e0);
+  EXPECT_LT(e1, 0.5 * e0);  // the free vertices did move
+}
+
 INSTANTIATE_TEST_SUITE_P(Energies, ArapEnergies,
                          ::testing::Values(ArapEnergy::SpokesAndRims, ArapEnergy::Spokes),
                          [](const auto& info) {
@@ -334,6 +399,38 @@ TEST(Arap, AHighValenceVertexIsHandledLikeAnyOther) {
   const ArapResult r = arap_deform(V, F, rim, targets, RowMatX3(), o);
   EXPECT_LT((r.positions.row(0) - moved.row(0)).norm(), 1e-8);
   EXPECT_LT(r.energy.back(), 1e-12 * r.energy.front());
+}
+
+// The same fan with one more triangle on its rim, whose outer vertex is the
+// only free one: the centre's cell (100 faces) is then constant and is
+// evaluated from its faces, on the heap path too.
+TEST(Arap, AHighValenceConstantCellCountsInTheEnergy) {
+  const int k = 100;
+  RowMatX3 V(k + 2, 3);
+  V.row(0) << 0.0, 0.0, 0.1;
+  for (int q = 0; q < k; ++q) {
+    const double t = 2.0 * M_PI * q / k;
+    V.row(q + 1) << std::cos(t), std::sin(t), 0.0;
+  }
+  V.row(k + 1) << 1.1, 0.03, 0.02;
+  RowMatX3i F(k + 1, 3);
+  for (int q = 0; q < k; ++q) F.row(q) << 0, q + 1, (q + 1) % k + 1;
+  F.row(k) << 1, k + 1, 2;
+  std::vector<int> held(k + 1);
+  std::iota(held.begin(), held.end(), 0);
+  // A twisted target: the centre and the rim are not a rigid image of the rest.
+  RowMatX3 targets(k + 1, 3);
+  for (int q = 0; q <= k; ++q) {
+    const Eigen::Vector3d x = V.row(q).transpose();
+    targets.row(q) = (Eigen::AngleAxisd(0.4 * x[0], Eigen::Vector3d::UnitX()) * x).transpose();
+  }
+  ArapOptions o;
+  o.tolerance = 0.0;
+  o.max_iterations = 10;
+  const ArapResult r = arap_deform(V, F, held, targets, RowMatX3(), o);
+  const double e = reference_energy(V, F, r.positions, o.energy);
+  EXPECT_GT(e, 1e-6);
+  EXPECT_NEAR(r.energy.back(), e, 1e-10 * e);
 }
 
 TEST(Arap, OneAndTwoThreadsAreBitIdentical) {
