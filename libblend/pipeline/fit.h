@@ -98,6 +98,8 @@ struct FitOptions {
   MapOptions map{};
 };
 
+/// Seconds per fit step; `region` counts the region's sizing (the footprint
+/// seeds and radii) and every extraction.
 struct FitTimings {
   double placement = 0, region = 0, parameterize_patch = 0, parameterize_region = 0, align = 0,
          map = 0, total = 0;

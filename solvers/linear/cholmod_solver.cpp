@@ -126,6 +126,17 @@ struct CholmodSolver::Impl {
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_AMD;
     common.postorder = 1;
+    // Supernodes amalgamated more than CHOLMOD's defaults (nrelax 4/16/48,
+    // zrelax 0.8/0.1/0.05): larger dense blocks for BLAS, paid for with
+    // explicit zeros in the factor. On the mesh Laplacians and
+    // bi-Laplacians here the factorization is faster for a modestly larger
+    // factor (docs/performance.md).
+    common.nrelax[0] = 8;
+    common.nrelax[1] = 32;
+    common.nrelax[2] = 128;
+    common.zrelax[0] = 0.8;
+    common.zrelax[1] = 0.2;
+    common.zrelax[2] = 0.1;
   }
   ~Impl() {
     free_factor();

@@ -27,6 +27,11 @@ namespace {
 class CliTransferApi : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    // The program runs CHOLMOD's BLAS on one thread unless OPENBLAS_NUM_THREADS
+    // says otherwise (experiments/main.cpp); a factorization's rounding may
+    // depend on the BLAS thread count, so the C++ side here does the same.
+    if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
+      openblas_set_num_threads(1);
     dir_ = fs::temp_directory_path() / ("blend-cli-transfer-api-" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
@@ -152,8 +157,6 @@ TEST_F(CliTransferApi, FitFlagsReachTheTransferAndTheCeresStretchAlignmentRuns) 
   EXPECT_EQ(j["diagnostics"]["fit"]["references"]["count"], 16);
   // The same options from C++ give the same bytes: the program only
   // translates.
-  if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
-    openblas_set_num_threads(1);
   blend::TransferOptions o;
   o.fit.align_method = blend::AlignMethod::Ceres;
   o.fit.align.model = blend::solvers::AlignModel::stretch;

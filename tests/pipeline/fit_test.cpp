@@ -306,6 +306,16 @@ TEST(Fit, ErrorsNameTheirStage) {
   } catch (const TopologyError& e) {
     EXPECT_NE(std::string(e.what()).find("not connected"), std::string::npos) << e.what();
   }
+  // A thin-plate that is no disk (an open tube) with references the region
+  // cannot join: the flattening runs beside the region steps, and its error
+  // still comes first, as it does when the steps run in order.
+  const Mesh tube = synth::cylinder({.radius = 0.2, .height = 0.5, .n_around = 16, .n_along = 6});
+  try {
+    fit_thin_plate(tube, base, {{0, 0, -1, {}}, {90, 30, -1, {}}}, rings);
+    FAIL();
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("parameterize (patch)"), std::string::npos) << e.what();
+  }
   // Coincident references: the rotation is undetermined.
   try {
     fit_thin_plate(patch, base, {{0, 5, -1, {}}, {1, 5, -1, {}}});
