@@ -1,6 +1,7 @@
 #include "libblend/pipeline/transfer.h"
 
 #include <chrono>
+#include <future>
 #include <utility>
 
 #include "libblend/core/errors.h"
@@ -38,10 +39,12 @@ auto in_stage(const std::string& stage, Fn&& fn) -> decltype(fn()) {
   });
 }
 
-// Stages 2–7 (segment, thin-plate, fit) into p (validated options, patch checked).
+// Stages 2–7 (segment, thin-plate, fit) into p (validated options, patch
+// checked); `after_thin_plate` (may be empty) runs before the fit.
 void prepare_stages(PreparedTransfer& p, const Mesh& patch, const Mesh& base,
                     std::vector<Reference> references,
-                    const std::function<void(const std::string&)>& say) {
+                    const std::function<void(const std::string&)>& say,
+                    const std::function<void()>& after_thin_plate) {
   const TransferOptions& o = p.options;
   Timer t0;
   say("segment: " + std::to_string(patch.n_vertices()) + " patch vertices");
@@ -61,6 +64,7 @@ void prepare_stages(PreparedTransfer& p, const Mesh& patch, const Mesh& base,
   say("thinplate: relative residual " + std::to_string(p.thin_plate.diagnostics.relative_residual) +
       " (" + std::to_string(p.seconds.thin_plate) + " s)");
 
+  if (after_thin_plate) after_thin_plate();
   say("fit: placement, region, parameterize, align, map");
   t0.restart();
   // fit_thin_plate prefixes its own stages ("base:", "placement:", ...).
@@ -72,14 +76,12 @@ void prepare_stages(PreparedTransfer& p, const Mesh& patch, const Mesh& base,
       std::to_string(p.fit.region_growths) + " growths (" + std::to_string(p.seconds.fit) + " s)");
 }
 
-}  // namespace
-
-PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
-                                  std::vector<Reference> references,
-                                  const TransferOptions& options) {
+// Stages 1–7 into p (see prepare_transfer).
+void prepare_into(PreparedTransfer& p, const Mesh& patch, const Mesh& base,
+                  std::vector<Reference> references, const TransferOptions& options,
+                  const std::function<void()>& after_thin_plate) {
   const Timer t_total;
   validate(options);
-  PreparedTransfer p;
   p.patch = &patch;
   p.options = resolve(options);
   const TransferOptions& o = p.options;
@@ -95,7 +97,7 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
   // in any error of a later stage too (it is the likely cause).
   const GateResult height_field = height_field_gate(patch, o.quality);
   const bool folded = o.quality.enabled && !height_field.passed;
-  rewording([&] { prepare_stages(p, patch, base, std::move(references), say); },
+  rewording([&] { prepare_stages(p, patch, base, std::move(references), say, after_thin_plate); },
             [&](const char* what) {
               return folded ? std::string(what) + "; note: " + height_field.message
                             : std::string(what);
@@ -107,13 +109,29 @@ PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
   for (const auto& g : p.gates)
     if (!g.passed) p.warnings.push_back("quality: " + g.name + ": " + g.message);
   p.seconds.prepare = t_total.seconds();
+}
+
+}  // namespace
+
+PreparedTransfer prepare_transfer(const Mesh& patch, const Mesh& base,
+                                  std::vector<Reference> references,
+                                  const TransferOptions& options) {
+  PreparedTransfer p;
+  prepare_into(p, patch, base, std::move(references), options, {});
   return p;
 }
 
 namespace {
 
-// Stage 8 on a preparation whose parts are moved into the result.
-TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& options) {
+/// A reconstruction method prepared on a thread of its own, and the seconds
+/// its prepare() took.
+using PendingMethod = std::future<std::pair<std::unique_ptr<ReconstructionMethod>, double>>;
+
+// Stage 8 on a preparation whose parts are moved into the result. `pending`
+// (may be null or empty): the method, prepared for this very p while the
+// fit ran.
+TransferResult reconstruct_from(PreparedTransfer& p, const ReconstructOptions& options,
+                                PendingMethod* pending = nullptr) {
   const Timer t_start;
   if (p.patch == nullptr) throw InvalidInput("reconstruct: the preparation has no patch");
   TransferOptions t = p.options;
@@ -127,13 +145,18 @@ TransferResult reconstruct_from(PreparedTransfer p, const ReconstructOptions& op
   r.gates = std::move(p.gates);
   if (t.progress) t.progress("reconstruct: method " + t.reconstruct.method);
   const Timer t0;
-  // The method's factorizations (they need only P, 𝒫 and I_smooth), timed
-  // apart. They run after the fit, not beside it: both are bound by sparse
-  // factorizations and solves competing for memory bandwidth
-  // (docs/transfer.md).
-  auto prepared =
-      prepare_reconstruction(patch, p.thin_plate.mesh, p.segmentation.smooth, t.reconstruct);
-  r.seconds.reconstruct_prepare = t0.seconds();
+  // The method's preparation (it needs only P, 𝒫 and I_smooth), timed
+  // apart; transfer() runs it beside the fit (docs/transfer.md).
+  std::unique_ptr<ReconstructionMethod> prepared;
+  if (pending != nullptr && pending->valid()) {
+    auto [method, seconds] = pending->get();
+    prepared = std::move(method);
+    r.seconds.reconstruct_prepare = seconds;
+  } else {
+    prepared =
+        prepare_reconstruction(patch, p.thin_plate.mesh, p.segmentation.smooth, t.reconstruct);
+    r.seconds.reconstruct_prepare = t0.seconds();
+  }
   r.reconstruction = reconstruct(patch, p.thin_plate.mesh, points(p.fit.fitted),
                                  p.segmentation.smooth, t.reconstruct, &p.segmentation.components,
                                  p.fit.patch_uv.uv, prepared.get());
@@ -160,27 +183,44 @@ bool TransferResult::gates_failed() const {
 }
 
 TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options) {
-  return reconstruct_from(prepared, options);
+  PreparedTransfer p = prepared;
+  return reconstruct_from(p, options);
 }
 
 TransferResult reconstruct(const PreparedTransfer& prepared, const ReconstructOptions& options,
                            std::function<void(const std::string&)> progress) {
   PreparedTransfer p = prepared;
   p.options.progress = std::move(progress);
-  return reconstruct_from(std::move(p), options);
+  return reconstruct_from(p, options);
 }
 
 TransferResult reconstruct(const PreparedTransfer& prepared, const std::string& method) {
   ReconstructOptions o = prepared.options.reconstruct;
   o.method = method;
-  return reconstruct_from(prepared, o);
+  PreparedTransfer p = prepared;
+  return reconstruct_from(p, o);
 }
 
 TransferResult transfer(const Mesh& patch, const Mesh& base, std::vector<Reference> references,
                         const TransferOptions& options) {
-  PreparedTransfer p = prepare_transfer(patch, base, std::move(references), options);
+  // The method's preparation needs the segmentation and the thin-plate, not
+  // the fit: it runs on a thread of its own beside the fit. p stays in
+  // place (the prepared method refers to its thin-plate) and outlives the
+  // thread; an error of the fit comes first, the preparation's own when
+  // the reconstruction would start.
+  PreparedTransfer p;
+  PendingMethod pending;
+  prepare_into(p, patch, base, std::move(references), options, [&] {
+    pending = std::async(std::launch::async, [&p, &patch] {
+      const Timer t;
+      TransferOptions t_options = resolve(p.options);
+      auto method = prepare_reconstruction(patch, p.thin_plate.mesh, p.segmentation.smooth,
+                                           t_options.reconstruct);
+      return std::make_pair(std::move(method), t.seconds());
+    });
+  });
   const ReconstructOptions o = p.options.reconstruct;
-  return reconstruct_from(std::move(p), o);
+  return reconstruct_from(p, o, &pending);
 }
 
 }  // namespace blend

@@ -71,8 +71,10 @@ struct TransferTimings {
   /// Stages 1–7 (validate, segment, thin-plate, fit): what prepare_transfer
   /// took, shared by every reconstruct() of the same preparation.
   double prepare = 0;
-  /// Part of `reconstruct`: the method's prepare() (its factorizations,
-  /// which need only P, 𝒫 and I_smooth).
+  /// The method's prepare() (its factorizations, which need only P, 𝒫 and
+  /// I_smooth). transfer() runs it on a thread of its own beside the fit,
+  /// so it overlaps `fit` (and `reconstruct` waits for what is left of it);
+  /// reconstruct() of a preparation runs it first, as part of `reconstruct`.
   double reconstruct_prepare = 0;
   FitTimings fit_stages;  ///< placement, region, parameterize, align, map
 };

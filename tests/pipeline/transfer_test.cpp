@@ -172,7 +172,14 @@ TEST(Transfer, ResultDoesNotDependOnTheThreadCount) {
   const TransferResult a = transfer(p.mesh, base, {}, one);
   const TransferResult b = transfer(p.mesh, base, {}, two);
   EXPECT_GT(b.seconds.reconstruct_prepare, 0.0);
-  EXPECT_LE(b.seconds.reconstruct_prepare, b.seconds.reconstruct);
+  // The method is prepared beside the fit: within the wall time from the
+  // fit's start to the end.
+  EXPECT_LE(b.seconds.reconstruct_prepare,
+            b.seconds.total - b.seconds.validate - b.seconds.segment - b.seconds.thin_plate);
+  // A reconstruction of a preparation prepares the method itself.
+  const TransferResult c = reconstruct(prepare_transfer(p.mesh, base, {}, two), two.reconstruct);
+  EXPECT_LE(c.seconds.reconstruct_prepare, c.seconds.reconstruct);
+  EXPECT_EQ(MatX3(points(c.blended)), MatX3(points(b.blended)));
   EXPECT_EQ(MatX3(points(a.fit.fitted)), MatX3(points(b.fit.fitted)));
   EXPECT_EQ(MatX3(points(a.blended)), MatX3(points(b.blended)));
   EXPECT_EQ(a.reconstruction.iterations, b.reconstruction.iterations);

@@ -373,19 +373,25 @@ TEST(Arap, WarmStartedRotationsAreTheBestRotations) {
   EXPECT_GT(r.energy.front(), 10.0 * r.energy.back());  // the iterations did move
 }
 
+/// A fan of k triangles around vertex 0 (raised by 0.1) with its rim on the
+/// unit circle, and `extra` more rows of V and F left for the caller.
+Arrays fan(int k, int extra = 0) {
+  Arrays a{RowMatX3(k + 1 + extra, 3), RowMatX3i(k + extra, 3)};
+  a.V.row(0) << 0.0, 0.0, 0.1;
+  for (int q = 0; q < k; ++q) {
+    const double t = 2.0 * M_PI * q / k;
+    a.V.row(q + 1) << std::cos(t), std::sin(t), 0.0;
+  }
+  for (int q = 0; q < k; ++q) a.F.row(q) << 0, q + 1, (q + 1) % k + 1;
+  return a;
+}
+
 // A vertex with more neighbours than a cell gathers on the stack (a fan of
 // 100 triangles): its cell takes the heap path and must give the same
 // answer. The rim moved rigidly gives the rigid motion of the whole fan.
 TEST(Arap, AHighValenceVertexIsHandledLikeAnyOther) {
   const int k = 100;
-  RowMatX3 V(k + 1, 3);
-  V.row(0) << 0.0, 0.0, 0.1;
-  for (int q = 0; q < k; ++q) {
-    const double t = 2.0 * M_PI * q / k;
-    V.row(q + 1) << std::cos(t), std::sin(t), 0.0;
-  }
-  RowMatX3i F(k, 3);
-  for (int q = 0; q < k; ++q) F.row(q) << 0, q + 1, (q + 1) % k + 1;
+  const auto [V, F] = fan(k);
   std::vector<int> rim(k);
   std::iota(rim.begin(), rim.end(), 1);
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
@@ -406,15 +412,8 @@ TEST(Arap, AHighValenceVertexIsHandledLikeAnyOther) {
 // evaluated from its faces, on the heap path too.
 TEST(Arap, AHighValenceConstantCellCountsInTheEnergy) {
   const int k = 100;
-  RowMatX3 V(k + 2, 3);
-  V.row(0) << 0.0, 0.0, 0.1;
-  for (int q = 0; q < k; ++q) {
-    const double t = 2.0 * M_PI * q / k;
-    V.row(q + 1) << std::cos(t), std::sin(t), 0.0;
-  }
+  auto [V, F] = fan(k, 1);
   V.row(k + 1) << 1.1, 0.03, 0.02;
-  RowMatX3i F(k + 1, 3);
-  for (int q = 0; q < k; ++q) F.row(q) << 0, q + 1, (q + 1) % k + 1;
   F.row(k) << 1, k + 1, 2;
   std::vector<int> held(k + 1);
   std::iota(held.begin(), held.end(), 0);
