@@ -87,17 +87,18 @@ inline std::vector<std::string> reconstruction_methods() {
 /// when the environment sets BLEND_BENCH_LARGE=1.
 inline std::vector<int64_t> levels() { return sizes({0, 1, 2}, {3}); }
 
-/// camelhead.off after `levels` Loop subdivisions (cached per process).
-inline const Mesh& camelhead(int levels) {
-  static std::map<int, std::unique_ptr<Mesh>> cache;
-  auto& slot = cache[levels];
+/// The shared mesh `name` (e.g. "camelhead.off") after `levels` Loop
+/// subdivisions (cached per process).
+inline const Mesh& subdivided(const std::string& name, int levels) {
+  static std::map<std::pair<std::string, int>, std::unique_ptr<Mesh>> cache;
+  auto& slot = cache[{name, levels}];
   if (!slot) {
     auto m = std::make_unique<Mesh>();
     if (levels == 0) {
-      if (!OpenMesh::IO::read_mesh(*m, shared_mesh_path("camelhead.off")))
-        throw std::runtime_error("cannot read camelhead.off");
+      if (!OpenMesh::IO::read_mesh(*m, shared_mesh_path(name)))
+        throw std::runtime_error("cannot read " + name);
     } else {
-      *m = camelhead(levels - 1);
+      *m = subdivided(name, levels - 1);
       OpenMesh::Subdivider::Uniform::LoopT<Mesh> loop;
       loop.attach(*m);
       loop(1);
@@ -108,6 +109,9 @@ inline const Mesh& camelhead(int levels) {
   }
   return *slot;
 }
+
+/// camelhead.off after `levels` Loop subdivisions (cached per process).
+inline const Mesh& camelhead(int levels) { return subdivided("camelhead.off", levels); }
 
 /// The ARAP deformation problem of the benchmarks (the setup of the libigl
 /// and CGAL anchors in docs/deformation.md): camelhead(levels), every 10th

@@ -24,7 +24,9 @@
 // cholmod and algebraic multigrid). BLEND_MG_INNER_TOL=t sets the split
 // bi-Laplacian solver's inner tolerance (default 1e-8) and BLEND_MG_REPLACE=k
 // its residual replacement period (default 5; 0 off), BLEND_MG_BOUNDARY=0
-// turns its boundary correction (set_boundary) off; BLEND_MG_STRENGTH=s
+// turns its boundary correction (set_boundary) off; BLEND_MG_MESH=name puts
+// another shared mesh (e.g. alligator.obj) in camelhead's place, and with
+// BLEND_BENCH_LARGE=1 adds its level 4 to the bi-Laplacian; BLEND_MG_STRENGTH=s
 // and BLEND_MG_STEPS=d set the aggregation strength (default 0.08) and the
 // smoother degree (default 2) of the near-null variants 3–6; with
 // BLEND_BENCH_LARGE=1 / BLEND_BENCH_HUGE=1 the fill adds 1.0M / 4.0M unknowns.
@@ -141,10 +143,17 @@ SpMat submatrix(const SpMat& A, const std::vector<int>& rows, const std::vector<
 
 SpMat submatrix(const SpMat& A, const std::vector<int>& idx) { return submatrix(A, idx, idx); }
 
+/// The systems' mesh: camelhead.off, or the shared mesh BLEND_MG_MESH names
+/// (e.g. alligator.obj), Loop-subdivided `level` times.
+const Mesh& mesh_at(int level) {
+  const char* e = std::getenv("BLEND_MG_MESH");
+  return subdivided(e != nullptr && *e != 0 ? e : "camelhead.off", level);
+}
+
 const MeshHierarchy& hierarchy(int level) {
   static std::map<int, std::unique_ptr<MeshHierarchy>> cache;
   auto& slot = cache[level];
-  if (!slot) slot = std::make_unique<MeshHierarchy>(build_hierarchy(camelhead(level)));
+  if (!slot) slot = std::make_unique<MeshHierarchy>(build_hierarchy(mesh_at(level)));
   return *slot;
 }
 
@@ -160,7 +169,7 @@ struct System {
 };
 
 System screened_system(int level) {
-  const Mesh& m = camelhead(level);
+  const Mesh& m = mesh_at(level);
   const double h = mean_edge_length(m);
   System s;
   s.A = mass_matrix(m) - 100.0 * h * h * cotan_laplacian(m);
@@ -184,7 +193,7 @@ std::vector<int> free_of_two_rings(const Mesh& m, std::vector<int>& known) {
 }
 
 System bilaplacian_system(int level) {
-  const Mesh& m = camelhead(level);
+  const Mesh& m = mesh_at(level);
   const SpMat L = cotan_laplacian(m);
   const Eigen::VectorXd md = mass_diagonal(m);
   std::vector<int> known;
@@ -210,7 +219,7 @@ System bilaplacian_system(int level) {
 /// (the bi-Laplacian's free set), right-hand side −L_fk x_k for the fixed
 /// positions plus M_f times a smooth field (3 columns).
 System constrained_system(int level) {
-  const Mesh& m = camelhead(level);
+  const Mesh& m = mesh_at(level);
   const SpMat L = cotan_laplacian(m);
   const Eigen::VectorXd md = mass_diagonal(m);
   const ConstPointsMap V = points(m);
@@ -269,7 +278,7 @@ solvers::LinearSolverOptions tight() {
 
 void BM_Hierarchy(benchmark::State& state) {
   const int level = static_cast<int>(state.range(0));
-  const Mesh& m = camelhead(level);
+  const Mesh& m = mesh_at(level);
   for (auto _ : state) {
     const long long before = g_live.load();
     g_peak.store(before);
@@ -410,6 +419,12 @@ void args_bilaplacian(benchmark::internal::Benchmark* b) {
   for (int64_t l : levels()) {
     for (int64_t s : {0, 1, 2, 3})
       if (s == 0 || s == 3 || l < 2 || large()) b->Args({l, s});
+  }
+  // Another mesh (BLEND_MG_MESH) has fewer vertices than camelhead:
+  // level 4 too, cholmod and the algebraic split solver.
+  if (const char* e = std::getenv("BLEND_MG_MESH"); e != nullptr && *e != 0 && large()) {
+    b->Args({4, 0});
+    b->Args({4, 2});
   }
 }
 // Grids of 128², 400², 580², 1290² and 2580² vertices: about 10k, 96k, 202k,

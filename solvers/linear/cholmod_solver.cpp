@@ -126,17 +126,21 @@ struct CholmodSolver::Impl {
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_AMD;
     common.postorder = 1;
-    // Supernodes amalgamated more than CHOLMOD's defaults (nrelax 4/16/48,
-    // zrelax 0.8/0.1/0.05): larger dense blocks for BLAS, paid for with
-    // explicit zeros in the factor. On the mesh Laplacians and
-    // bi-Laplacians here the factorization is faster for a modestly larger
-    // factor (docs/performance.md).
-    common.nrelax[0] = 8;
-    common.nrelax[1] = 32;
-    common.nrelax[2] = 128;
+  }
+  /// Supernodal amalgamation: a factor solved a few times amalgamates more
+  /// than CHOLMOD's defaults (nrelax 4/16/48, zrelax 0.8/0.1/0.05) — larger
+  /// dense blocks for BLAS, paid for with explicit zeros; on the mesh
+  /// Laplacians and bi-Laplacians here its factorization is faster for a
+  /// modestly larger factor. A factor for many solves keeps the defaults:
+  /// every solve would pay for the zeros (docs/performance.md).
+  void set_relaxation(bool many_solves) {
+    const bool more = !many_solves;
+    common.nrelax[0] = more ? 8 : 4;
+    common.nrelax[1] = more ? 32 : 16;
+    common.nrelax[2] = more ? 128 : 48;
     common.zrelax[0] = 0.8;
-    common.zrelax[1] = 0.2;
-    common.zrelax[2] = 0.1;
+    common.zrelax[1] = more ? 0.2 : 0.1;
+    common.zrelax[2] = more ? 0.1 : 0.05;
   }
   ~Impl() {
     free_factor();
@@ -159,6 +163,7 @@ CholmodSolver::~CholmodSolver() = default;
 void CholmodSolver::analyze_lower(const SpMat& lower) {
   impl_->free_factor();
   cholmod_sparse A = view_lower(lower);
+  impl_->set_relaxation(options().many_solves);
   impl_->factor = cholmod_analyze(&A, &impl_->common);
   if (impl_->factor == nullptr || impl_->common.status < CHOLMOD_OK) {
     const int status = impl_->common.status;
