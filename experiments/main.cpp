@@ -3,12 +3,30 @@
 #include <cstdlib>
 #include <exception>
 #include <iostream>
+#include <limits>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "examples/counting_solver.h"
 #include "examples/laplacian_coords_method.h"
 #include "experiments/cli.h"
 #include "experiments/transfer_flags.h"
 #include "libblend/core/errors.h"
+
+// Large meshes allocate and free temporaries of hundreds of MB in every
+// stage. With glibc's defaults a block above the mmap threshold is a fresh
+// mapping whose pages fault in again each time, and the heap is trimmed
+// back to the system between stages. The program keeps freed memory for
+// reuse instead: the heap settings every benchmark here runs with
+// (DESIGN.md §5, docs/performance.md), unless the user set GLIBC_TUNABLES.
+void keep_the_heap() {
+#if defined(__GLIBC__)
+  if (std::getenv("GLIBC_TUNABLES") != nullptr) return;
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+#endif
+}
 
 // OpenBLAS (CHOLMOD's BLAS when libblend is built against it) starts one
 // thread per core. Its idle threads spin and compete with libblend's own
@@ -19,6 +37,7 @@ extern "C" void openblas_set_num_threads(int) __attribute__((weak));
 
 int main(int argc, char** argv) {
   using namespace blend::cli;
+  keep_the_heap();
   if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
     openblas_set_num_threads(1);
   // The example plug-ins, registered as a user's program registers its own.
