@@ -1,6 +1,7 @@
 // The blend program: libblend's command-line front end.
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <limits>
@@ -19,10 +20,14 @@
 // mapping whose pages fault in again each time, and the heap is trimmed
 // back to the system between stages. The program keeps freed memory for
 // reuse instead: the heap settings every benchmark here runs with
-// (DESIGN.md §5, docs/performance.md), unless the user set GLIBC_TUNABLES.
+// (DESIGN.md §5, docs/performance.md), unless the user set either
+// threshold in GLIBC_TUNABLES.
 void keep_the_heap() {
 #if defined(__GLIBC__)
-  if (std::getenv("GLIBC_TUNABLES") != nullptr) return;
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables != nullptr && (std::strstr(tunables, "glibc.malloc.mmap_threshold") != nullptr ||
+                              std::strstr(tunables, "glibc.malloc.trim_threshold") != nullptr))
+    return;
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
 #endif
