@@ -185,6 +185,50 @@ TEST(Transfer, ResultDoesNotDependOnTheThreadCount) {
   EXPECT_EQ(a.reconstruction.iterations, b.reconstruction.iterations);
 }
 
+/// A method whose prepare() always fails.
+class FailingPrepare final : public ReconstructionMethod {
+ public:
+  std::string name() const override { return "test-failing-prepare"; }
+  void prepare(const ReconstructionSetup&, const ReconstructOptions&) override {
+    throw SolverError("the test method refuses to prepare");
+  }
+  MethodOutput deform(const ReconstructionProblem&, const ReconstructOptions&) override {
+    throw SolverError("the test method refuses to deform");
+  }
+};
+
+// transfer() prepares the method beside the fit: its error surfaces where
+// the reconstruction starts, and an error of the fit still comes first.
+TEST(Transfer, ThePreparationsErrorComesAfterTheFitsOwn) {
+  register_reconstruction_method("test-failing-prepare",
+                                 [] { return std::make_unique<FailingPrepare>(); });
+  const Mesh base = synth::cylinder({.radius = 1.0, .height = 3.0, .n_around = 128, .n_along = 64});
+  synth::Patch p = flat_bumps(25);
+  place(p.mesh, {1.0, 0.0, 1.5}, {1, 0, 0}, {0, 1, 0}, 0.01);
+  TransferOptions o;
+  o.reconstruct.method = "test-failing-prepare";
+  try {
+    (void)transfer(p.mesh, base, {}, o);
+    ADD_FAILURE() << "the failing preparation was not reported";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("refuses to prepare"), std::string::npos) << e.what();
+  }
+  // References the region cannot join: the fit fails, and its error wins.
+  o.fit.region.method = RegionMethod::Rings;
+  o.fit.region.rings = 1;
+  o.fit.max_growths = 0;
+  const int far = static_cast<int>(p.mesh.n_vertices()) - 1;
+  try {
+    (void)transfer(p.mesh, base, {{0, 0, -1, {}}, {far, 4000, -1, {}}}, o);
+    ADD_FAILURE() << "the fit did not fail";
+  } catch (const std::exception& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.find("refuses to prepare"), std::string::npos) << what;
+    EXPECT_NE(what.find("region"), std::string::npos) << what;
+  }
+  EXPECT_TRUE(unregister_reconstruction_method("test-failing-prepare"));
+}
+
 // Flat bump patch → cylinder (radius ≈ 6.7× the bump radius): ARAP keeps each
 // bump's axis along the cylinder's normal; biharmonic tilts it (figure 14).
 TEST(Transfer, BumpAxesFollowTheCylinderNormalWithArap) {

@@ -70,11 +70,16 @@ TEST(ArapParamInit, AnUnconvergedLscmSolveFallsBackToTutte) {
   EXPECT_TRUE(unregister_linear_solver("test-unconverged"));
 }
 
-TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
+/// A 17² patch with one bump: its plane projection distorts.
+blend::synth::Patch single_bump_patch() {
   blend::synth::BumpOptions o;
   o.patch.resolution = 17;
   o.count = 1;
-  const auto p = blend::synth::bump_patch(o);
+  return blend::synth::bump_patch(o);
+}
+
+TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
+  const auto p = single_bump_patch();
   const MatX3d V = blend::points(p.mesh);
   const MatX3int F = blend::faces(p.mesh);
   int factorizations = 0;
@@ -114,10 +119,7 @@ TEST(ArapParamInit, APlaneStartWithinTheEnergyToleranceNeedsNoFactorization) {
 }
 
 TEST(ArapParamInit, APlaneStartsDeferredFactorizationFailsInSolve) {
-  blend::synth::BumpOptions o;
-  o.patch.resolution = 17;
-  o.count = 1;
-  const auto p = blend::synth::bump_patch(o);
+  const auto p = single_bump_patch();
   register_linear_solver("test-refusing", [](const LinearSolverOptions& lo) {
     return std::make_unique<UnconvergedAbove>(-1, lo);
   });
