@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <Eigen/Geometry>
+#include <string>
+
+#include "libblend/core/errors.h"
 
 namespace blend {
 
@@ -12,7 +15,8 @@ struct Tri {
   int ia, ib, ic;
 };
 
-Tri triangle_of(const Mesh& mesh, const ConstPointsMap& X, FH f) {
+template <typename Points>
+Tri triangle_of(const Mesh& mesh, const Points& X, FH f) {
   auto h = mesh.halfedge_handle(f);
   Tri t;
   t.ia = mesh.to_vertex_handle(h).idx();
@@ -24,6 +28,13 @@ Tri triangle_of(const Mesh& mesh, const ConstPointsMap& X, FH f) {
   t.b = X.row(t.ib).transpose();
   t.c = X.row(t.ic).transpose();
   return t;
+}
+
+void check_rows(const Mesh& mesh, const Eigen::Ref<const MatX3>& X, const char* what) {
+  if (X.rows() != static_cast<Eigen::Index>(mesh.n_vertices()))
+    throw InvalidInput(std::string(what) + ": " + std::to_string(X.rows()) +
+                       " positions for a mesh of " + std::to_string(mesh.n_vertices()) +
+                       " vertices");
 }
 
 }  // namespace
@@ -38,8 +49,10 @@ Eigen::VectorXd face_areas(const Mesh& mesh) {
   return A;
 }
 
-MatX3 face_normals(const Mesh& mesh) {
-  const auto X = points(mesh);
+MatX3 face_normals(const Mesh& mesh) { return face_normals(mesh, points(mesh)); }
+
+MatX3 face_normals(const Mesh& mesh, const Eigen::Ref<const MatX3>& X) {
+  check_rows(mesh, X, "face_normals");
   MatX3 N(mesh.n_faces(), 3);
   for (auto f : mesh.faces()) {
     const auto t = triangle_of(mesh, X, f);
@@ -51,7 +64,12 @@ MatX3 face_normals(const Mesh& mesh) {
 }
 
 MatX3 vertex_normals(const Mesh& mesh, VertexNormalWeighting weighting) {
-  const auto X = points(mesh);
+  return vertex_normals(mesh, points(mesh), weighting);
+}
+
+MatX3 vertex_normals(const Mesh& mesh, const Eigen::Ref<const MatX3>& X,
+                     VertexNormalWeighting weighting) {
+  check_rows(mesh, X, "vertex_normals");
   MatX3 N = MatX3::Zero(mesh.n_vertices(), 3);
   for (auto f : mesh.faces()) {
     const auto t = triangle_of(mesh, X, f);

@@ -13,6 +13,9 @@ Eigen::VectorXd face_areas(const Mesh& mesh);
 /// Unit face normals (m×3), right-hand rule on the face's vertex order.
 /// A degenerate face gets the zero vector.
 MatX3 face_normals(const Mesh& mesh);
+/// The same for the mesh's connectivity at positions X (n×3), without a copy
+/// of the mesh. Throws InvalidInput when X has not one row per vertex.
+MatX3 face_normals(const Mesh& mesh, const Eigen::Ref<const MatX3>& X);
 
 enum class VertexNormalWeighting {
   Area,   ///< faces weighted by area (sum of unnormalised face normals)
@@ -22,6 +25,10 @@ enum class VertexNormalWeighting {
 /// Unit vertex normals (n×3). A vertex whose weighted sum vanishes (isolated,
 /// or only degenerate faces) gets the zero vector.
 MatX3 vertex_normals(const Mesh& mesh,
+                     VertexNormalWeighting weighting = VertexNormalWeighting::Angle);
+/// The same at positions X (n×3); throws InvalidInput when X has not one row
+/// per vertex.
+MatX3 vertex_normals(const Mesh& mesh, const Eigen::Ref<const MatX3>& X,
                      VertexNormalWeighting weighting = VertexNormalWeighting::Angle);
 
 /// Mean length of the mesh's edges (0 for a mesh without edges).

@@ -30,7 +30,7 @@ BLEND_DEFINE_ENUM(AlignLoss, {AlignLoss::squared, "squared"}, {AlignLoss::huber,
                   {AlignLoss::cauchy, "cauchy"})
 
 BLEND_DEFINE_OPTIONS(LinearSolverOptions, tolerance, max_iterations, refinement_threshold,
-                     max_refinement_steps, many_solves)
+                     max_refinement_steps, many_solves, num_threads)
 BLEND_DEFINE_OPTIONS(CotanOptions, max_cot, degenerate_area_ratio)
 BLEND_DEFINE_OPTIONS(ArapOptions, energy, tolerance, max_iterations, anderson, num_threads,
                      backend, linear_solver, cotan)
@@ -169,9 +169,10 @@ BLEND_DEFINE_ENUM(ArapInitialGuess, {ArapInitialGuess::Biharmonic, "biharmonic"}
 BLEND_DEFINE_OPTIONS(SegmentOptions, lambda, threshold, combine, rotation, percentile,
                      min_scale_fraction, min_component_size, erode, dilate, split, refine_fraction,
                      capture_fraction, capture_rings, refine_rings, refine_growth, wall_angle_deg, fill_holes, force_boundary_smooth,
-                     fix_boundary, require_disk, solver, smoothing_max_iterations, refine_solver)
+                     fix_boundary, require_disk, solver, smoothing_max_iterations, refine_solver,
+                     num_threads)
 BLEND_DEFINE_OPTIONS(ThinPlateOptions, method, mass, solver, tolerance, multigrid_direct_size,
-                     refinement_threshold, max_refinement_steps, max_residual)
+                     refinement_threshold, max_refinement_steps, max_residual, num_threads)
 BLEND_DEFINE_OPTIONS(AutoReferenceOptions, k, strategy, band, max_distance)
 BLEND_DEFINE_OPTIONS(RegionOptions, method, rings, radius, seed_radius)
 BLEND_DEFINE_OPTIONS(ParameterizeOptions, arap, what, planar_tolerance)

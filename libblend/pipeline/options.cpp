@@ -13,6 +13,7 @@ void check(const Check& c, const solvers::LinearSolverOptions& o) {
   c.at_least("max_iterations", o.max_iterations, 0);
   c.non_negative("refinement_threshold", o.refinement_threshold);
   c.at_least("max_refinement_steps", o.max_refinement_steps, 0);
+  c.at_least("num_threads", o.num_threads, 0);
 }
 
 void check(const Check& c, const solvers::ArapParamOptions& o) {
@@ -66,6 +67,7 @@ void check(const Check& c, const SegmentOptions& o) {
   c.solver("solver", o.solver);
   c.at_least("smoothing_max_iterations", o.smoothing_max_iterations, 0);
   c.solver("refine_solver", o.refine_solver);
+  c.at_least("num_threads", o.num_threads, 0);
 }
 
 void check(const Check& c, const ThinPlateOptions& o) {
@@ -75,6 +77,7 @@ void check(const Check& c, const ThinPlateOptions& o) {
   c.non_negative("refinement_threshold", o.refinement_threshold);
   c.at_least("max_refinement_steps", o.max_refinement_steps, 0);
   c.positive("max_residual", o.max_residual);
+  c.at_least("num_threads", o.num_threads, 0);
 }
 
 void check(const Check& c, const solvers::AlignOptions& o) {
@@ -176,6 +179,8 @@ TransferOptions resolve(const TransferOptions& options) {
     o.reconstruct.solver = o.solver;
   }
   if (o.num_threads > 0) {
+    o.segment.num_threads = o.num_threads;
+    o.thin_plate.num_threads = o.num_threads;
     o.fit.parameterize.arap.threads = o.num_threads;
     o.reconstruct.num_threads = o.num_threads;
   }

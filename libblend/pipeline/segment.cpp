@@ -53,6 +53,8 @@ void check_options(const SegmentOptions& o) {
     bad_option("capture_fraction = " + fmt(o.capture_fraction) + " (must be in (0, 1))");
   if (o.capture_rings < 0)
     bad_option("capture_rings = " + std::to_string(o.capture_rings) + " (must be >= 0)");
+  if (o.num_threads < 0)
+    bad_option("num_threads = " + std::to_string(o.num_threads) + " (must be >= 0)");
   if (o.refine_rings < 1)
     bad_option("refine_rings = " + std::to_string(o.refine_rings) + " (must be >= 1)");
   if (!(o.refine_growth >= 0.0 && o.refine_growth <= 10.0))
@@ -125,7 +127,7 @@ std::vector<std::uint8_t> plate_region(const Mesh& patch,
   return region;
 }
 
-bool plate_heights(const Mesh& patch, const ConstPointsMap& P,
+bool plate_heights(const Mesh& patch, const SparseMatrix& L, const ConstPointsMap& P,
                    const std::vector<std::uint8_t>& on_boundary, const SegmentOptions& o,
                    const std::vector<std::uint8_t>& mask, PlateHeights& out,
                    SegmentDiagnostics& diag, std::vector<std::string>& warnings) {
@@ -136,9 +138,10 @@ bool plate_heights(const Mesh& patch, const ConstPointsMap& P,
   if (out.free.empty() || static_cast<int>(out.free.size()) == n) return false;
   ThinPlateOptions tpo;
   tpo.solver = o.refine_solver;
+  tpo.num_threads = o.num_threads;
   ThinPlateSolver plate;
   try {
-    plate.precompute(patch, out.free, tpo);
+    plate.precompute(patch, out.free, tpo, L);
   } catch (const TopologyError& e) {
     // A component of the patch without a fixed vertex (no boundary and the
     // region covers it): the plate is undetermined there.
@@ -146,9 +149,8 @@ bool plate_heights(const Mesh& patch, const ConstPointsMap& P,
     return false;
   }
   const MatX3 B = plate.solve(P);
-  const Mesh plate_mesh = with_points(patch, B);
-  const MatX3 nB = vertex_normals(plate_mesh);
-  out.plate_face_normals = face_normals(plate_mesh);
+  const MatX3 nB = vertex_normals(patch, B);
+  out.plate_face_normals = face_normals(patch, B);
   out.height.assign(static_cast<std::size_t>(n), 0.0);
   for (int v : out.free) {
     const double h = (P.row(v) - B.row(v)).dot(nB.row(v));
@@ -297,6 +299,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
   auto smooth_with = [&](const std::string& backend) {
     solvers::LinearSolverOptions lo;
     lo.max_iterations = options.smoothing_max_iterations;
+    lo.num_threads = options.num_threads;
     if (options.fix_boundary && !boundary.empty()) {
       solvers::FixedQuadratic fq;
       fq.precompute(A, boundary, backend, lo);
@@ -342,7 +345,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
     res.displacement[static_cast<std::size_t>(i)] = (P.row(i) - res.smoothed.row(i)).norm();
   if (options.rotation == RotationMeasure::VertexNormals) {
     const MatX3 nP = vertex_normals(patch);
-    const MatX3 nS = vertex_normals(with_points(patch, res.smoothed));
+    const MatX3 nS = vertex_normals(patch, res.smoothed);
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3d a = nP.row(i), b = nS.row(i);
       res.rotation[static_cast<std::size_t>(i)] = std::atan2(a.cross(b).norm(), a.dot(b));
@@ -353,7 +356,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
     // vertex next to a sharp edge keeps the faces that did not rotate, so the
     // score does not spread one ring beyond the feature.
     const MatX3 fP = face_normals(patch);
-    const MatX3 fS = face_normals(with_points(patch, res.smoothed));
+    const MatX3 fS = face_normals(patch, res.smoothed);
     Eigen::VectorXd angle(fP.rows());
     for (Eigen::Index f = 0; f < fP.rows(); ++f) {
       const Eigen::Vector3d a = fP.row(f), b = fS.row(f);
@@ -481,7 +484,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
     const bool whole = options.split == SplitMethod::whole;
     const double fraction = whole ? options.capture_fraction : options.refine_fraction;
     PlateHeights plate;
-    diag.refined = plate_heights(patch, P, on_boundary, options, mask, plate, diag, res.warnings);
+    diag.refined = plate_heights(patch, L, P, on_boundary, options, mask, plate, diag, res.warnings);
     if (diag.refined) {
       const MatX3 fP = face_normals(patch);
       int factorizations = 1;
@@ -503,7 +506,7 @@ SegmentResult segment(const Mesh& patch, const SegmentOptions& options) {
         for (int pass = 0; pass < passes && !stopped; ++pass) {
           const auto reach = reach_of();
           if (!plate_covers_reach(plate, on_boundary, reach)) {
-            if (!plate_heights(patch, P, on_boundary, options, mask, plate, diag, res.warnings))
+            if (!plate_heights(patch, L, P, on_boundary, options, mask, plate, diag, res.warnings))
               break;
             ++factorizations;
           }

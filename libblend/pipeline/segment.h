@@ -164,6 +164,10 @@ struct SegmentOptions {
   /// Linear solver backend for the refinement's thin-plate (a bi-Laplacian:
   /// a direct backend).
   std::string refine_solver = "cholmod";
+  /// Threads of the linear solves (the refinement's separate plates are
+  /// factored in parallel); 0: hardware concurrency, at most 8. The result
+  /// does not depend on it.
+  int num_threads = 0;
 };
 
 /// One connected feature component (through mesh edges).

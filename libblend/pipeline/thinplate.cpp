@@ -1,12 +1,15 @@
 #include "libblend/pipeline/thinplate.h"
 
 #include <cmath>
+#include <algorithm>
 #include <sstream>
+#include <vector>
 
 #include "libblend/core/errors.h"
 #include "libblend/core/topology.h"
 #include "libblend/core/validate.h"
 #include "libblend/pipeline/segment.h"
+#include "solvers/common/parallel.h"
 #include "solvers/common/timer.h"
 #include "solvers/multigrid/multigrid.h"
 
@@ -27,6 +30,73 @@ SparseMatrix select_columns(const SparseMatrix& L, const std::vector<int>& cols)
       out.insert(it.row(), static_cast<Eigen::Index>(k)) = it.value();
   out.makeCompressed();
   return out;
+}
+
+/// The lower triangle of Q_ff = (L M⁻¹ L)[f, f] for the free vertices f (L
+/// symmetric, full storage; slot maps a vertex to its position in f, −1
+/// when fixed). Column j holds Σ_k L_k,f_j / m_k · L_i,k over the rows k of
+/// L's column f_j, for the free i at or below f_j: only the entries the
+/// solvers read, each column on its own (parallel), summed in a fixed order.
+SparseMatrix biharmonic_free_lower(const SparseMatrix& L, const Eigen::VectorXd& inv_mass,
+                                   const std::vector<int>& free_idx,
+                                   const std::vector<int>& slot, int threads) {
+  const auto nf = static_cast<Eigen::Index>(free_idx.size());
+  struct Columns {
+    std::vector<int> count, rows;
+    std::vector<double> values;
+  };
+  constexpr std::ptrdiff_t kGrain = 4096;
+  const std::ptrdiff_t ranges = std::max<std::ptrdiff_t>(
+      1, std::min<std::ptrdiff_t>(solvers::resolve_threads(threads), nf / kGrain));
+  std::vector<Columns> parts(static_cast<std::size_t>(ranges));
+  solvers::parallel_blocks(static_cast<int>(ranges), parts.size(), [&](std::size_t r) {
+    const Eigen::Index j0 = nf * static_cast<Eigen::Index>(r) / ranges;
+    const Eigen::Index j1 = nf * static_cast<Eigen::Index>(r + 1) / ranges;
+    Columns& out = parts[r];
+    std::vector<double> acc(static_cast<std::size_t>(nf), 0.0);
+    std::vector<Eigen::Index> mark(static_cast<std::size_t>(nf), -1);  // column last touched
+    std::vector<int> touched;
+    for (Eigen::Index j = j0; j < j1; ++j) {
+      const int fj = free_idx[static_cast<std::size_t>(j)];
+      for (SparseMatrix::InnerIterator kt(L, fj); kt; ++kt) {
+        const double w = kt.value() * inv_mass[kt.row()];
+        for (SparseMatrix::InnerIterator it(L, kt.row()); it; ++it) {
+          const int i = slot[static_cast<std::size_t>(it.row())];
+          if (i < j) continue;  // fixed (−1) or above the diagonal
+          if (mark[static_cast<std::size_t>(i)] != j) {
+            mark[static_cast<std::size_t>(i)] = j;
+            touched.push_back(i);
+          }
+          acc[static_cast<std::size_t>(i)] += w * it.value();
+        }
+      }
+      std::sort(touched.begin(), touched.end());
+      out.count.push_back(static_cast<int>(touched.size()));
+      for (int i : touched) {
+        out.rows.push_back(i);
+        out.values.push_back(acc[static_cast<std::size_t>(i)]);
+        acc[static_cast<std::size_t>(i)] = 0.0;
+      }
+      touched.clear();
+    }
+  });
+  Eigen::Index nnz = 0;
+  for (const auto& p : parts) nnz += static_cast<Eigen::Index>(p.rows.size());
+  SparseMatrix Q(nf, nf);
+  Q.resizeNonZeros(nnz);
+  Eigen::Index k = 0, j = 0;
+  for (const auto& p : parts) {
+    std::size_t e = 0;
+    for (int c : p.count) {
+      Q.outerIndexPtr()[j++] = static_cast<int>(k);
+      for (int t = 0; t < c; ++t, ++e, ++k) {
+        Q.innerIndexPtr()[k] = p.rows[e];
+        Q.valuePtr()[k] = p.values[e];
+      }
+    }
+  }
+  Q.outerIndexPtr()[nf] = static_cast<int>(k);
+  return Q;
 }
 
 /// Rows `rows` of a dense n×c block.
@@ -83,6 +153,22 @@ void merge_report(ThinPlateDiagnostics& d, const solvers::SolveReport& r) {
 
 void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feature,
                                  const ThinPlateOptions& options) {
+  precompute_with(patch, feature, options, nullptr);
+}
+
+void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feature,
+                                 const ThinPlateOptions& options, const SparseMatrix& laplacian) {
+  const auto n = static_cast<Eigen::Index>(patch.n_vertices());
+  if (laplacian.rows() != n || laplacian.cols() != n)
+    throw InvalidInput("thin_plate: the given Laplacian is " + std::to_string(laplacian.rows()) +
+                       "×" + std::to_string(laplacian.cols()) + ", expected " +
+                       std::to_string(n) + "×" + std::to_string(n) + " (one row per vertex)");
+  precompute_with(patch, feature, options, &laplacian);
+}
+
+void ThinPlateSolver::precompute_with(const Mesh& patch, const std::vector<int>& feature,
+                                      const ThinPlateOptions& options,
+                                      const SparseMatrix* laplacian) {
   ready_ = false;
   solver_.reset();
   y_solver_.reset();
@@ -91,6 +177,8 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     throw InvalidInput("thin_plate: invalid option refinement_threshold (must be finite, >= 0)");
   if (options.max_refinement_steps < 0)
     throw InvalidInput("thin_plate: invalid option max_refinement_steps (must be >= 0)");
+  if (options.num_threads < 0)
+    throw InvalidInput("thin_plate: invalid option num_threads (must be >= 0)");
   if (!(options.max_residual > 0.0))
     throw InvalidInput("thin_plate: invalid option max_residual (must be > 0)");
   if (!(std::isfinite(options.tolerance) && options.tolerance > 0.0))
@@ -137,9 +225,10 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
   lso.tolerance = options.tolerance;
   lso.refinement_threshold = options.refinement_threshold;
   lso.max_refinement_steps = options.max_refinement_steps;
+  lso.num_threads = options.num_threads;
 
   Timer t0;
-  SparseMatrix L = cotan_laplacian(patch);
+  SparseMatrix L = laplacian != nullptr ? *laplacian : cotan_laplacian(patch);
   Eigen::VectorXd mass = mass_diagonal(patch, options.mass);
   const Eigen::VectorXd inv_mass = mass.cwiseInverse();
   std::unique_ptr<solvers::LinearSolver> solver, y_solver;
@@ -149,9 +238,12 @@ void ThinPlateSolver::precompute(const Mesh& patch, const std::vector<int>& feat
     d.seconds_build = t0.seconds();
   } else if (options.method == ThinPlateMethod::Biharmonic) {
     A = select_columns(L, free_idx);
-    const SparseMatrix W = inv_mass.asDiagonal() * A;
-    const SparseMatrix Qff = SparseMatrix(A.transpose()) * W;
-    d.system_nonzeros = Qff.nonZeros();
+    std::vector<int> slot(static_cast<std::size_t>(n), -1);
+    for (std::size_t k = 0; k < free_idx.size(); ++k)
+      slot[static_cast<std::size_t>(free_idx[k])] = static_cast<int>(k);
+    const SparseMatrix Qff = biharmonic_free_lower(L, inv_mass, free_idx, slot, options.num_threads);
+    // Stored nonzeros of the symmetric matrix (both triangles).
+    d.system_nonzeros = 2 * Qff.nonZeros() - Qff.rows();
     d.seconds_build = t0.seconds();
     t0.restart();
     // An algebraic multigrid needs the bi-Laplacian's near-null space (locally

@@ -63,6 +63,10 @@ struct ThinPlateOptions {
   int max_refinement_steps = 3;
   /// A final relative residual above this is reported in warnings (> 0).
   double max_residual = 1e-6;
+  /// Threads of the backend (CHOLMOD factors the systems of separate
+  /// features in parallel); 0: hardware concurrency, at most 8 (>= 0). The
+  /// result does not depend on it.
+  int num_threads = 0;
 };
 
 struct ThinPlateDiagnostics {
@@ -106,6 +110,12 @@ class ThinPlateSolver {
   /// precompute leaves the solver not ready().
   void precompute(const Mesh& patch, const std::vector<int>& feature,
                   const ThinPlateOptions& options = {});
+  /// The same with the patch's cotangent Laplacian already at hand
+  /// (cotan_laplacian(patch), as a caller that factors several plates of
+  /// one patch has it): it is copied, not computed again. Throws
+  /// InvalidInput when it is not n×n.
+  void precompute(const Mesh& patch, const std::vector<int>& feature,
+                  const ThinPlateOptions& options, const SparseMatrix& laplacian);
   /// Thin-plate for vertex positions V (n×3): rows of the fixed vertices are
   /// the constraints and are copied to the result; rows of the free
   /// vertices are ignored. Throws InvalidInput (wrong size, non-finite
@@ -118,6 +128,8 @@ class ThinPlateSolver {
   const ThinPlateDiagnostics& diagnostics() const { return diag_; }
 
  private:
+  void precompute_with(const Mesh& patch, const std::vector<int>& feature,
+                       const ThinPlateOptions& options, const SparseMatrix* laplacian);
   bool ready_ = false;
   ThinPlateOptions options_;
   Eigen::Index n_ = 0;

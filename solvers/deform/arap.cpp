@@ -543,6 +543,7 @@ void ArapDeformer::Impl::factor_constrained(const std::vector<int>& c) {
     try {
       LinearSolverOptions lo = options.linear_solver;
       lo.many_solves = true;  // one factor, a 3-column solve per iteration
+      if (lo.num_threads == 0) lo.num_threads = options.num_threads;
       s = make_linear_solver(options.backend, lo);
     } catch (const SolverError& e) {
       fail(e.what());

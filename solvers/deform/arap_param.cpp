@@ -332,6 +332,7 @@ void ArapParameterizer::precompute(const Eigen::Ref<const MatX3d>& V,
   // energy_tolerance: with it, solve() factors on its first global step.
   LinearSolverOptions lo = options.solver_options;
   lo.many_solves = true;  // one factor, a 2-column solve per iteration
+  if (lo.num_threads == 0) lo.num_threads = options.threads;
   im->solver = make_linear_solver(options.backend, lo);
   if (options.init != ArapInit::plane) im->factor_global();
 

@@ -4,10 +4,16 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
+#include <exception>
+#include <functional>
 #include <mutex>
 #include <string>
+#include <vector>
+
+#include "solvers/common/parallel.h"
 
 namespace blend::solvers {
 
@@ -102,17 +108,81 @@ cholmod_sparse view_lower(const SpMat& L) {
   return A;
 }
 
-}  // namespace
+/// Independent blocks: the connected components of A's graph, found from
+/// the lower triangle. Components of at least kMinBlock unknowns get a
+/// factor each; the smaller ones share one (still block-diagonal, so the
+/// ordering keeps them apart). The split depends on the pattern alone, never
+/// on the thread count, so the factors and solves do not either.
+constexpr Eigen::Index kMinBlock = 4096;
 
-struct CholmodSolver::Impl {
+int find_root(std::vector<int>& parent, int v) {
+  while (parent[static_cast<std::size_t>(v)] != v) {
+    int& p = parent[static_cast<std::size_t>(v)];
+    p = parent[static_cast<std::size_t>(p)];
+    v = p;
+  }
+  return v;
+}
+
+/// The unknowns of each block (ascending), the largest block first; one
+/// block (empty list: every unknown) when A does not split.
+std::vector<std::vector<int>> independent_blocks(const SpMat& lower) {
+  const auto n = static_cast<int>(lower.rows());
+  std::vector<int> parent(static_cast<std::size_t>(n));
+  for (int v = 0; v < n; ++v) parent[static_cast<std::size_t>(v)] = v;
+  for (int j = 0; j < n; ++j)
+    for (SpMat::InnerIterator it(lower, j); it; ++it) {
+      const int a = find_root(parent, static_cast<int>(it.row())), b = find_root(parent, j);
+      if (a != b) parent[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  // Label components by their lowest unknown; sizes.
+  std::vector<int> label(static_cast<std::size_t>(n)), size;
+  for (int v = 0; v < n; ++v) {
+    const int r = find_root(parent, v);
+    if (r == v) {
+      label[static_cast<std::size_t>(v)] = static_cast<int>(size.size());
+      size.push_back(0);
+    } else {
+      label[static_cast<std::size_t>(v)] = label[static_cast<std::size_t>(r)];
+    }
+    ++size[static_cast<std::size_t>(label[static_cast<std::size_t>(v)])];
+  }
+  // Block of each component: its own when large, a shared one otherwise.
+  std::vector<int> block_of(size.size(), -1);
+  int blocks = 0, shared = -1;
+  for (std::size_t c = 0; c < size.size(); ++c) {
+    if (size[c] >= kMinBlock) {
+      block_of[c] = blocks++;
+    } else {
+      if (shared < 0) shared = blocks++;
+      block_of[c] = shared;
+    }
+  }
+  if (blocks <= 1) return {{}};
+  std::vector<std::vector<int>> out(static_cast<std::size_t>(blocks));
+  for (int v = 0; v < n; ++v)
+    out[static_cast<std::size_t>(block_of[static_cast<std::size_t>(label[static_cast<std::size_t>(v)])])]
+        .push_back(v);
+  std::stable_sort(out.begin(), out.end(),
+                   [](const std::vector<int>& a, const std::vector<int>& b) {
+                     return a.size() > b.size();
+                   });
+  return out;
+}
+
+/// One factor: CHOLMOD's state for one block of unknowns.
+struct Block {
   cholmod_common common{};
   cholmod_factor* factor = nullptr;
   /// The factor was turned simplicial (LinearSolverOptions::many_solves):
   /// its symbolic analysis is gone, a new factorization analyses again.
   bool simplicial = false;
+  /// The block's unknowns (ascending); empty when the block is the system.
+  std::vector<int> index;
+  /// The block's lower triangle (split systems only).
+  SpMat lower;
 
-  Impl() {
-    install_allocator_hooks();
+  Block() {
     cholmod_start(&common);
     common.print = 0;                // errors come back as SolverError
     common.error_handler = nullptr;
@@ -127,6 +197,13 @@ struct CholmodSolver::Impl {
     common.method[0].ordering = CHOLMOD_AMD;
     common.postorder = 1;
   }
+  ~Block() {
+    free_factor();
+    cholmod_finish(&common);
+  }
+  Block(const Block&) = delete;
+  Block& operator=(const Block&) = delete;
+
   /// Supernodal amalgamation: a factor solved a few times amalgamates more
   /// than CHOLMOD's defaults (nrelax 4/16/48, zrelax 0.8/0.1/0.05) — larger
   /// dense blocks for BLAS, paid for with explicit zeros; on the mesh
@@ -142,62 +219,162 @@ struct CholmodSolver::Impl {
     common.zrelax[1] = more ? 0.2 : 0.1;
     common.zrelax[2] = more ? 0.1 : 0.05;
   }
-  ~Impl() {
-    free_factor();
-    cholmod_finish(&common);
-  }
-  Impl(const Impl&) = delete;
-  Impl& operator=(const Impl&) = delete;
-
   void free_factor() {
     if (factor != nullptr) cholmod_free_factor(&factor, &common);
     factor = nullptr;
     simplicial = false;
   }
+  /// The block's part of the system's lower triangle: the system's columns
+  /// of its unknowns, renumbered (a block's entries stay inside it).
+  void take_values(const SpMat& system) {
+    Eigen::Index k = 0;
+    for (int j : index)
+      for (SpMat::InnerIterator it(system, j); it; ++it) lower.valuePtr()[k++] = it.value();
+  }
+  void take_pattern(const SpMat& system, std::vector<int>& local) {
+    for (std::size_t k = 0; k < index.size(); ++k) local[static_cast<std::size_t>(index[k])] = static_cast<int>(k);
+    Eigen::Index nnz = 0;
+    for (int j : index) nnz += system.outerIndexPtr()[j + 1] - system.outerIndexPtr()[j];
+    const auto m = static_cast<Eigen::Index>(index.size());
+    lower.resize(m, m);
+    lower.resizeNonZeros(nnz);
+    Eigen::Index k = 0;
+    for (Eigen::Index c = 0; c < m; ++c) {
+      lower.outerIndexPtr()[c] = static_cast<int>(k);
+      for (SpMat::InnerIterator it(system, index[static_cast<std::size_t>(c)]); it; ++it)
+        lower.innerIndexPtr()[k++] = local[static_cast<std::size_t>(it.row())];
+    }
+    lower.outerIndexPtr()[m] = static_cast<int>(k);
+    take_values(system);
+  }
+  /// The lower triangle CHOLMOD reads: the block's own, or the system's.
+  const SpMat& matrix(const SpMat& system) const { return index.empty() ? system : lower; }
+};
+
+}  // namespace
+
+struct CholmodSolver::Impl {
+  std::vector<std::unique_ptr<Block>> blocks;
+  int threads = 1;
+
+  Impl() { install_allocator_hooks(); }
+
+  void free_factors() {
+    for (auto& b : blocks) b->free_factor();
+  }
+  /// Runs fn(block) for every block, in parallel when there are several; the
+  /// first block's error (in block order, whatever the timing) is thrown.
+  template <typename Fn>
+  void each_block(const Fn& fn) {
+    if (blocks.size() == 1) {
+      fn(*blocks.front(), std::size_t{0});
+      return;
+    }
+    std::vector<std::exception_ptr> errors(blocks.size());
+    parallel_blocks(threads, blocks.size(), [&](std::size_t b) {
+      try {
+        fn(*blocks[b], b);
+      } catch (...) {
+        errors[b] = std::current_exception();
+      }
+    });
+    for (const auto& e : errors)
+      if (e) std::rethrow_exception(e);
+  }
 };
 
 CholmodSolver::CholmodSolver(const LinearSolverOptions& options)
-    : SpdSolverBase(options), impl_(std::make_unique<Impl>()) {}
+    : SpdSolverBase(options), impl_(std::make_unique<Impl>()) {
+  impl_->threads = resolve_threads(options.num_threads);
+}
 CholmodSolver::~CholmodSolver() = default;
 
-void CholmodSolver::analyze_lower(const SpMat& lower) {
-  impl_->free_factor();
-  cholmod_sparse A = view_lower(lower);
-  impl_->set_relaxation(options().many_solves);
-  impl_->factor = cholmod_analyze(&A, &impl_->common);
-  if (impl_->factor == nullptr || impl_->common.status < CHOLMOD_OK) {
-    const int status = impl_->common.status;
-    impl_->free_factor();
-    fail("symbolic analysis failed (" + status_note(status) + ")");
+int CholmodSolver::block_count() const { return static_cast<int>(impl_->blocks.size()); }
+
+namespace {
+
+/// " in independent block b (m of n unknowns)" for a split system.
+std::string where(const Block& block, std::size_t b, std::size_t blocks, Eigen::Index n) {
+  if (blocks <= 1) return "";
+  return " of independent block " + std::to_string(b) + " (" + std::to_string(block.index.size()) +
+         " of " + std::to_string(n) + " unknowns)";
+}
+
+void analyze_block(Block& block, const SpMat& system, bool many_solves, std::size_t b,
+                   std::size_t blocks, const std::function<void(const std::string&)>& fail) {
+  block.free_factor();
+  cholmod_sparse A = view_lower(block.matrix(system));
+  block.set_relaxation(many_solves);
+  block.factor = cholmod_analyze(&A, &block.common);
+  if (block.factor == nullptr || block.common.status < CHOLMOD_OK) {
+    const int status = block.common.status;
+    block.free_factor();
+    fail("symbolic analysis" + where(block, b, blocks, system.rows()) + " failed (" +
+         status_note(status) + ")");
   }
+}
+
+}  // namespace
+
+void CholmodSolver::analyze_lower(const SpMat& lower) {
+  auto& impl = *impl_;
+  impl.blocks.clear();
+  std::vector<std::vector<int>> parts = independent_blocks(lower);
+  std::vector<int> local(parts.size() > 1 ? static_cast<std::size_t>(lower.rows()) : 0);
+  for (auto& unknowns : parts) {
+    auto block = std::make_unique<Block>();
+    block->index = std::move(unknowns);
+    if (!block->index.empty()) block->take_pattern(lower, local);
+    impl.blocks.push_back(std::move(block));
+  }
+  const auto fail_with = [this](const std::string& what) { fail(what); };
+  const bool many = options().many_solves;
+  impl.each_block([&](Block& block, std::size_t b) {
+    analyze_block(block, lower, many, b, impl.blocks.size(), fail_with);
+  });
 }
 
 void CholmodSolver::factor_lower(const SpMat& lower) {
-  if (impl_->simplicial) analyze_lower(lower);
-  cholmod_sparse A = view_lower(lower);
-  const int ok = cholmod_factorize(&A, impl_->factor, &impl_->common);
-  const int status = impl_->common.status;
-  const auto n = static_cast<size_t>(lower.rows());
-  if (status == CHOLMOD_NOT_POSDEF || (ok && impl_->factor->minor < n)) {
-    fail("matrix is not positive definite (" + status_note(status) +
-         ": non-positive pivot at column " + std::to_string(impl_->factor->minor) + " of " +
-         std::to_string(n) + " in the fill-reducing order)");
-  }
-  if (!ok || status < CHOLMOD_OK) {
-    fail("numeric factorization failed (" + status_note(status) + ")");
-  }
-  if (options().many_solves && impl_->factor->is_super) {
-    // LL' kept (to_ll = 1), simplicial, packed, monotonic.
-    if (!cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, impl_->factor, &impl_->common)) {
-      const int s = impl_->common.status;
-      impl_->free_factor();
-      fail("conversion to a simplicial factor failed (" + status_note(s) + ")");
+  auto& impl = *impl_;
+  const auto fail_with = [this](const std::string& what) { fail(what); };
+  const bool many = options().many_solves;
+  const std::size_t blocks = impl.blocks.size();
+  impl.each_block([&](Block& block, std::size_t b) {
+    if (!block.index.empty()) block.take_values(lower);
+    if (block.simplicial) analyze_block(block, lower, many, b, blocks, fail_with);
+    const SpMat& M = block.matrix(lower);
+    cholmod_sparse A = view_lower(M);
+    const int ok = cholmod_factorize(&A, block.factor, &block.common);
+    const int status = block.common.status;
+    const auto n = static_cast<size_t>(M.rows());
+    if (status == CHOLMOD_NOT_POSDEF || (ok && block.factor->minor < n)) {
+      fail("matrix is not positive definite (" + status_note(status) +
+           ": non-positive pivot at column " + std::to_string(block.factor->minor) + " of " +
+           std::to_string(n) + " in the fill-reducing order" +
+           where(block, b, blocks, lower.rows()) + ")");
     }
-    impl_->simplicial = true;
-  }
+    if (!ok || status < CHOLMOD_OK) {
+      fail("numeric factorization" + where(block, b, blocks, lower.rows()) + " failed (" +
+           status_note(status) + ")");
+    }
+    if (many && block.factor->is_super) {
+      // LL' kept (to_ll = 1), simplicial, packed, monotonic.
+      if (!cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, block.factor, &block.common)) {
+        const int s = block.common.status;
+        block.free_factor();
+        fail("conversion to a simplicial factor" + where(block, b, blocks, lower.rows()) +
+             " failed (" + status_note(s) + ")");
+      }
+      block.simplicial = true;
+    }
+  });
 }
 
-Eigen::MatrixXd CholmodSolver::solve_factored(const Eigen::MatrixXd& B) {
+namespace {
+
+/// Solves block·X = B (B: the block's rows) with its factor.
+Eigen::MatrixXd solve_block(Block& block, const Eigen::MatrixXd& B,
+                            const std::function<void(const std::string&)>& fail) {
   cholmod_dense b{};
   b.nrow = static_cast<size_t>(B.rows());
   b.ncol = static_cast<size_t>(B.cols());
@@ -207,11 +384,25 @@ Eigen::MatrixXd CholmodSolver::solve_factored(const Eigen::MatrixXd& B) {
   b.z = nullptr;
   b.xtype = CHOLMOD_REAL;
   b.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* x = cholmod_solve(CHOLMOD_A, impl_->factor, &b, &impl_->common);
-  if (x == nullptr) fail("solve failed (" + status_note(impl_->common.status) + ")");
+  cholmod_dense* x = cholmod_solve(CHOLMOD_A, block.factor, &b, &block.common);
+  if (x == nullptr) fail("solve failed (" + status_note(block.common.status) + ")");
   Eigen::MatrixXd X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(x->x), B.rows(),
                                                         B.cols());
-  cholmod_free_dense(&x, &impl_->common);
+  cholmod_free_dense(&x, &block.common);
+  return X;
+}
+
+}  // namespace
+
+Eigen::MatrixXd CholmodSolver::solve_factored(const Eigen::MatrixXd& B) {
+  auto& impl = *impl_;
+  const auto fail_with = [this](const std::string& what) { fail(what); };
+  if (impl.blocks.size() == 1) return solve_block(*impl.blocks.front(), B, fail_with);
+  Eigen::MatrixXd X(B.rows(), B.cols());
+  impl.each_block([&](Block& block, std::size_t) {
+    const Eigen::MatrixXd Xb = solve_block(block, B(block.index, Eigen::all), fail_with);
+    X(block.index, Eigen::all) = Xb;  // the block's rows only
+  });
   return X;
 }
 

@@ -10,6 +10,13 @@
 //              O(nnz(L)·k), then the residual check / refinement of
 //              SpdSolverBase.
 //
+// Independent blocks: when A's graph falls apart into connected components
+// (separate features of a patch), each component of at least 4096 unknowns
+// gets a factor of its own and the smaller ones share one. The blocks are
+// analysed, factored and solved in parallel (LinearSolverOptions::
+// num_threads). The split depends on A's pattern alone, so the result does
+// not depend on the thread count.
+//
 // Throws SolverError (besides the shared checks of linear_solver.h):
 //   "cholmod: matrix is not positive definite (CHOLMOD status 1 ...)" when
 //   the numeric factorization meets a non-positive pivot; other CHOLMOD
@@ -32,6 +39,9 @@ class CholmodSolver final : public SpdSolverBase {
   CholmodSolver& operator=(const CholmodSolver&) = delete;
 
   std::string name() const override { return "cholmod"; }
+  /// Independent blocks of the analysed system (1 when it does not split,
+  /// 0 before analyze()).
+  int block_count() const;
 
  private:
   void analyze_lower(const SpMat& lower) override;

@@ -74,6 +74,11 @@ struct LinearSolverOptions {
   /// which cost more than the arithmetic at so few columns. A later
   /// factorization analyses the pattern again. Other backends ignore it.
   bool many_solves = false;
+  /// Threads for independent work inside a backend ("cholmod": the blocks
+  /// of a system that splits into connected components); 0: the hardware
+  /// concurrency, at most 8 (solvers/common/parallel.h). Results do not
+  /// depend on it.
+  int num_threads = 0;
 };
 
 /// What the last solve did. Direct backends report iterations = 1 and the

@@ -102,6 +102,10 @@ SpdSolverBase::SpdSolverBase(const LinearSolverOptions& options) : options_(opti
     throw SolverError("LinearSolverOptions: max_refinement_steps must be >= 0, got " +
                       std::to_string(options.max_refinement_steps));
   }
+  if (options.num_threads < 0) {
+    throw SolverError("LinearSolverOptions: num_threads must be >= 0 (0: hardware), got " +
+                      std::to_string(options.num_threads));
+  }
 }
 
 void SpdSolverBase::fail(const std::string& what) const {

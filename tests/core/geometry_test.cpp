@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "libblend/core/errors.h"
@@ -63,6 +64,24 @@ TEST(Geometry, AreasNormalsAndVolumeOfASphere) {
   const Eigen::VectorXd A = face_areas(m);
   // Σ A_f n_f = 0 on a closed surface.
   EXPECT_LT((A.asDiagonal() * FN).colwise().sum().norm(), 1e-12);
+}
+
+TEST(Geometry, NormalsAtGivenPositionsAreThoseOfTheMovedMesh) {
+  // A rigid motion of the positions turns every normal by its rotation.
+  const Mesh sphere = test::icosphere(2);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, -0.5).normalized()).toRotationMatrix();
+  const MatX3 X = (points(sphere) * R.transpose()).rowwise() + Eigen::RowVector3d(3.0, -1.0, 2.0);
+  const MatX3 fn = face_normals(sphere, X), fn0 = face_normals(sphere);
+  EXPECT_LT((fn - fn0 * R.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+  for (auto w : {VertexNormalWeighting::Area, VertexNormalWeighting::Angle}) {
+    const MatX3 vn = vertex_normals(sphere, X, w), vn0 = vertex_normals(sphere, w);
+    EXPECT_LT((vn - vn0 * R.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+  }
+  // The mesh's own points are untouched; a wrong row count is refused.
+  EXPECT_LT((vertex_normals(sphere) - points(sphere)).cwiseAbs().maxCoeff(), 0.05);
+  EXPECT_THROW(face_normals(sphere, X.topRows(5)), InvalidInput);
+  EXPECT_THROW(vertex_normals(sphere, X.topRows(5)), InvalidInput);
 }
 
 TEST(Geometry, EdgeLengthAndBoundingBox) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/SVD>
+#include <algorithm>
 
 #include <cmath>
 #include <cstdio>
@@ -13,6 +14,7 @@
 #include "io/mesh_io.h"
 #include "libblend/core/errors.h"
 #include "libblend/core/geometry.h"
+#include "libblend/core/laplacian.h"
 #include "libblend/pipeline/segment.h"
 #include "libblend/synth/synth.h"
 #include "libblend/core/topology.h"
@@ -254,6 +256,17 @@ TEST(ThinPlateSolver, FactorOnceSolveMany) {
   EXPECT_THROW(s.solve(MatX3::Zero(3, 3)), InvalidInput);
 }
 
+TEST(ThinPlateSolver, AGivenLaplacianGivesTheSamePlate) {
+  const auto p = synth::bump_patch({});
+  const auto seg = segment(p.mesh);
+  ThinPlateSolver own, given;
+  own.precompute(p.mesh, seg.feature);
+  given.precompute(p.mesh, seg.feature, {}, cotan_laplacian(p.mesh));
+  EXPECT_TRUE(given.solve(points(p.mesh)) == own.solve(points(p.mesh)));
+  const SparseMatrix wrong(3, 3);
+  EXPECT_THROW(given.precompute(p.mesh, seg.feature, {}, wrong), InvalidInput);
+}
+
 TEST(ThinPlateErrors, EdgeCases) {
   const auto p = synth::bump_patch({.patch = {.resolution = 17}});
   const int n = static_cast<int>(p.mesh.n_vertices());
@@ -301,6 +314,49 @@ TEST(ThinPlateErrors, ComponentWithoutFixedVertexIsNamed) {
   // With one fixed vertex in it, the second component is determined.
   second.pop_back();
   EXPECT_NO_THROW(thin_plate(m, second));
+}
+
+TEST(ThinPlateRealData, SeparateFeaturesAreSolvedApartForAnyThreadCount) {
+  // Two far-apart caps of the bumpy cube, each of more than CHOLMOD's block
+  // size (4096 unknowns): their plates are independent systems, factored
+  // apart. Any thread count gives the same bits; another backend, factoring
+  // the system whole, agrees.
+  const auto file = test::data_file("bumpy-cube.obj");
+  if (!file) GTEST_SKIP() << "bumpy-cube.obj not found (set BLEND_DATA)";
+  const Mesh cube = io::read_mesh(*file);
+  const auto P = points(cube);
+  Eigen::Index top = 0, bottom = 0;
+  P.col(2).maxCoeff(&top);
+  P.col(2).minCoeff(&bottom);
+  std::vector<int> feature;
+  for (const Eigen::Index seed : {top, bottom}) {
+    std::vector<int> cap;
+    for (int k = 1; cap.size() < 4500; ++k) cap = k_ring(cube, {static_cast<int>(seed)}, k);
+    feature.insert(feature.end(), cap.begin(), cap.end());
+  }
+  std::sort(feature.begin(), feature.end());
+  ASSERT_EQ(std::adjacent_find(feature.begin(), feature.end()), feature.end()) << "caps overlap";
+  std::vector<MatX3> plates;
+  for (int threads : {1, 2}) {
+    ThinPlateOptions o;
+    o.num_threads = threads;
+    plates.push_back(thin_plate(cube, feature, o).positions);
+  }
+  EXPECT_TRUE(plates[1] == plates[0]);
+  ThinPlateOptions ldlt;
+  ldlt.solver = "ldlt";
+  const MatX3 peer = thin_plate(cube, feature, ldlt).positions;
+  EXPECT_LT((plates[0] - peer).norm() / peer.norm(), 1e-9);
+  // The bumps are gone: the plate moved the caps' vertices, not the rest.
+  std::vector<std::uint8_t> free(static_cast<std::size_t>(P.rows()), 0);
+  for (int v : feature) free[static_cast<std::size_t>(v)] = 1;
+  double moved = 0.0;
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const double d = (plates[0].row(i) - P.row(i)).norm();
+    if (free[static_cast<std::size_t>(i)]) moved = std::max(moved, d);
+    else EXPECT_EQ(d, 0.0);
+  }
+  EXPECT_GT(moved, 1e-3);
 }
 
 TEST(ThinPlateRealData, BumpyCubeFacePatch) {

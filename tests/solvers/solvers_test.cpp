@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "solvers/linear/cg_solver.h"
+#include "solvers/linear/cholmod_solver.h"
 #include "solvers/linear/linear_solver.h"
 #include "solvers/linear/quadratic.h"
 #include "solvers/linear/spd_solver_base.h"
@@ -419,6 +420,89 @@ TEST(CholmodSolver, ManySolvesGivesTheSameSolutionsAndRefactors) {
   EXPECT_LT(rel_error(fast->solve(A1 * X), X), 1e-10);
   SpMat N = -A1;
   EXPECT_THROW(fast->factor(N), SolverError);
+}
+
+/// Block-diagonal matrix of grid Laplacians (sides `sides`, scaled by
+/// `scales`, shifted by 0.3 or `shift` for block `shifted`), its unknowns
+/// shuffled so that the blocks interleave.
+SpMat shuffled_blocks(const std::vector<int>& sides, const std::vector<double>& scales,
+                      std::size_t shifted = SIZE_MAX, double shift = 0.3) {
+  std::vector<Trip> t;
+  int offset = 0;
+  for (std::size_t b = 0; b < sides.size(); ++b) {
+    const SpMat G = grid_laplacian(sides[b], sides[b], scales[b], b == shifted ? shift : 0.3);
+    for (int j = 0; j < G.outerSize(); ++j)
+      for (SpMat::InnerIterator it(G, j); it; ++it)
+        t.emplace_back(offset + static_cast<int>(it.row()), offset + j, it.value());
+    offset += static_cast<int>(G.rows());
+  }
+  const int n = offset;
+  // i → (i·7919 + 13) mod n is a permutation: 7919 is prime and no side's
+  // square is a multiple of it.
+  for (auto& e : t)
+    e = Trip((e.row() * 7919 + 13) % n, (e.col() * 7919 + 13) % n, e.value());
+  SpMat A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  return A;
+}
+
+TEST(CholmodSolver, IndependentBlocksAreFactoredApartForAnyThreadCount) {
+  // Two components of at least 4096 unknowns get a factor each; the two
+  // small ones share a third.
+  const std::vector<int> sides = {70, 66, 30, 10};
+  const SpMat A = shuffled_blocks(sides, {1.0, 2.0, 0.5, 3.0});
+  const Eigen::MatrixXd X = smooth_block(A.rows(), 3);
+  const Eigen::MatrixXd B = A * X;
+  std::vector<Eigen::MatrixXd> solutions;
+  for (int threads : {1, 2, 3}) {
+    LinearSolverOptions o;
+    o.num_threads = threads;
+    CholmodSolver s(o);
+    s.compute(A);
+    EXPECT_EQ(s.block_count(), 3);
+    solutions.push_back(s.solve(B));
+    EXPECT_LT(true_residual(A, solutions.back(), B), 1e-12);
+  }
+  EXPECT_LT(rel_error(solutions[0], X), 1e-10);
+  EXPECT_TRUE(solutions[1] == solutions[0]) << "2 threads differ from 1";
+  EXPECT_TRUE(solutions[2] == solutions[0]) << "3 threads differ from 1";
+  // The whole system factored by another backend agrees.
+  auto ldlt = make_linear_solver("ldlt");
+  ldlt->compute(A);
+  EXPECT_LT(rel_error(solutions[0], ldlt->solve(B)), 1e-12);
+
+  // New values, same pattern: the blocks' analyses are kept; many solves
+  // (simplicial factors) give the same answer.
+  const SpMat A2 = shuffled_blocks(sides, {2.0, 0.7, 1.5, 1.0});
+  for (bool many : {false, true}) {
+    LinearSolverOptions o;
+    o.many_solves = many;
+    CholmodSolver s(o);
+    s.compute(A);
+    const int analyses = s.analysis_count();
+    s.factor(A2);
+    if (!many) EXPECT_EQ(s.analysis_count(), analyses);
+    EXPECT_LT(rel_error(s.solve(A2 * X), X), 1e-10) << "many_solves " << many;
+  }
+
+  // One block indefinite (a positive diagonal, a negative eigenvalue): the
+  // error names it.
+  const SpMat bad = shuffled_blocks(sides, {1.0, 1.0, 0.5, 3.0}, 1, -1.0);
+  CholmodSolver s;
+  try {
+    s.compute(bad);
+    ADD_FAILURE() << "factored a matrix with a negative definite block";
+  } catch (const SolverError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("not positive definite"), std::string::npos) << what;
+    EXPECT_NE(what.find("independent block 1 (4356 of"), std::string::npos) << what;
+  }
+  EXPECT_THROW(s.solve(B), SolverError);
+
+  // A connected system is one block.
+  CholmodSolver one;
+  one.compute(grid_laplacian(80, 80, 1.0, 0.1));
+  EXPECT_EQ(one.block_count(), 1);
 }
 
 TEST(SpdSolverBase, BackendThatKeepsItsMatrixGivesTheResidual) {
