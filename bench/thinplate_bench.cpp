@@ -11,6 +11,7 @@
 
 #include <cstdlib>
 #include <map>
+#include <string>
 
 #include "bench/bench_support.h"
 #include "libblend/pipeline/segment.h"
@@ -89,6 +90,27 @@ void BM_ThinPlateSplit(benchmark::State& state) {
   thin_plate_bench(state, blend::ThinPlateMethod::Split);
 }
 
+// CHOLMOD on one thread and on two: the patch's bumps are separate systems,
+// factored and solved in parallel (solvers/linear/cholmod_solver.h).
+void BM_ThinPlateThreads(benchmark::State& state) {
+  const int res = static_cast<int>(state.range(0));
+  const auto& p = patch(res);
+  const auto& seg = segmentation(res);
+  blend::ThinPlateOptions o;
+  o.num_threads = static_cast<int>(state.range(1));
+  blend::ThinPlateResult r;
+  for (auto _ : state) {
+    r = blend::thin_plate(p.mesh, seg.feature, o);
+    benchmark::DoNotOptimize(r.positions.data());
+  }
+  state.SetLabel("cholmod, " + std::to_string(o.num_threads) + " thread(s)");
+  state.counters["free"] = r.diagnostics.free_vertices;
+  state.counters["components"] = static_cast<double>(seg.components.size());
+  state.counters["build_s"] = r.diagnostics.seconds_build;
+  state.counters["factor_s"] = r.diagnostics.seconds_factor;
+  state.counters["solve_s"] = r.diagnostics.seconds_solve;
+}
+
 void sizes(benchmark::internal::Benchmark* b, int backends) {
   // Square patches: resolution² vertices.
   for (int64_t r : blend::bench::sizes({100, 317}, {1000}))
@@ -102,6 +124,11 @@ void sizes4(benchmark::internal::Benchmark* b) { sizes(b, 4); }
 BENCHMARK(BM_Segment)->Apply(sizes2);
 BENCHMARK(BM_ThinPlate)->Apply(sizes4);
 BENCHMARK(BM_ThinPlateSplit)->Apply(sizes3);
+BENCHMARK(BM_ThinPlateThreads)->Apply([](benchmark::internal::Benchmark* b) {
+  for (int64_t r : blend::bench::sizes({100, 317}, {1000}))
+    for (int64_t t : {1, 2}) b->Args({r, t});
+  b->Unit(benchmark::kMillisecond)->UseRealTime();
+});
 
 }  // namespace
 

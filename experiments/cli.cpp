@@ -94,7 +94,9 @@ CLI::Validator linear_solver_check() {
 std::string version() { return BLEND_VERSION; }
 
 nlohmann::json manifest_header(const std::string& command) {
-  return {{"program", "blend"}, {"version", version()}, {"command", command}};
+  nlohmann::json j{{"program", "blend"}, {"version", version()}, {"command", command}};
+  if (!globals().heap.empty()) j["heap"] = globals().heap;
+  return j;
 }
 
 nlohmann::json file_entry(const std::filesystem::path& path) {

@@ -45,6 +45,8 @@ void enforce_gates(const std::vector<GateResult>& gates, bool strict, const std:
 /// Global flags shared by every subcommand.
 struct Globals {
   bool quiet = false;
+  /// The heap's settings the program runs with (main.cpp), for reports.
+  std::string heap;
 };
 Globals& globals();
 

@@ -5,6 +5,10 @@
 #include <exception>
 #include <iostream>
 #include <limits>
+#include <string>
+#if defined(__linux__)
+#include <unistd.h>
+#endif
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -17,19 +21,53 @@
 
 // Large meshes allocate and free temporaries of hundreds of MB in every
 // stage. With glibc's defaults a block above the mmap threshold is a fresh
-// mapping whose pages fault in again each time, and the heap is trimmed
-// back to the system between stages. The program keeps freed memory for
-// reuse instead: the heap settings every benchmark here runs with
-// (DESIGN.md §5, docs/performance.md), unless the user set either
-// threshold in GLIBC_TUNABLES.
-void keep_the_heap() {
-#if defined(__GLIBC__)
+// mapping whose pages fault in again each time, the heap is trimmed back to
+// the system between stages, and every page is a 4 KiB one: first touches
+// and TLB misses dominate whole stages (docs/performance.md). The program
+// therefore runs with
+//   * transparent huge pages for the heap (glibc.malloc.hugetlb=1),
+//   * blocks of up to 1 GiB from the heap, and freed memory kept for reuse
+//     (mmap and trim thresholds).
+// glibc reads its tunables only when a process starts, so the program sets
+// GLIBC_TUNABLES and executes itself once more, first thing. It leaves the
+// heap to the user when GLIBC_TUNABLES is already set: then only the two
+// thresholds are set (mallopt), unless the user's tunables name one. The
+// variables are removed again after the restart, so that processes the
+// program starts (a browser for screenshots) get the system's defaults.
+constexpr const char* kHeapTunables =
+    "glibc.malloc.hugetlb=1:glibc.malloc.mmap_threshold=1073741824:"
+    "glibc.malloc.trim_threshold=4294967295";
+constexpr const char* kRestarted = "BLEND_HEAP_RESTARTED";
+
+/// The heap's settings, in words (the reports' "heap").
+std::string tune_the_heap(char** argv) {
+#if defined(__GLIBC__) && defined(__linux__)
+  const char* restarted = std::getenv(kRestarted);
   const char* tunables = std::getenv("GLIBC_TUNABLES");
-  if (tunables != nullptr && (std::strstr(tunables, "glibc.malloc.mmap_threshold") != nullptr ||
-                              std::strstr(tunables, "glibc.malloc.trim_threshold") != nullptr))
-    return;
+  if (restarted != nullptr && tunables != nullptr && std::strcmp(tunables, kHeapTunables) == 0) {
+    unsetenv(kRestarted);
+    unsetenv("GLIBC_TUNABLES");
+    return std::string("GLIBC_TUNABLES=") + kHeapTunables + " (set by the program)";
+  }
+  unsetenv(kRestarted);
+  if (tunables == nullptr) {
+    setenv("GLIBC_TUNABLES", kHeapTunables, 1);
+    setenv(kRestarted, "1", 1);
+    execv("/proc/self/exe", argv);  // returns only when it fails
+    unsetenv("GLIBC_TUNABLES");
+    unsetenv(kRestarted);
+  }
+  const std::string user = tunables != nullptr ? tunables : "";
+  if (user.find("glibc.malloc.mmap_threshold") != std::string::npos ||
+      user.find("glibc.malloc.trim_threshold") != std::string::npos)
+    return "GLIBC_TUNABLES=" + user + " (the user's)";
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  return (tunables != nullptr ? "GLIBC_TUNABLES=" + user + " (the user's), " : std::string()) +
+         "mallopt: mmap threshold 256 MiB, trim threshold INT_MAX";
+#else
+  (void)argv;
+  return "the system's defaults";
 #endif
 }
 
@@ -42,7 +80,7 @@ extern "C" void openblas_set_num_threads(int) __attribute__((weak));
 
 int main(int argc, char** argv) {
   using namespace blend::cli;
-  keep_the_heap();
+  globals().heap = tune_the_heap(argv);
   if (openblas_set_num_threads != nullptr && std::getenv("OPENBLAS_NUM_THREADS") == nullptr)
     openblas_set_num_threads(1);
   // The example plug-ins, registered as a user's program registers its own.

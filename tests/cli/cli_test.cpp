@@ -1,6 +1,7 @@
 // The blend program end to end: exit codes, messages, outputs.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -73,6 +74,41 @@ TEST_F(Cli, GeneratePatchWritesGroundTruth) {
   EXPECT_GT(on_feature, 0);
   EXPECT_LT(on_feature, 21 * 21);
 }
+
+#if defined(__GLIBC__) && defined(__linux__)
+TEST_F(Cli, TheHeapRunsWithTheProgramsTunablesUnlessTheUserSetsThem) {
+  ASSERT_EQ(blend_run("-q generate bump --resolution 21 --count 2 --out " + path("b.ply")).code, 0);
+  const auto heap_with = [&](const char* tunables) {
+    const char* before = std::getenv("GLIBC_TUNABLES");
+    const std::string saved = before != nullptr ? before : "";
+    if (tunables != nullptr)
+      setenv("GLIBC_TUNABLES", tunables, 1);
+    else
+      unsetenv("GLIBC_TUNABLES");
+    const auto r =
+        blend_run("-q segment --patch " + path("b.ply") + " -o " + path("s.ply") + " --report " +
+                  path("s.json"));
+    if (before != nullptr)
+      setenv("GLIBC_TUNABLES", saved.c_str(), 1);
+    else
+      unsetenv("GLIBC_TUNABLES");
+    EXPECT_EQ(r.code, 0) << r.output;
+    std::ifstream in(path("s.json"));
+    return nlohmann::json::parse(in).value("heap", std::string());
+  };
+  // Unset: the program restarts itself with huge pages and its thresholds.
+  const std::string own = heap_with(nullptr);
+  EXPECT_NE(own.find("glibc.malloc.hugetlb=1"), std::string::npos) << own;
+  EXPECT_NE(own.find("set by the program"), std::string::npos) << own;
+  // The user's tunables rule: no restart; the thresholds only when unnamed.
+  const std::string huge = heap_with("glibc.malloc.hugetlb=1");
+  EXPECT_NE(huge.find("the user's"), std::string::npos) << huge;
+  EXPECT_NE(huge.find("mallopt"), std::string::npos) << huge;
+  const std::string trim = heap_with("glibc.malloc.trim_threshold=131072");
+  EXPECT_NE(trim.find("the user's"), std::string::npos) << trim;
+  EXPECT_EQ(trim.find("mallopt"), std::string::npos) << trim;
+}
+#endif
 
 TEST_F(Cli, BadGeneratorOptionIsInvalidInputAndWritesNothing) {
   const auto r = blend_run("generate bump --resolution 1 --out " + path("b.ply"));
