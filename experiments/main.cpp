@@ -7,7 +7,12 @@
 #include <limits>
 #include <string>
 #if defined(__linux__)
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cstdint>
+#include <fstream>
+#include <sstream>
 #endif
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -25,46 +30,88 @@
 // the system between stages, and every page is a 4 KiB one: first touches
 // and TLB misses dominate whole stages (docs/performance.md). The program
 // therefore runs with
-//   * transparent huge pages for the heap (glibc.malloc.hugetlb=1),
+//   * transparent huge pages for the heap (glibc.malloc.hugetlb=1, glibc
+//     2.35 and later; older ones ignore it),
 //   * blocks of up to 1 GiB from the heap, and freed memory kept for reuse
 //     (mmap and trim thresholds).
 // glibc reads its tunables only when a process starts, so the program sets
-// GLIBC_TUNABLES and executes itself once more, first thing. It leaves the
-// heap to the user when GLIBC_TUNABLES is already set: then only the two
-// thresholds are set (mallopt), unless the user's tunables name one. The
-// variables are removed again after the restart, so that processes the
-// program starts (a browser for screenshots) get the system's defaults.
+// GLIBC_TUNABLES and executes itself once more, first thing, and at most
+// once (a marker variable tells the restarted process). It leaves the heap
+// to the user when GLIBC_TUNABLES is already set: then only the two
+// thresholds are set (mallopt: 256 MiB and INT_MAX), unless the user's
+// tunables name one. Without a restart (it failed, glibc dropped the
+// variable, or the program was started through the dynamic loader, where
+// /proc/self/exe is the loader) the same mallopt thresholds apply. The
+// variables are removed after the restart, so that processes the program
+// starts (a browser for screenshots) get the system's defaults.
 constexpr const char* kHeapTunables =
     "glibc.malloc.hugetlb=1:glibc.malloc.mmap_threshold=1073741824:"
     "glibc.malloc.trim_threshold=4294967295";
 constexpr const char* kRestarted = "BLEND_HEAP_RESTARTED";
 
+#if defined(__GLIBC__) && defined(__linux__)
+/// The thresholds by mallopt, in words.
+std::string set_thresholds() {
+  const bool ok = mallopt(M_MMAP_THRESHOLD, 256 << 20) == 1 &&
+                  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max()) == 1;
+  return ok ? "mallopt: mmap threshold 256 MiB, trim threshold INT_MAX"
+            : "mallopt refused the thresholds: glibc's defaults";
+}
+
+/// True when /proc/self/exe is the file this code was loaded from: not so
+/// when the program was started through the dynamic loader (then it is the
+/// loader). Compares the inode of /proc/self/exe with that of the mapping
+/// holding this function (/proc/self/maps).
+bool runs_own_image() {
+  struct stat exe {};
+  if (stat("/proc/self/exe", &exe) != 0) return false;
+  const auto here = reinterpret_cast<std::uintptr_t>(&runs_own_image);
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    std::istringstream in(line);
+    std::string range, perms, offset, device;
+    unsigned long long inode = 0;
+    char dash = 0;
+    std::uintptr_t lo = 0, hi = 0;
+    if (!(in >> range >> perms >> offset >> device >> inode)) continue;
+    std::istringstream r(range);
+    if (!(r >> std::hex >> lo >> dash >> hi) || here < lo || here >= hi) continue;
+    return inode == static_cast<unsigned long long>(exe.st_ino);
+  }
+  return false;
+}
+#endif
+
 /// The heap's settings, in words (the reports' "heap").
 std::string tune_the_heap(char** argv) {
 #if defined(__GLIBC__) && defined(__linux__)
-  const char* restarted = std::getenv(kRestarted);
+  const bool restarted = std::getenv(kRestarted) != nullptr;
   const char* tunables = std::getenv("GLIBC_TUNABLES");
-  if (restarted != nullptr && tunables != nullptr && std::strcmp(tunables, kHeapTunables) == 0) {
+  if (restarted) {
+    // The program's own tunables, unless the loader changed or dropped
+    // them; in every case they are not passed on.
     unsetenv(kRestarted);
+    const bool kept = tunables != nullptr && std::strcmp(tunables, kHeapTunables) == 0;
     unsetenv("GLIBC_TUNABLES");
-    return std::string("GLIBC_TUNABLES=") + kHeapTunables + " (set by the program)";
+    if (kept) return std::string("GLIBC_TUNABLES=") + kHeapTunables + " (set by the program)";
+    return "the restart lost GLIBC_TUNABLES; " + set_thresholds();
   }
-  unsetenv(kRestarted);
   if (tunables == nullptr) {
-    setenv("GLIBC_TUNABLES", kHeapTunables, 1);
-    setenv(kRestarted, "1", 1);
-    execv("/proc/self/exe", argv);  // returns only when it fails
-    unsetenv("GLIBC_TUNABLES");
-    unsetenv(kRestarted);
+    if (runs_own_image()) {
+      setenv("GLIBC_TUNABLES", kHeapTunables, 1);
+      setenv(kRestarted, "1", 1);
+      execv("/proc/self/exe", argv);  // returns only when it fails
+      unsetenv("GLIBC_TUNABLES");
+      unsetenv(kRestarted);
+    }
+    return set_thresholds();
   }
-  const std::string user = tunables != nullptr ? tunables : "";
+  const std::string user = tunables;
   if (user.find("glibc.malloc.mmap_threshold") != std::string::npos ||
       user.find("glibc.malloc.trim_threshold") != std::string::npos)
     return "GLIBC_TUNABLES=" + user + " (the user's)";
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
-  return (tunables != nullptr ? "GLIBC_TUNABLES=" + user + " (the user's), " : std::string()) +
-         "mallopt: mmap threshold 256 MiB, trim threshold INT_MAX";
+  return "GLIBC_TUNABLES=" + user + " (the user's), " + set_thresholds();
 #else
   (void)argv;
   return "the system's defaults";

@@ -111,9 +111,10 @@ class ThinPlateSolver {
   void precompute(const Mesh& patch, const std::vector<int>& feature,
                   const ThinPlateOptions& options = {});
   /// The same with the patch's cotangent Laplacian already at hand
-  /// (cotan_laplacian(patch), as a caller that factors several plates of
-  /// one patch has it): it is copied, not computed again. Throws
-  /// InvalidInput when it is not n×n.
+  /// (cotan_laplacian(patch), symmetric and stored in full, as a caller that
+  /// factors several plates of one patch has it): it is copied, not
+  /// computed again, and must be that matrix. Throws InvalidInput when it
+  /// is not n×n.
   void precompute(const Mesh& patch, const std::vector<int>& feature,
                   const ThinPlateOptions& options, const SparseMatrix& laplacian);
   /// Thin-plate for vertex positions V (n×3): rows of the fixed vertices are

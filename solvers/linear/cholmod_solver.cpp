@@ -179,8 +179,6 @@ struct Block {
   bool simplicial = false;
   /// The block's unknowns (ascending); empty when the block is the system.
   std::vector<int> index;
-  /// The block's lower triangle (split systems only).
-  SpMat lower;
 
   Block() {
     cholmod_start(&common);
@@ -225,43 +223,39 @@ struct Block {
     simplicial = false;
   }
   /// The block's part of the system's lower triangle: the system's columns
-  /// of its unknowns, renumbered (a block's entries stay inside it).
-  void take_values(const SpMat& system) {
-    Eigen::Index k = 0;
-    for (int j : index)
-      for (SpMat::InnerIterator it(system, j); it; ++it) lower.valuePtr()[k++] = it.value();
-  }
-  void take_pattern(const SpMat& system, std::vector<int>& local) {
-    for (std::size_t k = 0; k < index.size(); ++k) local[static_cast<std::size_t>(index[k])] = static_cast<int>(k);
+  /// of its unknowns, renumbered by `local` (an unknown's position in its
+  /// block). A block's entries stay inside it, and the renumbering keeps
+  /// the order, so the result is sorted lower-triangular CSC. Built for
+  /// each analysis and factorization and freed after it: a split system
+  /// holds no second copy of its matrix.
+  SpMat extract(const SpMat& system, const std::vector<int>& local) const {
     Eigen::Index nnz = 0;
     for (int j : index) nnz += system.outerIndexPtr()[j + 1] - system.outerIndexPtr()[j];
     const auto m = static_cast<Eigen::Index>(index.size());
-    lower.resize(m, m);
-    lower.resizeNonZeros(nnz);
+    SpMat out(m, m);
+    out.resizeNonZeros(nnz);
     Eigen::Index k = 0;
     for (Eigen::Index c = 0; c < m; ++c) {
-      lower.outerIndexPtr()[c] = static_cast<int>(k);
-      for (SpMat::InnerIterator it(system, index[static_cast<std::size_t>(c)]); it; ++it)
-        lower.innerIndexPtr()[k++] = local[static_cast<std::size_t>(it.row())];
+      out.outerIndexPtr()[c] = static_cast<int>(k);
+      for (SpMat::InnerIterator it(system, index[static_cast<std::size_t>(c)]); it; ++it, ++k) {
+        out.innerIndexPtr()[k] = local[static_cast<std::size_t>(it.row())];
+        out.valuePtr()[k] = it.value();
+      }
     }
-    lower.outerIndexPtr()[m] = static_cast<int>(k);
-    take_values(system);
+    out.outerIndexPtr()[m] = static_cast<int>(k);
+    return out;
   }
-  /// The lower triangle CHOLMOD reads: the block's own, or the system's.
-  const SpMat& matrix(const SpMat& system) const { return index.empty() ? system : lower; }
 };
 
 }  // namespace
 
 struct CholmodSolver::Impl {
   std::vector<std::unique_ptr<Block>> blocks;
+  /// Split systems: each unknown's position in its block.
+  std::vector<int> local;
   int threads = 1;
 
   Impl() { install_allocator_hooks(); }
-
-  void free_factors() {
-    for (auto& b : blocks) b->free_factor();
-  }
   /// Runs fn(block) for every block, in parallel when there are several; the
   /// first block's error (in block order, whatever the timing) is thrown.
   template <typename Fn>
@@ -289,27 +283,30 @@ CholmodSolver::CholmodSolver(const LinearSolverOptions& options)
 }
 CholmodSolver::~CholmodSolver() = default;
 
-int CholmodSolver::block_count() const { return static_cast<int>(impl_->blocks.size()); }
+int CholmodSolver::block_count() const {
+  return size() == 0 ? 0 : static_cast<int>(impl_->blocks.size());
+}
 
 namespace {
 
-/// " in independent block b (m of n unknowns)" for a split system.
+/// " of independent block b (m of n unknowns)" for a split system.
 std::string where(const Block& block, std::size_t b, std::size_t blocks, Eigen::Index n) {
   if (blocks <= 1) return "";
   return " of independent block " + std::to_string(b) + " (" + std::to_string(block.index.size()) +
          " of " + std::to_string(n) + " unknowns)";
 }
 
-void analyze_block(Block& block, const SpMat& system, bool many_solves, std::size_t b,
-                   std::size_t blocks, const std::function<void(const std::string&)>& fail) {
+void analyze_block(Block& block, const SpMat& M, Eigen::Index n, bool many_solves,
+                   std::size_t b, std::size_t blocks,
+                   const std::function<void(const std::string&)>& fail) {
   block.free_factor();
-  cholmod_sparse A = view_lower(block.matrix(system));
+  cholmod_sparse A = view_lower(M);
   block.set_relaxation(many_solves);
   block.factor = cholmod_analyze(&A, &block.common);
   if (block.factor == nullptr || block.common.status < CHOLMOD_OK) {
     const int status = block.common.status;
     block.free_factor();
-    fail("symbolic analysis" + where(block, b, blocks, system.rows()) + " failed (" +
+    fail("symbolic analysis" + where(block, b, blocks, n) + " failed (" +
          status_note(status) + ")");
   }
 }
@@ -320,17 +317,23 @@ void CholmodSolver::analyze_lower(const SpMat& lower) {
   auto& impl = *impl_;
   impl.blocks.clear();
   std::vector<std::vector<int>> parts = independent_blocks(lower);
-  std::vector<int> local(parts.size() > 1 ? static_cast<std::size_t>(lower.rows()) : 0);
+  impl.local.assign(parts.size() > 1 ? static_cast<std::size_t>(lower.rows()) : 0, -1);
   for (auto& unknowns : parts) {
     auto block = std::make_unique<Block>();
     block->index = std::move(unknowns);
-    if (!block->index.empty()) block->take_pattern(lower, local);
+    for (std::size_t k = 0; k < block->index.size(); ++k)
+      impl.local[static_cast<std::size_t>(block->index[k])] = static_cast<int>(k);
     impl.blocks.push_back(std::move(block));
   }
   const auto fail_with = [this](const std::string& what) { fail(what); };
   const bool many = options().many_solves;
   impl.each_block([&](Block& block, std::size_t b) {
-    analyze_block(block, lower, many, b, impl.blocks.size(), fail_with);
+    if (block.index.empty()) {
+      analyze_block(block, lower, lower.rows(), many, b, impl.blocks.size(), fail_with);
+    } else {
+      const SpMat M = block.extract(lower, impl.local);
+      analyze_block(block, M, lower.rows(), many, b, impl.blocks.size(), fail_with);
+    }
   });
 }
 
@@ -340,9 +343,12 @@ void CholmodSolver::factor_lower(const SpMat& lower) {
   const bool many = options().many_solves;
   const std::size_t blocks = impl.blocks.size();
   impl.each_block([&](Block& block, std::size_t b) {
-    if (!block.index.empty()) block.take_values(lower);
-    if (block.simplicial) analyze_block(block, lower, many, b, blocks, fail_with);
-    const SpMat& M = block.matrix(lower);
+    SpMat own;
+    if (!block.index.empty()) own = block.extract(lower, impl.local);
+    const SpMat& M = block.index.empty() ? lower : own;
+    // A simplicial factor lost its analysis; a failed one has none.
+    if (block.simplicial || block.factor == nullptr)
+      analyze_block(block, M, lower.rows(), many, b, blocks, fail_with);
     cholmod_sparse A = view_lower(M);
     const int ok = cholmod_factorize(&A, block.factor, &block.common);
     const int status = block.common.status;

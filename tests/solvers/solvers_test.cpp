@@ -437,8 +437,8 @@ SpMat shuffled_blocks(const std::vector<int>& sides, const std::vector<double>& 
     offset += static_cast<int>(G.rows());
   }
   const int n = offset;
-  // i → (i·7919 + 13) mod n is a permutation: 7919 is prime and no side's
-  // square is a multiple of it.
+  // i → (i·7919 + 13) mod n is a permutation: n is not a multiple of the
+  // prime 7919, so the two are coprime.
   for (auto& e : t)
     e = Trip((e.row() * 7919 + 13) % n, (e.col() * 7919 + 13) % n, e.value());
   SpMat A(n, n);
@@ -498,6 +498,9 @@ TEST(CholmodSolver, IndependentBlocksAreFactoredApartForAnyThreadCount) {
     EXPECT_NE(what.find("independent block 1 (4356 of"), std::string::npos) << what;
   }
   EXPECT_THROW(s.solve(B), SolverError);
+  // The same pattern with good values factors again.
+  s.factor(A);
+  EXPECT_LT(rel_error(s.solve(B), X), 1e-10);
 
   // A connected system is one block.
   CholmodSolver one;
