@@ -32,7 +32,11 @@ std::optional<std::string> data_file(const std::string& name) {
 }
 
 ProgramResult run_blend(const std::string& args) {
-  const std::string cmd = std::string(BLEND_BINARY_DIR) + "/experiments/blend " + args + " 2>&1";
+  return run_shell(std::string(BLEND_BINARY_DIR) + "/experiments/blend " + args);
+}
+
+ProgramResult run_shell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   ProgramResult r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;

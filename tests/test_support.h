@@ -32,6 +32,8 @@ struct ProgramResult {
   std::string output;
 };
 ProgramResult run_blend(const std::string& args);
+/// Runs a shell command line; its exit code and stdout + stderr.
+ProgramResult run_shell(const std::string& command);
 
 /// Regular grid of (nx+1)×(ny+1) vertices on [0,sx]×[0,sy] in z = 0, each
 /// cell split into two triangles, counter-clockwise (normals +z).

@@ -107,6 +107,21 @@ TEST_F(Cli, TheHeapRunsWithTheProgramsTunablesUnlessTheUserSetsThem) {
   const std::string trim = heap_with("glibc.malloc.trim_threshold=131072");
   EXPECT_NE(trim.find("the user's"), std::string::npos) << trim;
   EXPECT_EQ(trim.find("mallopt"), std::string::npos) << trim;
+  // Started through the dynamic loader, /proc/self/exe is the loader: no
+  // restart (it would run the loader with the program's arguments), the
+  // thresholds by mallopt.
+  const std::string loader = "/lib64/ld-linux-x86-64.so.2";
+  if (fs::exists(loader)) {
+    const auto r = blend::test::run_shell("env -u GLIBC_TUNABLES " + loader + " " +
+                                          std::string(BLEND_BINARY_DIR) +
+                                          "/experiments/blend -q segment --patch " + path("b.ply") +
+                                          " -o " + path("l.ply") + " --report " + path("l.json"));
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream in(path("l.json"));
+    const std::string heap = nlohmann::json::parse(in).value("heap", std::string());
+    EXPECT_EQ(heap.find("set by the program"), std::string::npos) << heap;
+    EXPECT_NE(heap.find("mallopt"), std::string::npos) << heap;
+  }
 }
 #endif
 

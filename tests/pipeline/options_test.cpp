@@ -150,6 +150,9 @@ TEST(ValidateOptions, EveryStageNamesItsBadOption) {
   EXPECT_EQ(bad([](TransferOptions& o) { o.solver = "umfpack"; }), "solver");
   EXPECT_EQ(bad([](TransferOptions& o) { o.segment.solver = "umfpack"; }), "segment.solver");
   EXPECT_EQ(bad([](TransferOptions& o) { o.num_threads = -1; }), "num_threads");
+  EXPECT_EQ(bad([](TransferOptions& o) { o.segment.num_threads = -1; }), "segment.num_threads");
+  EXPECT_EQ(bad([](TransferOptions& o) { o.thin_plate.num_threads = -2; }),
+            "thin_plate.num_threads");
   // The top-level solver overrides the stages' own: a bad stage backend
   // under a good global one is not used, so it is not an error.
   EXPECT_EQ(bad([](TransferOptions& o) {
@@ -171,6 +174,8 @@ TEST(ValidateOptions, ResolveAppliesOneSolverAndThreadCountToEveryStage) {
   EXPECT_EQ(r.reconstruct.solver, "mg-pcg");
   EXPECT_EQ(r.fit.parameterize.arap.threads, 2);
   EXPECT_EQ(r.reconstruct.num_threads, 2);
+  EXPECT_EQ(r.segment.num_threads, 2);
+  EXPECT_EQ(r.thin_plate.num_threads, 2);
   // Empty: every stage keeps its own default.
   const TransferOptions d = resolve(TransferOptions{});
   EXPECT_EQ(d.segment.solver, SegmentOptions{}.solver);

@@ -405,6 +405,7 @@ TEST(SegmentErrors, InvalidOptionsAreNamed) {
   expect_named({.refine_rings = 0}, "refine_rings");
   expect_named({.refine_growth = -1.0}, "refine_growth");
   expect_named({.wall_angle_deg = 0.0}, "wall_angle_deg");
+  expect_named({.num_threads = -1}, "num_threads");
   SegmentOptions bad_solver;
   bad_solver.solver = "nope";
   EXPECT_THROW(segment(p.mesh, bad_solver), SolverError);

@@ -290,6 +290,9 @@ TEST(ThinPlateErrors, EdgeCases) {
   bad = {};
   bad.tolerance = 0.0;
   EXPECT_THROW(thin_plate(p.mesh, std::vector<int>{100}, bad), InvalidInput);
+  bad = {};
+  bad.num_threads = -1;
+  EXPECT_THROW(thin_plate(p.mesh, std::vector<int>{100}, bad), InvalidInput);
 }
 
 TEST(ThinPlateErrors, ComponentWithoutFixedVertexIsNamed) {

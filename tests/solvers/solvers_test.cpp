@@ -327,6 +327,9 @@ TEST_P(Backend, InvalidOptionsThrow) {
   LinearSolverOptions bad_steps;
   bad_steps.max_refinement_steps = -2;
   EXPECT_THROW(make(bad_steps), SolverError);
+  LinearSolverOptions bad_threads;
+  bad_threads.num_threads = -1;
+  EXPECT_THROW(make(bad_threads), SolverError);
 }
 
 TEST_P(Backend, IterativeRefinementOnlyWhenNeededAndNeverHurts) {
